@@ -1,0 +1,214 @@
+//! The contract between the code generator and every discretisation: a potential is a sum of
+//! terms, each a pointwise density over jets, with the metadata a grid needs to place it.
+
+use crate::jet::{Flux, Jet};
+use crate::real::Real;
+
+/// One axis of a jet slot, as the density spells it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Axis {
+    /// The sum index with this number. Numbers `0..outer` are the term's own sum indices
+    /// (the caller enumerates their values); `outer..outer + inner` are bound by sums inside
+    /// the term and range over every axis within the kernel.
+    Index(u8),
+    /// A fixed axis written as a literal, e.g. `d(r, 0)`.
+    Fixed(u8),
+}
+
+/// A slot of a jet that a term reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Slot {
+    /// The value `r` (or `s`).
+    Value,
+    /// `∂_a r`.
+    D1(Axis),
+    /// `∂_a∂_b r` (a = b allowed).
+    D2(Axis, Axis),
+}
+
+/// How one sum index relates to an earlier one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Relation {
+    Ne,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+}
+
+impl Relation {
+    /// Whether `a relation b` holds.
+    #[inline]
+    pub fn holds(self, a: usize, b: usize) -> bool {
+        match self {
+            Relation::Ne => a != b,
+            Relation::Lt => a < b,
+            Relation::Le => a <= b,
+            Relation::Gt => a > b,
+            Relation::Ge => a >= b,
+        }
+    }
+}
+
+/// `index relation other`, for two of a term's outer sum indices (`other < index`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Constraint {
+    pub index: u8,
+    pub relation: Relation,
+    pub other: u8,
+}
+
+/// What a discretisation needs to know of one term of a potential.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TermInfo {
+    /// The term as the user wrote it.
+    pub source: &'static str,
+    /// Number of the term's own (outermost) sum indices: `sum(j, k != j) body` has 2.
+    pub outer: u8,
+    /// Number of indices bound by sums nested inside the body (evaluated within the kernel).
+    pub inner: u8,
+    /// Constraints on the outer indices.
+    pub constraints: &'static [Constraint],
+    /// Slots of the body `r` the term reads (each once).
+    pub reads: &'static [Slot],
+    /// Slots of the rest shape `s` the term reads (each once).
+    pub rest_reads: &'static [Slot],
+    /// Whether the term reads the point `q`.
+    pub uses_q: bool,
+    /// Whether the term reads the time `t`.
+    pub uses_t: bool,
+}
+
+impl TermInfo {
+    /// Every assignment of the outer indices to axes `0..m` that satisfies the constraints, in
+    /// lexicographic order.
+    pub fn assignments(&self, m: usize) -> Vec<Vec<usize>> {
+        let k = self.outer as usize;
+        let mut out = Vec::new();
+        let mut current = vec![0usize; k];
+        fn rec(
+            info: &TermInfo,
+            m: usize,
+            level: usize,
+            current: &mut Vec<usize>,
+            out: &mut Vec<Vec<usize>>,
+        ) {
+            if level == current.len() {
+                out.push(current.clone());
+                return;
+            }
+            for a in 0..m {
+                current[level] = a;
+                let ok = info.constraints.iter().all(|c| {
+                    c.index as usize != level
+                        || (c.other as usize) > level
+                        || c.relation.holds(a, current[c.other as usize])
+                });
+                if ok {
+                    rec(info, m, level + 1, current, out);
+                }
+            }
+        }
+        if m > 0 || k == 0 {
+            rec(self, m, 0, &mut current, &mut out);
+        }
+        out
+    }
+
+    /// The largest fixed axis any slot of this term names, if any: a grid with fewer axes
+    /// must reject the potential.
+    pub fn max_fixed_axis(&self) -> Option<usize> {
+        let axis = |a: &Axis| match a {
+            Axis::Fixed(x) => Some(*x as usize),
+            Axis::Index(_) => None,
+        };
+        self.reads
+            .iter()
+            .chain(self.rest_reads.iter())
+            .flat_map(|s| match s {
+                Slot::Value => [None, None],
+                Slot::D1(a) => [axis(a), None],
+                Slot::D2(a, b) => [axis(a), axis(b)],
+            })
+            .flatten()
+            .max()
+    }
+}
+
+/// A coefficient that is unusable: not finite, or negative.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("coefficient `{name}`{at} of potential `{potential}` is {value}, but must be finite and non-negative")]
+pub struct CoefficientError {
+    pub potential: &'static str,
+    pub name: &'static str,
+    /// Where in a per-axis or per-pair coefficient, e.g. `[1]` or `[0][2]`; empty for scalars.
+    pub at: String,
+    pub value: f64,
+}
+
+/// An energy density `ℓ(q, t, r, ∂r, ∂²r; s, coefficients)`, summed over terms.
+///
+/// The code generator implements this for every `potential!`. All methods are pointwise:
+/// *where* and *how often* they run is the discretisation's business.
+pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
+    /// The potential's name as declared.
+    fn name(&self) -> &'static str;
+
+    /// The terms, in source order; `term` arguments index this slice.
+    fn terms(&self) -> &'static [TermInfo];
+
+    /// The density of one term for one assignment of its outer sum indices.
+    ///
+    /// `index.len()` equals the term's `outer`; `rest` is the rest shape's jet (its `q` and `t`
+    /// are not read).
+    fn term_density(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+    ) -> T;
+
+    /// Adds the partial derivatives of [`Potential::term_density`] with respect to every body
+    /// slot the term reads into `flux`, and returns the density.
+    fn term_flux(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T;
+
+    /// The Euler–Lagrange operator `δE/δr` derived from the density, as plain text.
+    fn euler_lagrange(&self) -> &'static str;
+
+    /// The same operator as LaTeX.
+    fn euler_lagrange_latex(&self) -> &'static str;
+
+    /// Checks that every coefficient is finite and non-negative. Field coefficients are
+    /// checked where a discretisation evaluates them.
+    fn check_coefficients(&self) -> Result<(), CoefficientError>;
+
+    /// The whole density at one point: every term, every assignment of its sum indices.
+    fn density(&self, jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let mut total = T::ZERO;
+        for (term, info) in self.terms().iter().enumerate() {
+            for index in info.assignments(M) {
+                total += self.term_density(term, &index, jet, rest);
+            }
+        }
+        total
+    }
+
+    /// Adds the fluxes of the whole density into `flux` and returns the density.
+    fn flux(&self, jet: &Jet<T, M, N>, rest: &Jet<T, M, N>, flux: &mut Flux<T, M, N>) -> T {
+        let mut total = T::ZERO;
+        for (term, info) in self.terms().iter().enumerate() {
+            for index in info.assignments(M) {
+                total += self.term_flux(term, &index, jet, rest, flux);
+            }
+        }
+        total
+    }
+}

@@ -1,0 +1,1 @@
+//! The paper's three internal potentials, declared with [`crate::potential!`].
