@@ -90,3 +90,33 @@ pub fn basis<T: Real, const D: usize>(i: usize, s: T) -> [T; D] {
 pub fn component<T: Real, const D: usize>(v: [T; D], i: usize) -> T {
     v[i]
 }
+
+/// `1 / x`, and zero where `x = 0`: the derivative factors of `sqrt` and `|v|` at zero follow
+/// the zero-vector convention through this.
+#[inline(always)]
+pub fn recip_or_zero<T: Real>(x: T) -> T {
+    if x == T::ZERO {
+        T::ZERO
+    } else {
+        T::ONE / x
+    }
+}
+
+/// `s * v / |v|` given `norm_of_v = |v|`, and the zero vector where `|v| = 0`: the gradient
+/// of `s |v|` with respect to `v`.
+#[inline(always)]
+pub fn scaled_unit<T: Real, const D: usize>(s: T, v: [T; D], norm_of_v: T) -> [T; D] {
+    if norm_of_v > T::ZERO {
+        scale(s / norm_of_v, v)
+    } else {
+        [T::ZERO; D]
+    }
+}
+
+/// `acc += s * v / |v|` given `norm_of_v = |v|`; nothing where `|v| = 0`.
+#[inline(always)]
+pub fn axpy_unit<T: Real, const D: usize>(acc: &mut [T; D], s: T, v: [T; D], norm_of_v: T) {
+    if norm_of_v > T::ZERO {
+        axpy(acc, s / norm_of_v, v);
+    }
+}

@@ -1,13 +1,32 @@
 //! The runtime of frechet: the pointwise contract generated kernels implement, and everything
-//! that decides where and how often they run.
+//! that decides where and how often they run: the grid and its stencils ([`grid`],
+//! [`stencil`]), exact discrete forces ([`assemble`]), bodies with masses, loads and pins
+//! ([`model`], [`external`]), time integration ([`integrate`]) and output ([`io`], [`scene`]).
 
+pub mod assemble;
+pub mod error;
+pub mod external;
 pub mod field;
+pub mod grid;
+pub mod integrate;
+pub mod io;
 pub mod jet;
 pub mod kernel;
+pub mod model;
 pub mod potential;
 pub mod real;
+pub mod scene;
+pub mod stencil;
 
+pub use assemble::Assembly;
+pub use error::{Error, Result, StatePart};
+pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;
+pub use grid::Grid;
+pub use integrate::{Integrator, Rk4, SymplecticEuler, VelocityVerlet};
+pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
+pub use model::{Model, ModelBuilder, State};
 pub use potential::{Axis, CoefficientError, Constraint, Potential, Relation, Slot, TermInfo};
 pub use real::Real;
+pub use scene::{RunSummary, Scene};

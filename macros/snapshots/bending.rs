@@ -1,0 +1,170 @@
+/// Bending (eq. 12).
+#[derive(Clone, Debug)]
+#[allow(
+    unused_variables,
+    unused_mut,
+    unused_parens,
+    unused_braces,
+    non_snake_case,
+    clippy::all,
+    clippy::pedantic,
+    clippy::nursery
+)]
+pub struct Bending<T, const M: usize> {
+    /// Bending stiffness along each axis.
+    pub c: [T; M],
+}
+#[allow(
+    unused_variables,
+    unused_mut,
+    unused_parens,
+    unused_braces,
+    non_snake_case,
+    clippy::all,
+    clippy::pedantic,
+    clippy::nursery
+)]
+impl<T, const M: usize> Bending<T, M> {
+    /// The density as declared.
+    pub const DENSITY: &'static str = "sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2";
+    /// The Euler–Lagrange operator `δE/δr` of the density.
+    pub const EULER_LAGRANGE: &'static str = "δE/δr = Σ_j ∂_j∂_j { 2 (c[j] (|∂_j∂_j r| − |∂_j∂_j s|)) ∂_j∂_j r / |∂_j∂_j r| }";
+    /// The Euler–Lagrange operator as LaTeX.
+    pub const EULER_LAGRANGE_LATEX: &'static str = "\\frac{\\delta E}{\\delta r} = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ \\frac{2 \\left(c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right)\\right) \\partial_{j}\\partial_{j} r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} \\right\\}";
+    /// The terms of the density.
+    pub const TERMS: &'static [::frechet::TermInfo] = &[
+        ::frechet::TermInfo {
+            source: "sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2",
+            outer: 1u8,
+            inner: 0u8,
+            constraints: &[],
+            reads: &[
+                ::frechet::Slot::D2(
+                    ::frechet::Axis::Index(0u8),
+                    ::frechet::Axis::Index(0u8),
+                ),
+            ],
+            rest_reads: &[
+                ::frechet::Slot::D2(
+                    ::frechet::Axis::Index(0u8),
+                    ::frechet::Axis::Index(0u8),
+                ),
+            ],
+            uses_q: false,
+            uses_t: false,
+        },
+    ];
+    /// The potential with these coefficients, in declared order.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(c: [T; M]) -> Self {
+        Self { c }
+    }
+}
+#[allow(
+    unused_variables,
+    unused_mut,
+    unused_parens,
+    unused_braces,
+    non_snake_case,
+    clippy::all,
+    clippy::pedantic,
+    clippy::nursery
+)]
+impl<T: ::frechet::Real, const M: usize, const N: usize> ::frechet::Potential<T, M, N>
+for Bending<T, M> {
+    #[inline]
+    fn name(&self) -> &'static str {
+        "Bending"
+    }
+    #[inline]
+    fn terms(&self) -> &'static [::frechet::TermInfo] {
+        Self::TERMS
+    }
+    #[inline]
+    fn term_density(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &::frechet::Jet<T, M, N>,
+        rest: &::frechet::Jet<T, M, N>,
+    ) -> T {
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                let x0: T = self.c[ix_j_0];
+                let x1: [T; N] = jet.d2[ix_j_0][ix_j_0];
+                let x2: T = ::frechet::kernel::norm(x1);
+                let x3: [T; N] = rest.d2[ix_j_0][ix_j_0];
+                let x4: T = ::frechet::kernel::norm(x3);
+                let x5: T = x2 - x4;
+                let x6: T = x5 * x5;
+                let x7: T = x0 * x6;
+                x7
+            }
+            _ => {
+                ::core::panic!(
+                    "potential `{}` has {} terms, but term {} was asked for", "Bending",
+                    1usize, term
+                )
+            }
+        }
+    }
+    #[inline]
+    fn term_flux(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &::frechet::Jet<T, M, N>,
+        rest: &::frechet::Jet<T, M, N>,
+        flux: &mut ::frechet::Flux<T, M, N>,
+    ) -> T {
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                let x0: T = self.c[ix_j_0];
+                let x1: [T; N] = jet.d2[ix_j_0][ix_j_0];
+                let x2: T = ::frechet::kernel::norm(x1);
+                let x3: [T; N] = rest.d2[ix_j_0][ix_j_0];
+                let x4: T = ::frechet::kernel::norm(x3);
+                let x5: T = x2 - x4;
+                let x6: T = x5 * x5;
+                let x7: T = x0 * x6;
+                let x8: T = x0 * x5;
+                let x9: T = T::TWO * x8;
+                ::frechet::kernel::axpy_unit(&mut flux.d2[ix_j_0][ix_j_0], x9, x1, x2);
+                x7
+            }
+            _ => {
+                ::core::panic!(
+                    "potential `{}` has {} terms, but term {} was asked for", "Bending",
+                    1usize, term
+                )
+            }
+        }
+    }
+    #[inline]
+    fn euler_lagrange(&self) -> &'static str {
+        Self::EULER_LAGRANGE
+    }
+    #[inline]
+    fn euler_lagrange_latex(&self) -> &'static str {
+        Self::EULER_LAGRANGE_LATEX
+    }
+    #[inline]
+    fn check_coefficients(
+        &self,
+    ) -> ::core::result::Result<(), ::frechet::CoefficientError> {
+        for (a, v) in self.c.iter().enumerate() {
+            let v: T = *v;
+            if !(<T as ::frechet::Real>::is_finite(v) && v >= T::ZERO) {
+                return ::core::result::Result::Err(::frechet::CoefficientError {
+                    potential: "Bending",
+                    name: "c",
+                    at: ::std::format!("[{}]", a),
+                    value: <T as ::frechet::Real>::to_f64(v),
+                });
+            }
+        }
+        ::core::result::Result::Ok(())
+    }
+}

@@ -1,0 +1,370 @@
+//! Kernel bodies: DAG nodes to straight-line Rust, one `let` per node in topological order,
+//! with inner sums as loops.
+//!
+//! Code is built in a stack of frames: the function body, then one frame per open loop over
+//! an inner-sum index. A node is emitted once, into the innermost frame whose index it depends
+//! on, so loop-invariant nodes are hoisted out of every loop they do not depend on, and
+//! everything shared between the density and the fluxes is computed once.
+
+use std::collections::HashMap;
+
+use proc_macro2::{Ident, Literal, TokenStream};
+use quote::{format_ident, quote, ToTokens};
+
+use crate::diff::Accum;
+use crate::ir::{Ax, Body, Dag, Fn1, Id, Op, Rel, Shape, SlotKey, Space};
+use crate::typed::{CoefKind, Term};
+
+struct Frame {
+    /// The loop index, or `None` for the function body.
+    var: Option<u8>,
+    stmts: Vec<TokenStream>,
+    names: HashMap<Id, TokenStream>,
+}
+
+impl Frame {
+    fn new(var: Option<u8>) -> Self {
+        Frame {
+            var,
+            stmts: Vec::new(),
+            names: HashMap::new(),
+        }
+    }
+}
+
+pub struct Gen<'a> {
+    dag: &'a Dag,
+    coeffs: &'a [(Ident, CoefKind)],
+    index_names: &'a [String],
+    frames: Vec<Frame>,
+    next: usize,
+}
+
+/// The identifier of sum index `var`.
+pub fn index_ident(names: &[String], var: u8) -> Ident {
+    let name = names.get(var as usize).map_or("i", String::as_str);
+    format_ident!("ix_{}_{}", name, var)
+}
+
+impl<'a> Gen<'a> {
+    pub fn new(dag: &'a Dag, coeffs: &'a [(Ident, CoefKind)], term: &'a Term) -> Self {
+        Gen {
+            dag,
+            coeffs,
+            index_names: &term.index_names,
+            frames: vec![Frame::new(None)],
+            next: 0,
+        }
+    }
+
+    /// The statements emitted so far into the function body.
+    pub fn finish(mut self) -> Vec<TokenStream> {
+        std::mem::take(&mut self.frames[0].stmts)
+    }
+
+    fn index(&self, ax: Ax) -> TokenStream {
+        match ax {
+            Ax::Var(v) => index_ident(self.index_names, v).into_token_stream(),
+            Ax::Fixed(a) => Literal::usize_unsuffixed(a as usize).into_token_stream(),
+        }
+    }
+
+    fn fresh(&mut self) -> Ident {
+        let id = format_ident!("x{}", self.next);
+        self.next += 1;
+        id
+    }
+
+    fn ty(shape: Shape) -> TokenStream {
+        match shape {
+            Shape::Scalar => quote!(T),
+            Shape::Vector(Space::N) => quote!([T; N]),
+            Shape::Vector(Space::M) => quote!([T; M]),
+        }
+    }
+
+    /// The frame a node belongs in: the innermost loop over an index it depends on.
+    fn target(&self, id: Id) -> usize {
+        let free = self.dag.node(id).free;
+        (0..self.frames.len())
+            .rev()
+            .find(|&f| matches!(self.frames[f].var, Some(v) if free & (1u64 << v) != 0))
+            .unwrap_or(0)
+    }
+
+    /// An expression for the value of `id`, emitting the `let`s it needs.
+    pub fn value(&mut self, id: Id) -> TokenStream {
+        if let Op::Const(bits) = *self.dag.op(id) {
+            let x = f64::from_bits(bits);
+            if x == 0.0 {
+                return quote!(T::ZERO);
+            } else if x == 1.0 {
+                return quote!(T::ONE);
+            } else if x == 2.0 {
+                return quote!(T::TWO);
+            } else if x == 0.5 {
+                return quote!(T::HALF);
+            }
+        }
+        let t = self.target(id);
+        if let Some(name) = self.frames[t].names.get(&id) {
+            return name.clone();
+        }
+        if let Op::Sum(n) = *self.dag.op(id) {
+            return self.sum(id, n, t);
+        }
+        let expr = self.expr(id);
+        let name = self.fresh();
+        let ty = Self::ty(self.dag.shape(id));
+        // Children may have opened or closed frames; `t` is still the right index since
+        // frames are restored after every loop.
+        self.frames[t].stmts.push(quote!(let #name: #ty = #expr;));
+        let tokens = name.into_token_stream();
+        self.frames[t].names.insert(id, tokens.clone());
+        tokens
+    }
+
+    fn slot(&self, jet: TokenStream, slot: SlotKey) -> TokenStream {
+        match slot {
+            SlotKey::Value => quote!(#jet.r),
+            SlotKey::D1(a) => {
+                let a = self.index(a);
+                quote!(#jet.d1[#a])
+            }
+            SlotKey::D2(a, b) => {
+                let (a, b) = (self.index(a), self.index(b));
+                quote!(#jet.d2[#a][#b])
+            }
+        }
+    }
+
+    fn expr(&mut self, id: Id) -> TokenStream {
+        let shape = self.dag.shape(id);
+        let k = quote!(::frechet::kernel);
+        let real = quote!(<T as ::frechet::Real>);
+        let vector = matches!(shape, Shape::Vector(_));
+        match self.dag.op(id).clone() {
+            Op::Const(bits) => {
+                let lit = Literal::f64_unsuffixed(f64::from_bits(bits));
+                quote!(T::from_f64(#lit))
+            }
+            Op::Jet(Body::R, slot) => self.slot(quote!(jet), slot),
+            Op::Jet(Body::S, slot) => self.slot(quote!(rest), slot),
+            Op::Point => quote!(jet.q),
+            Op::Time => quote!(jet.t),
+            Op::Coef(i, axes) => {
+                let (name, kind) = &self.coeffs[i as usize];
+                let axes: Vec<TokenStream> = axes.iter().map(|a| self.index(*a)).collect();
+                match kind {
+                    CoefKind::Field => quote!(self.#name.at(&jet.q)),
+                    _ => quote!(self.#name #([#axes])*),
+                }
+            }
+            Op::Sum(_) => unreachable!("sums are emitted as loops"),
+            Op::Zero => match shape {
+                Shape::Vector(Space::M) => quote!([T::ZERO; M]),
+                _ => quote!([T::ZERO; N]),
+            },
+            Op::Add(a, b) => {
+                let (a, b) = (self.value(a), self.value(b));
+                if vector {
+                    quote!(#k::add(#a, #b))
+                } else {
+                    quote!(#a + #b)
+                }
+            }
+            Op::Sub(a, b) => {
+                let (a, b) = (self.value(a), self.value(b));
+                if vector {
+                    quote!(#k::sub(#a, #b))
+                } else {
+                    quote!(#a - #b)
+                }
+            }
+            Op::Neg(a) => {
+                let a = self.value(a);
+                if vector {
+                    quote!(#k::neg(#a))
+                } else {
+                    quote!(-#a)
+                }
+            }
+            Op::Mul(a, b) => {
+                let (a, b) = (self.value(a), self.value(b));
+                quote!(#a * #b)
+            }
+            Op::Div(a, b) => {
+                let (a, b) = (self.value(a), self.value(b));
+                quote!(#a / #b)
+            }
+            Op::Powi(a, n) => {
+                let a = self.value(a);
+                let n = Literal::i32_unsuffixed(n);
+                quote!(#real::powi(#a, #n))
+            }
+            Op::Pow(a, b) => {
+                let (a, b) = (self.value(a), self.value(b));
+                quote!(#real::powf(#a, #b))
+            }
+            Op::F1(f, a) => {
+                let a = self.value(a);
+                let f = match f {
+                    Fn1::Sqrt => quote!(#real::sqrt),
+                    Fn1::Exp => quote!(#real::exp),
+                    Fn1::Ln => quote!(#real::ln),
+                    Fn1::Sin => quote!(#real::sin),
+                    Fn1::Cos => quote!(#real::cos),
+                    Fn1::Tan => quote!(#real::tan),
+                    Fn1::Tanh => quote!(#real::tanh),
+                    Fn1::Abs => quote!(#real::abs),
+                    Fn1::Sign => quote!(#real::signum),
+                    Fn1::RecipOrZero => quote!(#k::recip_or_zero),
+                };
+                quote!(#f(#a))
+            }
+            Op::Atan2(y, x) => {
+                let (y, x) = (self.value(y), self.value(x));
+                quote!(#real::atan2(#y, #x))
+            }
+            Op::Scale(s, v) => {
+                let (s, v) = (self.value(s), self.value(v));
+                quote!(#k::scale(#s, #v))
+            }
+            Op::Dot(a, b) => {
+                let (a, b) = (self.value(a), self.value(b));
+                quote!(#k::dot(#a, #b))
+            }
+            Op::Norm(v) => {
+                let v = self.value(v);
+                quote!(#k::norm(#v))
+            }
+            Op::NormGrad(s, v, n) => {
+                let (s, v, n) = (self.value(s), self.value(v), self.value(n));
+                quote!(#k::scaled_unit(#s, #v, #n))
+            }
+            Op::Component(v, ax) => {
+                let v = self.value(v);
+                let ax = self.index(ax);
+                quote!(#v[#ax])
+            }
+            Op::Basis(ax, s) => {
+                let s = self.value(s);
+                let ax = self.index(ax);
+                quote!(#k::basis(#ax, #s))
+            }
+        }
+    }
+
+    fn condition(&self, var: u8, constraints: &[(Rel, Ax)]) -> Option<TokenStream> {
+        if constraints.is_empty() {
+            return None;
+        }
+        let me = index_ident(self.index_names, var);
+        let parts = constraints.iter().map(|(rel, other)| {
+            let other = self.index(*other);
+            match rel {
+                Rel::Ne => quote!(#me != #other),
+                Rel::Lt => quote!(#me < #other),
+                Rel::Le => quote!(#me <= #other),
+                Rel::Gt => quote!(#me > #other),
+                Rel::Ge => quote!(#me >= #other),
+            }
+        });
+        Some(quote!(#(#parts)&&*))
+    }
+
+    fn looped(&self, var: u8, constraints: &[(Rel, Ax)], stmts: Vec<TokenStream>) -> TokenStream {
+        let ix = index_ident(self.index_names, var);
+        match self.condition(var, constraints) {
+            None => quote!(for #ix in 0..M { #(#stmts)* }),
+            Some(cond) => quote!(for #ix in 0..M { if #cond { #(#stmts)* } }),
+        }
+    }
+
+    /// Emits the loop computing an inner sum into frame `t`.
+    fn sum(&mut self, id: Id, n: u32, t: usize) -> TokenStream {
+        let def = self.dag.sum_def(n).clone();
+        let acc = self.fresh();
+        let shape = self.dag.shape(id);
+        let ty = Self::ty(shape);
+        let zero = match shape {
+            Shape::Scalar => quote!(T::ZERO),
+            Shape::Vector(Space::N) => quote!([T::ZERO; N]),
+            Shape::Vector(Space::M) => quote!([T::ZERO; M]),
+        };
+        self.frames[t].stmts.push(quote!(let mut #acc: #ty = #zero;));
+        // The loop nests directly in frame `t`; frames opened since are set aside.
+        let saved = self.frames.split_off(t + 1);
+        self.frames.push(Frame::new(Some(def.var)));
+        let body = self.value(def.body);
+        let add = match shape {
+            Shape::Scalar => quote!(#acc += #body;),
+            Shape::Vector(_) => quote!(::frechet::kernel::accumulate(&mut #acc, #body);),
+        };
+        let inner = self.frames.pop().map(|f| f.stmts).unwrap_or_default();
+        let mut stmts = inner;
+        stmts.push(add);
+        self.frames.extend(saved);
+        let lp = self.looped(def.var, &def.constraints, stmts);
+        self.frames[t].stmts.push(lp);
+        let tokens = acc.into_token_stream();
+        self.frames[t].names.insert(id, tokens.clone());
+        tokens
+    }
+
+    /// Emits the accumulations of a flux plan into the innermost frame.
+    pub fn accumulate(&mut self, plan: &[Accum]) {
+        for a in plan {
+            match a {
+                Accum::Slot { slot, adj } => {
+                    let target = self.slot(quote!(flux), *slot);
+                    self.add_into(&target, *adj);
+                }
+                Accum::Loop { sum, body } => {
+                    let def = self.dag.sum_def(*sum).clone();
+                    self.frames.push(Frame::new(Some(def.var)));
+                    self.accumulate(body);
+                    let stmts = self.frames.pop().map(|f| f.stmts).unwrap_or_default();
+                    let lp = self.looped(def.var, &def.constraints, stmts);
+                    self.push(lp);
+                }
+            }
+        }
+    }
+
+    fn push(&mut self, stmt: TokenStream) {
+        if let Some(f) = self.frames.last_mut() {
+            f.stmts.push(stmt);
+        }
+    }
+
+    /// `target += value of adj`, spelled to avoid building vectors that are only added.
+    fn add_into(&mut self, target: &TokenStream, adj: Id) {
+        let k = quote!(::frechet::kernel);
+        let stmt = match self.dag.op(adj).clone() {
+            Op::Add(a, b) => {
+                self.add_into(target, a);
+                self.add_into(target, b);
+                return;
+            }
+            Op::Scale(s, v) => {
+                let (s, v) = (self.value(s), self.value(v));
+                quote!(#k::axpy(&mut #target, #s, #v);)
+            }
+            Op::NormGrad(s, v, n) => {
+                let (s, v, n) = (self.value(s), self.value(v), self.value(n));
+                quote!(#k::axpy_unit(&mut #target, #s, #v, #n);)
+            }
+            Op::Basis(ax, s) => {
+                let s = self.value(s);
+                let ax = self.index(ax);
+                quote!(#target[#ax] += #s;)
+            }
+            _ => {
+                let v = self.value(adj);
+                quote!(#k::accumulate(&mut #target, #v);)
+            }
+        };
+        self.push(stmt);
+    }
+}

@@ -1,0 +1,423 @@
+//! A body: a grid, the potentials acting on it with a rest shape, lumped masses and external
+//! loads and pins; and its state.
+
+use std::sync::Arc;
+
+use crate::assemble::{check_positions, Assembly};
+use crate::error::{Error, Result, StatePart};
+use crate::external::{Loads, Pin, PinPath, PinSelection};
+use crate::field::Field;
+use crate::grid::Grid;
+use crate::potential::Potential;
+use crate::real::Real;
+
+/// Positions and velocities of every grid node at time `t`.
+///
+/// Arrays have one entry per node of the grid's box, row-major; entries of nodes outside Q
+/// are carried along but never read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State<T, const N: usize> {
+    pub t: T,
+    pub x: Vec<[T; N]>,
+    pub v: Vec<[T; N]>,
+}
+
+type Deferred<T, const M: usize, const N: usize> =
+    Box<dyn FnOnce(&Grid<T, M>, &[[T; N]]) -> Result<Assembly<T, M, N>>>;
+
+enum Rest<T, const M: usize, const N: usize> {
+    Function(Box<dyn Fn(&[T; M]) -> [T; N]>),
+    Positions(Vec<[T; N]>),
+}
+
+enum MassDensity<T, const M: usize> {
+    Scalar(T),
+    Field(Field<T, M>),
+}
+
+/// Builds a [`Model`]; every check happens in [`ModelBuilder::build`].
+pub struct ModelBuilder<T: Real, const M: usize, const N: usize> {
+    grid: Grid<T, M>,
+    potentials: Vec<Deferred<T, M, N>>,
+    rest: Option<Rest<T, M, N>>,
+    mass: MassDensity<T, M>,
+    loads: Loads<T, N>,
+    pins: Vec<Pin<T, M, N>>,
+}
+
+impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
+    /// Adds a potential (any `Potential`, generated or hand-written) with its coefficients.
+    pub fn potential<P: Potential<T, M, N> + 'static>(mut self, potential: P) -> Self {
+        self.potentials.push(Box::new(move |grid, rest| Assembly::new(grid, potential, rest)));
+        self
+    }
+
+    /// The rest shape as a function of `q`.
+    pub fn rest_shape(mut self, s: impl Fn(&[T; M]) -> [T; N] + 'static) -> Self {
+        self.rest = Some(Rest::Function(Box::new(s)));
+        self
+    }
+
+    /// The rest shape as one position per grid node (row-major; nodes outside Q are unread).
+    pub fn rest_positions(mut self, s: Vec<[T; N]>) -> Self {
+        self.rest = Some(Rest::Positions(s));
+        self
+    }
+
+    /// A uniform mass density (default 1).
+    pub fn mass_density(mut self, c: T) -> Self {
+        self.mass = MassDensity::Scalar(c);
+        self
+    }
+
+    /// A mass density field `c_mass(q)`, evaluated at cell centres.
+    pub fn mass_density_field(mut self, c: Field<T, M>) -> Self {
+        self.mass = MassDensity::Field(c);
+        self
+    }
+
+    /// A constant gravitational acceleration.
+    pub fn gravity(mut self, g: [T; N]) -> Self {
+        self.loads.gravity = g;
+        self
+    }
+
+    /// Linear velocity damping at rate `gamma` (per unit mass).
+    pub fn damping(mut self, gamma: T) -> Self {
+        self.loads.damping = gamma;
+        self
+    }
+
+    /// Pins these nodes where they are.
+    pub fn pin_nodes(mut self, nodes: impl IntoIterator<Item = usize>) -> Self {
+        let nodes = nodes.into_iter().collect();
+        self.pins.push(Pin { selection: PinSelection::Nodes(nodes), path: None });
+        self
+    }
+
+    /// Pins the nodes of Q whose `q` satisfies `predicate` where they are.
+    pub fn pin_where(mut self, predicate: impl Fn(&[T; M]) -> bool + Send + Sync + 'static) -> Self {
+        self.pins.push(Pin { selection: PinSelection::Where(Arc::new(predicate)), path: None });
+        self
+    }
+
+    /// Pins the nodes of Q whose `q` satisfies `predicate` to the path `x(q, t)`.
+    pub fn pin_path(
+        mut self,
+        predicate: impl Fn(&[T; M]) -> bool + Send + Sync + 'static,
+        path: impl Fn(&[T; M], T) -> [T; N] + Send + Sync + 'static,
+    ) -> Self {
+        self.pins.push(Pin {
+            selection: PinSelection::Where(Arc::new(predicate)),
+            path: Some(Arc::new(path)),
+        });
+        self
+    }
+
+    /// Checks everything and plans every potential on the grid.
+    pub fn build(self) -> Result<Model<T, M, N>> {
+        let grid = self.grid;
+        let rest = match self.rest.ok_or(Error::MissingRestShape)? {
+            Rest::Positions(p) => p,
+            Rest::Function(f) => (0..grid.len())
+                .map(|i| if grid.is_inside(i) { f(&grid.q(i)) } else { [T::ZERO; N] })
+                .collect(),
+        };
+        check_positions(&grid, &rest)?;
+        let potentials =
+            self.potentials.into_iter().map(|p| p(&grid, &rest)).collect::<Result<Vec<_>>>()?;
+
+        for (what, v) in self.loads.gravity.iter().map(|g| ("gravity", *g)) {
+            if !v.is_finite() {
+                return Err(Error::BadParameter { what, value: v.to_f64(), extra: "" });
+            }
+        }
+        let gamma = self.loads.damping;
+        if !(gamma.is_finite() && gamma >= T::ZERO) {
+            return Err(Error::BadParameter {
+                what: "damping",
+                value: gamma.to_f64(),
+                extra: " and non-negative",
+            });
+        }
+
+        // Pins.
+        let mut pin_of = vec![usize::MAX; grid.len()];
+        let mut paths = Vec::new();
+        for pin in &self.pins {
+            let path_id = pin.path.as_ref().map(|p| {
+                paths.push(p.clone());
+                paths.len() - 1
+            });
+            let mut hold = |i: usize| pin_of[i] = path_id.unwrap_or(usize::MAX - 1);
+            match &pin.selection {
+                PinSelection::Nodes(nodes) => {
+                    for &i in nodes {
+                        if !grid.is_inside(i) {
+                            return Err(Error::PinIndex { node: i, len: grid.len() });
+                        }
+                        hold(i);
+                    }
+                }
+                PinSelection::Where(pred) => {
+                    for i in grid.nodes() {
+                        if pred(&grid.q(i)) {
+                            hold(i);
+                        }
+                    }
+                }
+            }
+        }
+        let pinned: Vec<usize> = (0..grid.len()).filter(|&i| pin_of[i] != usize::MAX).collect();
+        let path_pins: Vec<(usize, usize)> =
+            pinned.iter().filter(|&&i| pin_of[i] < paths.len()).map(|&i| (i, pin_of[i])).collect();
+
+        // Lumped masses: each masked-in cell gives c_mass(centre) V / 2^M to each corner.
+        let mut mass = vec![T::ZERO; grid.len()];
+        let share = grid.cell_volume() / T::from_usize(1usize << M);
+        let strides = grid.strides();
+        let half: [T; M] = core::array::from_fn(|a| T::HALF * grid.spacing()[a]);
+        for i in 0..grid.len() {
+            if !grid.cell_inside(i) {
+                continue;
+            }
+            let q = grid.q(i);
+            let centre: [T; M] = core::array::from_fn(|a| q[a] + half[a]);
+            let c = match &self.mass {
+                MassDensity::Scalar(c) => *c,
+                MassDensity::Field(f) => f.at(&centre),
+            };
+            if !(c.is_finite() && c >= T::ZERO) {
+                return Err(Error::BadMassDensity {
+                    q: centre.iter().map(|v| v.to_f64()).collect(),
+                    value: c.to_f64(),
+                });
+            }
+            for corner in 0..1usize << M {
+                let j = i + (0..M).filter(|a| corner >> a & 1 == 1).map(|a| strides[a]).sum::<usize>();
+                mass[j] += c * share;
+            }
+        }
+        let mut inv_mass = vec![T::ZERO; grid.len()];
+        for i in grid.nodes() {
+            if pin_of[i] != usize::MAX {
+                continue;
+            }
+            if mass[i] <= T::ZERO {
+                return Err(Error::ZeroMass {
+                    node: i,
+                    q: grid.q(i).iter().map(|v| v.to_f64()).collect(),
+                });
+            }
+            inv_mass[i] = T::ONE / mass[i];
+        }
+
+        Ok(Model {
+            grid,
+            potentials,
+            rest,
+            mass,
+            inv_mass,
+            loads: self.loads,
+            pinned,
+            path_pins,
+            paths,
+        })
+    }
+}
+
+/// A body ready to simulate.
+pub struct Model<T: Real, const M: usize, const N: usize> {
+    grid: Grid<T, M>,
+    potentials: Vec<Assembly<T, M, N>>,
+    rest: Vec<[T; N]>,
+    mass: Vec<T>,
+    /// `1 / m` at free nodes of Q, 0 at pinned nodes and outside Q.
+    inv_mass: Vec<T>,
+    loads: Loads<T, N>,
+    pinned: Vec<usize>,
+    /// (node, index into `paths`) for nodes following a path.
+    path_pins: Vec<(usize, usize)>,
+    paths: Vec<PinPath<T, M, N>>,
+}
+
+impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
+    /// Starts a model on `grid` (uniform mass density 1, no loads, no pins).
+    pub fn builder(grid: Grid<T, M>) -> ModelBuilder<T, M, N> {
+        ModelBuilder {
+            grid,
+            potentials: Vec::new(),
+            rest: None,
+            mass: MassDensity::Scalar(T::ONE),
+            loads: Loads::default(),
+            pins: Vec::new(),
+        }
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid<T, M> {
+        &self.grid
+    }
+
+    /// The discretised potentials, in the order they were added.
+    pub fn potentials(&self) -> &[Assembly<T, M, N>] {
+        &self.potentials
+    }
+
+    /// The rest shape, one position per node.
+    pub fn rest_shape(&self) -> &[[T; N]] {
+        &self.rest
+    }
+
+    /// Replaces the rest shape of every potential (e.g. a rest shape that changes in time).
+    pub fn set_rest_shape(&mut self, rest: Vec<[T; N]>) -> Result<()> {
+        check_positions(&self.grid, &rest)?;
+        for p in &mut self.potentials {
+            p.set_rest_shape(&rest)?;
+        }
+        self.rest = rest;
+        Ok(())
+    }
+
+    /// Lumped node masses (0 outside Q).
+    pub fn masses(&self) -> &[T] {
+        &self.mass
+    }
+
+    /// Gravity and damping.
+    pub fn loads(&self) -> &Loads<T, N> {
+        &self.loads
+    }
+
+    /// Indices of pinned nodes, increasing.
+    pub fn pinned(&self) -> &[usize] {
+        &self.pinned
+    }
+
+    /// Whether some pinned nodes follow a prescribed path.
+    pub fn has_moving_pins(&self) -> bool {
+        !self.path_pins.is_empty()
+    }
+
+    /// The body at rest: positions the rest shape (pinned paths at t = 0), velocities zero.
+    pub fn rest_state(&self) -> State<T, N> {
+        let mut state =
+            State { t: T::ZERO, x: self.rest.clone(), v: vec![[T::ZERO; N]; self.grid.len()] };
+        for &(i, p) in &self.path_pins {
+            state.x[i] = (self.paths[p])(&self.grid.q(i), T::ZERO);
+        }
+        state
+    }
+
+    /// Checks lengths and that every position and velocity in Q is finite.
+    pub fn check_state(&self, state: &State<T, N>) -> Result<()> {
+        let n = self.grid.len();
+        for (part, a) in [(StatePart::Position, &state.x), (StatePart::Velocity, &state.v)] {
+            if a.len() != n {
+                return Err(Error::StateLength { part, expected: n, got: a.len() });
+            }
+            for node in self.grid.nodes() {
+                if let Some(component) = a[node].iter().position(|c| !c.is_finite()) {
+                    return Err(Error::NonFiniteState { part, node, component });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
+        let expected = self.grid.len();
+        if got == expected {
+            Ok(())
+        } else {
+            Err(Error::StateLength { part, expected, got })
+        }
+    }
+
+    /// The sum of the potentials' discrete energies at positions `x`, time `t`.
+    pub fn internal_energy(&self, x: &[[T; N]], t: T) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        Ok(self.potentials.iter().map(|p| p.energy_unchecked(x, t)).fold(T::ZERO, |a, b| a + b))
+    }
+
+    /// Internal energy plus the potential energy of gravity.
+    pub fn potential_energy(&self, state: &State<T, N>) -> Result<T> {
+        let mut e = self.internal_energy(&state.x, state.t)?;
+        for i in self.grid.nodes() {
+            e += self.loads.gravity_energy(self.mass[i], &state.x[i]);
+        }
+        Ok(e)
+    }
+
+    /// `½ Σ m |v|²` over the nodes of Q.
+    pub fn kinetic_energy(&self, state: &State<T, N>) -> T {
+        let mut e = T::ZERO;
+        for i in self.grid.nodes() {
+            let v = &state.v[i];
+            e += T::HALF * self.mass[i] * v.iter().fold(T::ZERO, |s, &c| s + c * c);
+        }
+        e
+    }
+
+    /// Kinetic plus potential energy.
+    pub fn total_energy(&self, state: &State<T, N>) -> Result<T> {
+        Ok(self.kinetic_energy(state) + self.potential_energy(state)?)
+    }
+
+    /// The internal force `-∇E_h(x)` at every node; returns the internal energy.
+    pub fn internal_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        self.check_len(force.len(), StatePart::Force)?;
+        Ok(self.internal_force_unchecked(x, t, force))
+    }
+
+    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
+        if self.potentials.is_empty() {
+            force.fill([T::ZERO; N]);
+            return T::ZERO;
+        }
+        let mut e = T::ZERO;
+        for (k, p) in self.potentials.iter().enumerate() {
+            e += p.force_unchecked(x, t, force, k == 0);
+        }
+        e
+    }
+
+    /// Accelerations at positions `x`, velocities `v`, time `t`: internal force over mass plus
+    /// gravity and damping at free nodes, zero at pinned nodes and outside Q. Returns the
+    /// internal energy.
+    pub fn accelerations(&self, x: &[[T; N]], v: &[[T; N]], t: T, acc: &mut [[T; N]]) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        self.check_len(v.len(), StatePart::Velocity)?;
+        self.check_len(acc.len(), StatePart::Force)?;
+        let e = self.internal_force_unchecked(x, t, acc);
+        let loads = self.loads;
+        for ((a, &w), v) in acc.iter_mut().zip(&self.inv_mass).zip(v) {
+            if w > T::ZERO {
+                let g = loads.acceleration(v);
+                for d in 0..N {
+                    a[d] = a[d] * w + g[d];
+                }
+            } else {
+                *a = [T::ZERO; N];
+            }
+        }
+        Ok(e)
+    }
+
+    /// Imposes the pins on a state that has just advanced by `dt` to `state.t`: nodes held in
+    /// place get zero velocity; nodes on a path are put on it, with the path's mean velocity
+    /// over the step.
+    pub fn constrain(&self, state: &mut State<T, N>, dt: T) {
+        for &i in &self.pinned {
+            state.v[i] = [T::ZERO; N];
+        }
+        for &(i, p) in &self.path_pins {
+            let q = self.grid.q(i);
+            let now = (self.paths[p])(&q, state.t);
+            let before = (self.paths[p])(&q, state.t - dt);
+            state.x[i] = now;
+            state.v[i] = core::array::from_fn(|d| (now[d] - before[d]) / dt);
+        }
+    }
+}

@@ -1,0 +1,531 @@
+//! Hand-written potentials with the exact formulas of the model (eqs. 12, 19, 24) and a few
+//! that exercise the other placements, plus a small deterministic random generator.
+#![allow(dead_code)]
+
+use frechet_runtime::kernel::{add, dot, norm, scale, sub, unit};
+use frechet_runtime::{
+    Axis, CoefficientError, Constraint, Field, Flux, Jet, Potential, Real, Relation, Slot,
+    TermInfo,
+};
+
+const J: Axis = Axis::Index(0);
+const K: Axis = Axis::Index(1);
+
+fn check_per_axis<T: Real, const M: usize>(
+    potential: &'static str,
+    name: &'static str,
+    c: &[T; M],
+) -> Result<(), CoefficientError> {
+    for (j, v) in c.iter().enumerate() {
+        if !(v.is_finite() && *v >= T::ZERO) {
+            return Err(CoefficientError { potential, name, at: format!("[{j}]"), value: v.to_f64() });
+        }
+    }
+    Ok(())
+}
+
+/// (B) stretch: `sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2`.
+#[derive(Clone)]
+pub struct Stretch<T, const M: usize> {
+    pub c: [T; M],
+}
+
+static STRETCH_READS: [Slot; 1] = [Slot::D1(J)];
+static STRETCH_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2",
+    outer: 1,
+    inner: 0,
+    constraints: &[],
+    reads: &STRETCH_READS,
+    rest_reads: &STRETCH_READS,
+    uses_q: false,
+    uses_t: false,
+}];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Stretch<T, M> {
+    fn name(&self) -> &'static str {
+        "Stretch"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &STRETCH_TERMS
+    }
+    fn term_density(&self, _: usize, i: &[usize], jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let j = i[0];
+        let d = norm(jet.d1[j]) - norm(rest.d1[j]);
+        self.c[j] * d * d
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        let j = i[0];
+        let l = norm(jet.d1[j]);
+        let d = l - norm(rest.d1[j]);
+        flux.d1[j] = add(flux.d1[j], scale(T::TWO * self.c[j] * d, unit(jet.d1[j], l)));
+        self.c[j] * d * d
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        "-2 sum(j) d_j(c[j] (1 - |d(s,j)|/|d(r,j)|) d(r,j))"
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        check_per_axis("Stretch", "c", &self.c)
+    }
+}
+
+/// (C) shear: `sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2`.
+#[derive(Clone)]
+pub struct Shear<T, const M: usize> {
+    pub c: [[T; M]; M],
+}
+
+static SHEAR_READS: [Slot; 2] = [Slot::D1(J), Slot::D1(K)];
+static SHEAR_CONSTRAINTS: [Constraint; 1] =
+    [Constraint { index: 1, relation: Relation::Ne, other: 0 }];
+static SHEAR_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2",
+    outer: 2,
+    inner: 0,
+    constraints: &SHEAR_CONSTRAINTS,
+    reads: &SHEAR_READS,
+    rest_reads: &SHEAR_READS,
+    uses_q: false,
+    uses_t: false,
+}];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Shear<T, M> {
+    fn name(&self) -> &'static str {
+        "Shear"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &SHEAR_TERMS
+    }
+    fn term_density(&self, _: usize, i: &[usize], jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let (j, k) = (i[0], i[1]);
+        let d = dot(jet.d1[j], jet.d1[k]) - dot(rest.d1[j], rest.d1[k]);
+        self.c[j][k] * d * d
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        let (j, k) = (i[0], i[1]);
+        let d = dot(jet.d1[j], jet.d1[k]) - dot(rest.d1[j], rest.d1[k]);
+        let g = T::TWO * self.c[j][k] * d;
+        flux.d1[j] = add(flux.d1[j], scale(g, jet.d1[k]));
+        flux.d1[k] = add(flux.d1[k], scale(g, jet.d1[j]));
+        self.c[j][k] * d * d
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        ""
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        for j in 0..M {
+            for k in 0..M {
+                let v = self.c[j][k];
+                if !(v.is_finite() && v >= T::ZERO) {
+                    return Err(CoefficientError {
+                        potential: "Shear",
+                        name: "c",
+                        at: format!("[{j}][{k}]"),
+                        value: v.to_f64(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// (A) bending: `sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2`.
+#[derive(Clone)]
+pub struct Bending<T, const M: usize> {
+    pub c: [T; M],
+}
+
+static BENDING_READS: [Slot; 1] = [Slot::D2(J, J)];
+static BENDING_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2",
+    outer: 1,
+    inner: 0,
+    constraints: &[],
+    reads: &BENDING_READS,
+    rest_reads: &BENDING_READS,
+    uses_q: false,
+    uses_t: false,
+}];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Bending<T, M> {
+    fn name(&self) -> &'static str {
+        "Bending"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &BENDING_TERMS
+    }
+    fn term_density(&self, _: usize, i: &[usize], jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let j = i[0];
+        let d = norm(jet.d2[j][j]) - norm(rest.d2[j][j]);
+        self.c[j] * d * d
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        let j = i[0];
+        let l = norm(jet.d2[j][j]);
+        let d = l - norm(rest.d2[j][j]);
+        flux.d2[j][j] = add(flux.d2[j][j], scale(T::TWO * self.c[j] * d, unit(jet.d2[j][j], l)));
+        self.c[j] * d * d
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        ""
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        check_per_axis("Bending", "c", &self.c)
+    }
+}
+
+/// An inner sum over all axes: `c * (|sum(j) d(r, j, j)| - |sum(j) d(s, j, j)|)^2`.
+#[derive(Clone)]
+pub struct Laplace<T> {
+    pub c: T,
+}
+
+static LAPLACE_READS: [Slot; 1] = [Slot::D2(J, J)];
+static LAPLACE_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "c * (|sum(j) d(r, j, j)| - |sum(j) d(s, j, j)|)^2",
+    outer: 0,
+    inner: 1,
+    constraints: &[],
+    reads: &LAPLACE_READS,
+    rest_reads: &LAPLACE_READS,
+    uses_q: false,
+    uses_t: false,
+}];
+
+fn laplacian<T: Real, const M: usize, const N: usize>(jet: &Jet<T, M, N>) -> [T; N] {
+    let mut v = [T::ZERO; N];
+    for j in 0..M {
+        v = add(v, jet.d2[j][j]);
+    }
+    v
+}
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Laplace<T> {
+    fn name(&self) -> &'static str {
+        "Laplace"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &LAPLACE_TERMS
+    }
+    fn term_density(&self, _: usize, _: &[usize], jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let d = norm(laplacian(jet)) - norm(laplacian(rest));
+        self.c * d * d
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        _: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        let l = laplacian(jet);
+        let n = norm(l);
+        let d = n - norm(laplacian(rest));
+        let g = scale(T::TWO * self.c * d, unit(l, n));
+        for j in 0..M {
+            flux.d2[j][j] = add(flux.d2[j][j], g);
+        }
+        self.c * d * d
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        ""
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        check_per_axis("Laplace", "c", &[self.c])
+    }
+}
+
+/// Mixed second derivatives: `sum(j, k != j) c * (|d(r, j, k)| - |d(s, j, k)|)^2`.
+#[derive(Clone)]
+pub struct Twist<T> {
+    pub c: T,
+}
+
+static TWIST_READS: [Slot; 1] = [Slot::D2(J, K)];
+static TWIST_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "sum(j, k != j) c * (|d(r, j, k)| - |d(s, j, k)|)^2",
+    outer: 2,
+    inner: 0,
+    constraints: &SHEAR_CONSTRAINTS,
+    reads: &TWIST_READS,
+    rest_reads: &TWIST_READS,
+    uses_q: false,
+    uses_t: false,
+}];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Twist<T> {
+    fn name(&self) -> &'static str {
+        "Twist"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &TWIST_TERMS
+    }
+    fn term_density(&self, _: usize, i: &[usize], jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let (j, k) = (i[0], i[1]);
+        let d = norm(jet.d2[j][k]) - norm(rest.d2[j][k]);
+        self.c * d * d
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        let (j, k) = (i[0], i[1]);
+        let l = norm(jet.d2[j][k]);
+        let d = l - norm(rest.d2[j][k]);
+        flux.d2[j][k] = add(flux.d2[j][k], scale(T::TWO * self.c * d, unit(jet.d2[j][k], l)));
+        self.c * d * d
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        ""
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        check_per_axis("Twist", "c", &[self.c])
+    }
+}
+
+/// Value slots and the fall-back placements, with a field coefficient and `q`:
+/// term 0: `c(q) * |r - s|^2` (nodes);
+/// term 1: `sum(j) (<r, d(r, j)> - <s, d(s, j)>)^2` (value averaged on j-edges);
+/// term 2: `sum(j) <d(r, j), d(r, j, j)>^2` (centred first derivative at nodes).
+#[derive(Clone)]
+pub struct Mixed<T, const M: usize> {
+    pub c: Field<T, M>,
+}
+
+static MIXED_V: [Slot; 1] = [Slot::Value];
+static MIXED_VD: [Slot; 2] = [Slot::Value, Slot::D1(J)];
+static MIXED_DD: [Slot; 2] = [Slot::D1(J), Slot::D2(J, J)];
+static MIXED_TERMS: [TermInfo; 3] = [
+    TermInfo {
+        source: "c * |r - s|^2",
+        outer: 0,
+        inner: 0,
+        constraints: &[],
+        reads: &MIXED_V,
+        rest_reads: &MIXED_V,
+        uses_q: true,
+        uses_t: false,
+    },
+    TermInfo {
+        source: "sum(j) (<r, d(r, j)> - <s, d(s, j)>)^2",
+        outer: 1,
+        inner: 0,
+        constraints: &[],
+        reads: &MIXED_VD,
+        rest_reads: &MIXED_VD,
+        uses_q: false,
+        uses_t: false,
+    },
+    TermInfo {
+        source: "sum(j) <d(r, j), d(r, j, j)>^2",
+        outer: 1,
+        inner: 0,
+        constraints: &[],
+        reads: &MIXED_DD,
+        rest_reads: &[],
+        uses_q: false,
+        uses_t: false,
+    },
+];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Mixed<T, M> {
+    fn name(&self) -> &'static str {
+        "Mixed"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &MIXED_TERMS
+    }
+    fn term_density(&self, term: usize, i: &[usize], jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {
+        let mut flux = Flux::zero();
+        self.term_flux(term, i, jet, rest, &mut flux)
+    }
+    fn term_flux(
+        &self,
+        term: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        match term {
+            0 => {
+                let c = self.c.at(&jet.q);
+                let d = sub(jet.r, rest.r);
+                flux.r = add(flux.r, scale(T::TWO * c, d));
+                c * dot(d, d)
+            }
+            1 => {
+                let j = i[0];
+                let d = dot(jet.r, jet.d1[j]) - dot(rest.r, rest.d1[j]);
+                flux.r = add(flux.r, scale(T::TWO * d, jet.d1[j]));
+                flux.d1[j] = add(flux.d1[j], scale(T::TWO * d, jet.r));
+                d * d
+            }
+            _ => {
+                let j = i[0];
+                let d = dot(jet.d1[j], jet.d2[j][j]);
+                flux.d1[j] = add(flux.d1[j], scale(T::TWO * d, jet.d2[j][j]));
+                flux.d2[j][j] = add(flux.d2[j][j], scale(T::TWO * d, jet.d1[j]));
+                d * d
+            }
+        }
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        ""
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        Ok(())
+    }
+}
+
+/// A potential naming axis 2 literally: `|d(r, 2)|^2`.
+pub struct AxisTwo;
+
+static AXIS_TWO_READS: [Slot; 1] = [Slot::D1(Axis::Fixed(2))];
+static AXIS_TWO_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "|d(r, 2)|^2",
+    outer: 0,
+    inner: 0,
+    constraints: &[],
+    reads: &AXIS_TWO_READS,
+    rest_reads: &[],
+    uses_q: false,
+    uses_t: false,
+}];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for AxisTwo {
+    fn name(&self) -> &'static str {
+        "AxisTwo"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &AXIS_TWO_TERMS
+    }
+    fn term_density(&self, _: usize, _: &[usize], jet: &Jet<T, M, N>, _: &Jet<T, M, N>) -> T {
+        dot(jet.d1[2], jet.d1[2])
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        _: &[usize],
+        jet: &Jet<T, M, N>,
+        _: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        flux.d1[2] = add(flux.d1[2], scale(T::TWO, jet.d1[2]));
+        dot(jet.d1[2], jet.d1[2])
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        ""
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        Ok(())
+    }
+}
+
+/// xorshift64*: deterministic, dependency-free random numbers for tests.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+    pub fn vector<const D: usize>(&mut self, scale: f64) -> [f64; D] {
+        core::array::from_fn(|_| self.range(-scale, scale))
+    }
+}
+
+/// Per-axis coefficients in [0.5, 1.5).
+pub fn per_axis<const M: usize>(rng: &mut Rng) -> [f64; M] {
+    core::array::from_fn(|_| rng.range(0.5, 1.5))
+}
+
+/// Symmetric per-pair coefficients in [0.5, 1.5).
+pub fn per_pair<const M: usize>(rng: &mut Rng) -> [[f64; M]; M] {
+    let mut c = [[0.0; M]; M];
+    for j in 0..M {
+        for k in j..M {
+            c[j][k] = rng.range(0.5, 1.5);
+            c[k][j] = c[j][k];
+        }
+    }
+    c
+}
+
+/// A smooth, non-isometric embedding of q into R^N (for rest shapes and bodies).
+pub fn smooth_map<const M: usize, const N: usize>(q: &[f64; M], phase: f64) -> [f64; N] {
+    core::array::from_fn(|i| {
+        let mut v = 0.0;
+        for (a, &qa) in q.iter().enumerate() {
+            let w = 1.0 + 0.3 * ((i + 2 * a) % 5) as f64;
+            if i == a {
+                v += qa * (1.0 + 0.2 * qa);
+            }
+            v += 0.15 * (w * qa + phase + i as f64).sin();
+        }
+        v
+    })
+}

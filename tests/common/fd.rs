@@ -1,0 +1,208 @@
+//! Finite-difference checks of generated fluxes against generated densities.
+//!
+//! Every entry of a flux (`r[i]`, `d1[j][i]`, `d2[j][k][i]`) is the partial derivative with
+//! respect to that one jet entry, so each is checked by perturbing that entry alone
+//! (`d2[j][k]` without its mirror `d2[k][j]`).
+
+use super::jets::{entries, flux_entry, flux_slot_norm, jet_entry, jet_slot_norm, Entry};
+use frechet::{Axis, Flux, Jet, Potential, Slot};
+use proptest::test_runner::{Config, TestCaseError};
+
+/// Relative tolerance of a flux entry against its finite difference.
+pub const RELATIVE: f64 = 1e-6;
+const FACTOR: f64 = 1e3;
+
+/// The proptest configuration the numeric properties share: enough cases to meet every jet
+/// shape many times, few enough that the suite stays fast.
+pub fn config(cases: u32) -> Config {
+    Config {
+        cases,
+        failure_persistence: None,
+        ..Config::default()
+    }
+}
+
+/// Step for an entry: relative to the length of the slot it belongs to, so that a component
+/// that happens to be near zero in a long vector is not perturbed by a relatively tiny step.
+/// 1e-4 is a little below `ε^(1/5)`, the step that balances truncation (`h⁴`) and rounding
+/// (`ε / h`) of the fourth-order stencil below when the flux is of the size of the density's
+/// other derivatives; smaller keeps the truncation error below 1e-6 of a flux that is small
+/// by cancellation (near the rest shape `R − S` is ~1e-7 of `R`).
+pub fn step<const M: usize, const N: usize>(jet: &Jet<f64, M, N>, e: Entry) -> f64 {
+    let x = *jet_entry(&mut jet.clone(), e);
+    let scale = jet_slot_norm(jet, e).max(x.abs());
+    if scale > 0.0 {
+        1e-4 * scale
+    } else {
+        1e-4
+    }
+}
+
+/// The fourth-order central difference of `f` in entry `e`, and the largest `|f|` it saw
+/// (the size of the values whose rounding it divides by the step).
+pub fn derivative<const M: usize, const N: usize>(
+    f: &impl Fn(&Jet<f64, M, N>) -> f64,
+    jet: &Jet<f64, M, N>,
+    e: Entry,
+    h: f64,
+) -> (f64, f64) {
+    let at = |dx: f64| {
+        let mut j = *jet;
+        *jet_entry(&mut j, e) += dx;
+        f(&j)
+    };
+    let (p1, m1, p2, m2) = (at(h), at(-h), at(2.0 * h), at(-2.0 * h));
+    let magnitude = [p1, m1, p2, m2, f(jet)]
+        .iter()
+        .fold(0.0f64, |a, x| a.max(x.abs()));
+    ((8.0 * (p1 - m1) - (p2 - m2)) / (12.0 * h), magnitude)
+}
+
+/// Checks every entry of `flux` (the kernel's flux of `f` at `jet`; `grad` computes it at any
+/// jet) against the finite difference of `f` at `jet`.
+///
+/// An entry passes when `|flux − fd| ≤ 1e-6 (|flux| + |flux slot|) + rounding`: relative to the
+/// entry, or to the slot vector it belongs to where that entry is small by cancellation, plus
+/// the rounding error of the difference quotient itself. That error is `ε · max|f| / h` for the
+/// values of `f`, and `ε · |x| · |∂f/∂x| / h` for the rounding of intermediates of the size of
+/// `x` (a norm of the slot): near a minimum the flux at `x` is tiny but the flux at `x ± h`,
+/// where `f` is sampled, is not; so that term uses the flux at `x ± 2h`.
+pub fn check_flux<const M: usize, const N: usize>(
+    what: &str,
+    f: impl Fn(&Jet<f64, M, N>) -> f64,
+    grad: impl Fn(&Jet<f64, M, N>) -> Flux<f64, M, N>,
+    flux: &Flux<f64, M, N>,
+    jet: &Jet<f64, M, N>,
+) -> Result<(), TestCaseError> {
+    for e in entries::<M, N>() {
+        let h = step(jet, e);
+        let (fd, magnitude) = derivative(&f, jet, e, h);
+        let g = flux_entry(flux, e);
+        let nearby = |dx: f64| {
+            let mut j = *jet;
+            *jet_entry(&mut j, e) += dx;
+            flux_entry(&grad(&j), e).abs()
+        };
+        let scale = jet_slot_norm(jet, e).max(h);
+        let rounding = FACTOR * f64::EPSILON * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h))) / h;
+        if std::env::var("FD_STATS").is_ok() { let r = (g - fd).abs() / (f64::EPSILON * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h))) / h); let q = (g-fd).abs() / (g.abs() + flux_slot_norm(flux, e)); eprintln!("STAT {r:e} {q:e}"); }
+        let tol = RELATIVE * (g.abs() + flux_slot_norm(flux, e)) + rounding;
+        if !((g - fd).abs() <= tol) {
+            return Err(TestCaseError::fail(format!(
+                "{what}: flux entry {e:?} is {g:e}, finite difference {fd:e} \
+                 (|difference| {:e} > tolerance {tol:e}, step {h:e})\njet = {jet:?}\nflux = {flux:?}",
+                (g - fd).abs()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Relative closeness for two computations of one value that round differently.
+pub fn close(a: f64, b: f64, scale: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (a.abs().max(b.abs()).max(scale)) || a == b
+}
+
+fn axis_matches(axis: Axis, index: &[usize], value: usize) -> bool {
+    match axis {
+        Axis::Index(i) if (i as usize) < index.len() => index[i as usize] == value,
+        // An index bound inside the term ranges over every axis.
+        Axis::Index(_) => true,
+        Axis::Fixed(x) => x as usize == value,
+    }
+}
+
+/// Whether `reads` (for this assignment of the outer indices) names the slot of entry `e`.
+pub fn reads_entry(reads: &[Slot], index: &[usize], e: Entry) -> bool {
+    reads.iter().any(|slot| match (*slot, e) {
+        (Slot::Value, Entry::R(_)) => true,
+        (Slot::D1(a), Entry::D1(j, _)) => axis_matches(a, index, j),
+        (Slot::D2(a, b), Entry::D2(j, k, _)) => {
+            axis_matches(a, index, j) && axis_matches(b, index, k)
+        }
+        _ => false,
+    })
+}
+
+/// The full set of checks of one potential at one jet, in f64:
+///
+/// - the whole flux ([`Potential::flux`]) against finite differences of [`Potential::density`],
+///   and its return value against the density;
+/// - for every term and every assignment of its outer indices, [`Potential::term_flux`]
+///   against finite differences of [`Potential::term_density`], its return value against the
+///   term density, and every non-zero entry of it inside a slot the term declares it reads;
+/// - the term fluxes summed equal the whole flux (kernels accumulate).
+pub fn check_potential<P, const M: usize, const N: usize>(
+    p: &P,
+    jet: &Jet<f64, M, N>,
+    rest: &Jet<f64, M, N>,
+) -> Result<(), TestCaseError>
+where
+    P: Potential<f64, M, N>,
+{
+    let name = p.name();
+    let mut whole = Flux::zero();
+    let density = p.flux(jet, rest, &mut whole);
+    let direct = p.density(jet, rest);
+    let mut scale = 0.0;
+    let mut summed = Flux::<f64, M, N>::zero();
+    for (term, info) in p.terms().iter().enumerate() {
+        for index in info.assignments(M) {
+            let mut flux = Flux::zero();
+            let td = p.term_flux(term, &index, jet, rest, &mut flux);
+            let tdd = p.term_density(term, &index, jet, rest);
+            scale += tdd.abs();
+            let what = format!("{name}, term {term} `{}`, index {index:?}", info.source);
+            if !close(td, tdd, 0.0, 1e-12) {
+                return Err(TestCaseError::fail(format!(
+                    "{what}: term_flux returned {td:e} but term_density is {tdd:e}"
+                )));
+            }
+            for e in entries::<M, N>() {
+                let g = flux_entry(&flux, e);
+                if g != 0.0 && !reads_entry(info.reads, &index, e) {
+                    return Err(TestCaseError::fail(format!(
+                        "{what}: flux entry {e:?} is {g:e}, but the term reads only {:?}",
+                        info.reads
+                    )));
+                }
+            }
+            check_flux(
+                &what,
+                |j| p.term_density(term, &index, j, rest),
+                |j| {
+                    let mut f = Flux::zero();
+                    p.term_flux(term, &index, j, rest, &mut f);
+                    f
+                },
+                &flux,
+                jet,
+            )?;
+            p.term_flux(term, &index, jet, rest, &mut summed);
+        }
+    }
+    if !close(density, direct, scale, 1e-12) {
+        return Err(TestCaseError::fail(format!(
+            "{name}: flux returned {density:e} but density is {direct:e}"
+        )));
+    }
+    for e in entries::<M, N>() {
+        let (a, b) = (flux_entry(&whole, e), flux_entry(&summed, e));
+        if !close(a, b, 0.0, 1e-12) {
+            return Err(TestCaseError::fail(format!(
+                "{name}: whole flux entry {e:?} is {a:e}, the sum of its terms' {b:e}"
+            )));
+        }
+    }
+    check_flux(
+        name,
+        |j| p.density(j, rest),
+        |j| {
+            let mut f = Flux::zero();
+            p.flux(j, rest, &mut f);
+            f
+        },
+        &whole,
+        jet,
+    )
+}

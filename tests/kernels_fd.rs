@@ -1,0 +1,60 @@
+//! Generated fluxes against finite differences of generated densities.
+//!
+//! For the built-ins and for custom densities that exercise the language, on random jets of
+//! every shape in `common::jets` (ordinary, tiny ~1e-6, huge ~1e6, mixed scales, nearly
+//! parallel derivatives, nearly at rest), for several `(M, N)`: every entry of the whole flux
+//! and of every term flux equals a fourth-order central difference of the matching density to
+//! 1e-6 relative (see `common::fd::check_flux` for the tolerance), the returned densities agree,
+//! term fluxes stay inside the slots their terms declare, and term fluxes sum to the whole.
+
+mod common;
+
+use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
+use common::fd::{check_potential, config};
+use common::jets::{jets, Rng};
+use common::{bending, shear, stretch};
+use proptest::prelude::*;
+
+/// One property per `(M, N)` for a potential built from a coefficient generator.
+macro_rules! fd_suite {
+    ($suite:ident, $cases:expr, $make:ident) => {
+        mod $suite {
+            use super::*;
+
+            proptest! {
+                #![proptest_config(config($cases))]
+
+                #[test]
+                fn m1_n3((_shape, _seed, jet, rest) in jets::<1, 3>(), c in any::<u64>()) {
+                    check_potential(&$make::<1>(&mut Rng::new(c)), &jet, &rest)?;
+                }
+
+                #[test]
+                fn m2_n3((_shape, _seed, jet, rest) in jets::<2, 3>(), c in any::<u64>()) {
+                    check_potential(&$make::<2>(&mut Rng::new(c)), &jet, &rest)?;
+                }
+
+                #[test]
+                fn m2_n4((_shape, _seed, jet, rest) in jets::<2, 4>(), c in any::<u64>()) {
+                    check_potential(&$make::<2>(&mut Rng::new(c)), &jet, &rest)?;
+                }
+
+                #[test]
+                fn m3_n3((_shape, _seed, jet, rest) in jets::<3, 3>(), c in any::<u64>()) {
+                    check_potential(&$make::<3>(&mut Rng::new(c)), &jet, &rest)?;
+                }
+            }
+        }
+    };
+}
+
+fd_suite!(bending_fd, 128, bending);
+fd_suite!(stretch_fd, 128, stretch);
+fd_suite!(shear_fd, 128, shear);
+fd_suite!(membrane_fd, 64, membrane);
+fd_suite!(laplacian_bending_fd, 64, laplacian_bending);
+fd_suite!(attractor_fd, 64, attractor);
+fd_suite!(opening_fd, 64, opening);
+fd_suite!(graded_fd, 64, graded);
+fd_suite!(twist_fd, 64, twist);
+fd_suite!(assorted_fd, 64, assorted);

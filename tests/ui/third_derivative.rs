@@ -1,0 +1,8 @@
+frechet::potential! {
+    pub struct Bad {
+        c: scalar,
+    }
+    density = c * |d(r, 0, 0, 0)|^2;
+}
+
+fn main() {}
