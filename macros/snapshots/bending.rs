@@ -28,9 +28,9 @@ impl<T, const M: usize> Bending<T, M> {
     /// The density as declared.
     pub const DENSITY: &'static str = "sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2";
     /// The Euler–Lagrange operator `δE/δr` of the density.
-    pub const EULER_LAGRANGE: &'static str = "δE/δr = Σ_j ∂_j∂_j { 2 (c[j] (|∂_j∂_j r| − |∂_j∂_j s|)) ∂_j∂_j r / |∂_j∂_j r| }";
+    pub const EULER_LAGRANGE: &'static str = "δE/δr = Σ_j ∂_j∂_j { 2 c[j] (|∂_j∂_j r| − |∂_j∂_j s|) ∂_j∂_j r / |∂_j∂_j r| }";
     /// The Euler–Lagrange operator as LaTeX.
-    pub const EULER_LAGRANGE_LATEX: &'static str = "\\frac{\\delta E}{\\delta r} = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ \\frac{2 \\left(c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right)\\right) \\partial_{j}\\partial_{j} r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} \\right\\}";
+    pub const EULER_LAGRANGE_LATEX: &'static str = "\\frac{\\delta E}{\\delta r} = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ \\frac{2 c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right) \\partial_{j}\\partial_{j} r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} \\right\\}";
     /// The terms of the density.
     pub const TERMS: &'static [::frechet::TermInfo] = &[
         ::frechet::TermInfo {

@@ -145,8 +145,18 @@ impl<'a> Gen<'a> {
         let vector = matches!(shape, Shape::Vector(_));
         match self.dag.op(id).clone() {
             Op::Const(bits) => {
-                let lit = Literal::f64_unsuffixed(f64::from_bits(bits));
-                quote!(T::from_f64(#lit))
+                let x = f64::from_bits(bits);
+                // A constant folded to infinity or NaN still has a spelling.
+                if x.is_nan() {
+                    quote!(T::from_f64(::core::f64::NAN))
+                } else if x == f64::INFINITY {
+                    quote!(T::from_f64(::core::f64::INFINITY))
+                } else if x == f64::NEG_INFINITY {
+                    quote!(T::from_f64(::core::f64::NEG_INFINITY))
+                } else {
+                    let lit = Literal::f64_unsuffixed(x);
+                    quote!(T::from_f64(#lit))
+                }
             }
             Op::Jet(Body::R, slot) => self.slot(quote!(jet), slot),
             Op::Jet(Body::S, slot) => self.slot(quote!(rest), slot),
@@ -292,7 +302,9 @@ impl<'a> Gen<'a> {
             Shape::Vector(Space::N) => quote!([T::ZERO; N]),
             Shape::Vector(Space::M) => quote!([T::ZERO; M]),
         };
-        self.frames[t].stmts.push(quote!(let mut #acc: #ty = #zero;));
+        self.frames[t]
+            .stmts
+            .push(quote!(let mut #acc: #ty = #zero;));
         // The loop nests directly in frame `t`; frames opened since are set aside.
         let saved = self.frames.split_off(t + 1);
         self.frames.push(Frame::new(Some(def.var)));

@@ -251,7 +251,10 @@ impl Checker<'_> {
             Ty::Scalar | Ty::Error => {}
             Ty::Vector(_) => self.cx.error(
                 e.sp,
-                format!("the density must be a scalar, but this term is {}", ty.describe()),
+                format!(
+                    "the density must be a scalar, but this term is {}",
+                    ty.describe()
+                ),
             ),
         }
         Some(Term {
@@ -485,8 +488,7 @@ impl Checker<'_> {
                         ),
                     );
                 }
-                let resolved: Vec<Option<Ax>> =
-                    axes.iter().map(|a| self.axis(a, scope)).collect();
+                let resolved: Vec<Option<Ax>> = axes.iter().map(|a| self.axis(a, scope)).collect();
                 if resolved.iter().any(Option::is_none) {
                     return (TExpr::Error, Ty::Error);
                 }
@@ -537,26 +539,25 @@ impl Checker<'_> {
             );
         };
         let resolved: Vec<Option<Ax>> = axes.iter().map(|a| self.axis(a, scope)).collect();
-        let slot = match resolved.as_slice() {
-            [] => {
-                return self.err(
+        let slot =
+            match resolved.as_slice() {
+                [] => return self.err(
                     sp,
                     "`d` needs one or two axes after the function, as in `d(r, j)` or `d(r, j, k)`",
-                )
-            }
-            [Some(a)] => SlotKey::D1(*a),
-            [Some(a), Some(b)] => SlotKey::D2(*a, *b),
-            [_] | [_, _] => return (TExpr::Error, Ty::Error),
-            more => {
-                return self.err(
-                    sp,
-                    format!(
-                        "derivative of order {}: at most second derivatives `d(r, j, k)` are supported",
-                        more.len()
-                    ),
-                )
-            }
-        };
+                ),
+                [Some(a)] => SlotKey::D1(*a),
+                [Some(a), Some(b)] => SlotKey::D2(*a, *b),
+                [_] | [_, _] => return (TExpr::Error, Ty::Error),
+                more => {
+                    return self.err(
+                        sp,
+                        format!(
+                    "derivative of order {}: at most second derivatives `d(r, j, k)` are supported",
+                    more.len()
+                ),
+                    )
+                }
+            };
         (TExpr::Jet(body, slot), Ty::Vector(Space::N))
     }
 
@@ -665,7 +666,10 @@ impl Checker<'_> {
                 (Vector(_), Scalar) => (TExpr::DivVec(x, y), tx),
                 _ => self.err(
                     b.sp,
-                    format!("cannot divide by {}: the divisor must be a scalar", ty.describe()),
+                    format!(
+                        "cannot divide by {}: the divisor must be a scalar",
+                        ty.describe()
+                    ),
                 ),
             },
             BinOp::Pow => {
@@ -681,7 +685,10 @@ impl Checker<'_> {
                 if let Vector(_) = ty {
                     return self.err(
                         b.sp,
-                        format!("the exponent must be a scalar, but this is {}", ty.describe()),
+                        format!(
+                            "the exponent must be a scalar, but this is {}",
+                            ty.describe()
+                        ),
                     );
                 }
                 (TExpr::Pow(x, y), Scalar)

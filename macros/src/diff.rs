@@ -350,7 +350,10 @@ mod tests {
     fn builtins_match_finite_differences() {
         for (m, n) in [(1, 2), (2, 3), (3, 3)] {
             check_against_fd(
-                &decl("sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2", "c: per_axis"),
+                &decl(
+                    "sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2",
+                    "c: per_axis",
+                ),
                 m,
                 n,
             );
@@ -432,7 +435,11 @@ mod tests {
                 };
                 let mut flux = Jet::zero(2, 3);
                 run_plan(&ct.dag, &ct.plan, &mut env, &mut flux);
-                let all = flux.r.iter().chain(flux.d1.iter().flatten()).chain(flux.d2.iter().flatten().flatten());
+                let all = flux
+                    .r
+                    .iter()
+                    .chain(flux.d1.iter().flatten())
+                    .chain(flux.d2.iter().flatten().flatten());
                 for x in all {
                     assert_eq!(*x, 0.0);
                 }
@@ -446,6 +453,10 @@ mod tests {
         let p = checked("struct P {} density = sum(j, k != j) <d(r, j, k), d(r, k, j)>;");
         let compiled = compile(p);
         assert_eq!(compiled.terms[0].plan.len(), 2);
-        check_against_fd("struct P {} density = sum(j, k) <d(r, j, k), d(r, k, j)>;", 2, 2);
+        check_against_fd(
+            "struct P {} density = sum(j, k) <d(r, j, k), d(r, k, j)>;",
+            2,
+            2,
+        );
     }
 }

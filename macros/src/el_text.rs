@@ -287,6 +287,14 @@ impl Printer<'_> {
                 format!("\\frac{{{}}}{{{}}}", self.expr(a, 0), self.expr(b, 0))
             }
             Op::Div(a, b) => format!("{} / {}", self.expr(a, 2), self.expr(b, 3)),
+            Op::NormGrad(s, v, n) if self.dag.as_const(s) == Some(1.0) => {
+                let (v, n) = (self.expr(v, 2), self.expr(n, 3));
+                if latex {
+                    format!("\\frac{{{v}}}{{{n}}}")
+                } else {
+                    format!("{v} / {n}")
+                }
+            }
             Op::NormGrad(s, v, n) if latex => format!(
                 "\\frac{{{} {}}}{{{}}}",
                 self.expr(s, 2),
@@ -331,11 +339,9 @@ impl Printer<'_> {
                 self.expr(x, 0)
             ),
             Op::Atan2(y, x) => format!("atan2({}, {})", self.expr(y, 0), self.expr(x, 0)),
-            Op::Dot(a, b) if latex => format!(
-                "\\langle {}, {} \\rangle",
-                self.expr(a, 0),
-                self.expr(b, 0)
-            ),
+            Op::Dot(a, b) if latex => {
+                format!("\\langle {}, {} \\rangle", self.expr(a, 0), self.expr(b, 0))
+            }
             Op::Dot(a, b) => format!("<{}, {}>", self.expr(a, 0), self.expr(b, 0)),
             Op::Norm(v) if latex => format!("\\lvert {} \\rvert", self.expr(v, 0)),
             Op::Norm(v) => format!("|{}|", self.expr(v, 0)),

@@ -199,7 +199,8 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let p = c.potential;
     let (attrs, vis, name) = (&p.attrs, &p.vis, &p.name);
     let allows = allows();
-    let coeffs: Vec<(Ident, CoefKind)> = p.coeffs.iter().map(|c| (c.name.clone(), c.kind)).collect();
+    let coeffs: Vec<(Ident, CoefKind)> =
+        p.coeffs.iter().map(|c| (c.name.clone(), c.kind)).collect();
     let fields = p.coeffs.iter().map(|c| {
         let (cname, ty) = (&c.name, coef_type(c.kind));
         let docs: Vec<&syn::Attribute> = c.attrs.iter().collect();
@@ -341,6 +342,62 @@ mod tests {
         let out = crate::expand::expand(tokens);
         let file: syn::File = syn::parse2(out).expect("generated code parses as a file");
         prettyplease::unparse(&file)
+    }
+
+    /// Generated code reaches the runtime only through absolute paths.
+    #[test]
+    fn paths_are_absolute() {
+        let tokens: TokenStream = BENDING.parse().unwrap();
+        let out = crate::expand::expand(tokens).to_string();
+        let mut rest = out.as_str();
+        while let Some(at) = rest.find("frechet") {
+            assert!(
+                rest[..at].ends_with(":: "),
+                "relative path before: {}",
+                &rest[at..]
+            );
+            rest = &rest[at + 1..];
+        }
+        assert!(!out.contains(" use "), "no imports");
+    }
+
+    /// Inner sums become loops; what does not depend on the loop index is computed outside.
+    #[test]
+    fn inner_sums_are_loops_with_hoisting() {
+        let out = expand("struct Lap { c: scalar } density = c * |sum(j) d(r, j, j)|^2;");
+        let flux = &out[out.find("fn term_flux").unwrap()..];
+        let loops: Vec<usize> = flux
+            .match_indices("for ix_j_0 in 0..M")
+            .map(|m| m.0)
+            .collect();
+        assert_eq!(
+            loops.len(),
+            2,
+            "one loop for the sum, one for its fluxes:\n{flux}"
+        );
+        let coef = flux.find("self.c").unwrap();
+        assert!(
+            coef < loops[0],
+            "the coefficient is read once, before the loops"
+        );
+        // The flux of d(r, j, j) inside the second loop is loop-invariant: 2 c Σ.
+        let second = &flux[loops[1]..];
+        assert!(
+            second.contains("axpy(&mut flux.d2[ix_j_0][ix_j_0]"),
+            "{second}"
+        );
+    }
+
+    /// Each term is a match arm with its outer indices bound from `index`.
+    #[test]
+    fn terms_are_match_arms() {
+        let out = expand(
+            "struct P { c: per_pair, b: scalar } density = sum(j, k != j) c[j][k] * <d(r, j), d(r, k)>^2 - b * |r|^2;",
+        );
+        assert!(out.contains("let ix_j_0: usize = index[0];"));
+        assert!(out.contains("let ix_k_1: usize = index[1];"));
+        assert!(out.contains("1 => {"));
+        assert!(out.contains("relation: ::frechet::Relation::Ne"));
     }
 
     /// The code emitted for Bending, against the checked-in snapshot; run with

@@ -39,7 +39,10 @@ impl Jet {
         j.q.iter_mut().for_each(|x| *x = next());
         j.r.iter_mut().for_each(|x| *x = next());
         j.d1.iter_mut().flatten().for_each(|x| *x = next());
-        j.d2.iter_mut().flatten().flatten().for_each(|x| *x = next());
+        j.d2.iter_mut()
+            .flatten()
+            .flatten()
+            .for_each(|x| *x = next());
         j
     }
 

@@ -19,7 +19,10 @@ pub fn expand(input: TokenStream) -> TokenStream {
 fn expand_checked(input: TokenStream) -> syn::Result<TokenStream> {
     let ast = parse::parse(input)?;
     let potentials = check::check(&ast)?;
-    Ok(potentials.iter().map(|p| emit::potential(&compile(p))).collect())
+    Ok(potentials
+        .iter()
+        .map(|p| emit::potential(&compile(p)))
+        .collect())
 }
 
 /// Everything code generation needs of one checked potential.
@@ -73,5 +76,52 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
         terms,
         euler_lagrange,
         euler_lagrange_latex,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::expand;
+
+    const VALID: [&str; 4] = [
+        "/// Docs.\npub struct Bending { c: per_axis } density = sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2;",
+        "struct Shear { c: per_pair } density = sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2;",
+        "struct Lap { c: scalar, w: field } density = c * |sum(j) d(r, j, j)|^2 - w * atan2(r[0], 1 + q[0]^2) / sqrt(t);",
+        "struct Odd {} density = 2^2000 * |r| + 0 * |d(r, 0)| + sum(j) sum(k > j) 0^0 * <d(r, j, k), d(r, k, j)>^-3 + ln(0) * r[1];",
+    ];
+
+    /// The macro answers every input, however broken, with tokens: code or errors.
+    #[test]
+    fn never_panics() {
+        for src in VALID {
+            let out = expand(src.parse().unwrap());
+            assert!(!out.to_string().contains("compile_error"), "{src}: {out}");
+            let chars: Vec<char> = src.chars().collect();
+            for i in 0..chars.len() {
+                let variants = [
+                    chars[..i].iter().collect::<String>(),
+                    chars[..i].iter().chain(&chars[i + 1..]).collect::<String>(),
+                    chars[..i]
+                        .iter()
+                        .chain(&['|', '<'])
+                        .chain(&chars[i..])
+                        .collect::<String>(),
+                ];
+                for v in variants {
+                    let Ok(tokens) = v.parse::<proc_macro2::TokenStream>() else {
+                        continue;
+                    };
+                    let result = std::panic::catch_unwind(|| expand(tokens));
+                    assert!(result.is_ok(), "panicked on {v:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn errors_become_compile_errors() {
+        let out = expand("struct P {} density = |t|;".parse().unwrap()).to_string();
+        assert!(out.contains("compile_error"), "{out}");
+        assert!(!out.contains("impl"), "no code on error: {out}");
     }
 }

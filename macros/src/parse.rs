@@ -250,7 +250,10 @@ fn axis(s: ParseStream) -> syn::Result<AxisArg> {
     if s.peek(syn::LitInt) {
         let lit: syn::LitInt = s.parse()?;
         if !lit.suffix().is_empty() {
-            return Err(syn::Error::new(lit.span(), "an axis or component takes no suffix"));
+            return Err(syn::Error::new(
+                lit.span(),
+                "an axis or component takes no suffix",
+            ));
         }
         let value = lit
             .base10_parse::<u8>()
@@ -481,7 +484,10 @@ mod tests {
             ("<a, |b|>^2", "(^ (dot a (norm b)) 2)"),
             ("d(r, j, 0)", "(d r j 0)"),
             ("c[j][k] * r[2]", "(* (idx (idx c j) k) (idx r 2))"),
-            ("atan2(y, x) + sqrt(1e-3) * 2.5", "(+ (atan2 y x) (* (sqrt 1e-3) 2.5))"),
+            (
+                "atan2(y, x) + sqrt(1e-3) * 2.5",
+                "(+ (atan2 y x) (* (sqrt 1e-3) 2.5))",
+            ),
         ];
         for (src, want) in cases {
             assert_eq!(shape(&density(src)), want, "{src}");
@@ -531,9 +537,18 @@ mod tests {
             "expected a potential declaration: `struct Name { coefficient: kind } density = ...;`"
         );
         assert_eq!(parse_error("P {} density = |r|;"), "expected `struct`");
-        assert_eq!(parse_error("struct P {} energy = |r|;"), "expected `density`");
-        assert_eq!(parse_error("struct P {} density = |r| |r|;"), "expected `;` or an operator");
-        assert_eq!(parse_error("struct P {} density = |r;"), "expected `|` to close the norm");
+        assert_eq!(
+            parse_error("struct P {} energy = |r|;"),
+            "expected `density`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| |r|;"),
+            "expected `;` or an operator"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r;"),
+            "expected `|` to close the norm"
+        );
         assert_eq!(
             parse_error("struct P {} density = |r|"),
             "unexpected end of input, expected `;` or an operator"
@@ -554,7 +569,10 @@ mod tests {
             parse_error("struct P {} density = 2f32 * |r|;"),
             "numeric literals take no suffix: the scalar type is the potential's `T`"
         );
-        assert_eq!(parse_error("struct P {} density = * |r|;"), "expected an expression");
+        assert_eq!(
+            parse_error("struct P {} density = * |r|;"),
+            "expected an expression"
+        );
         assert_eq!(
             parse_error("struct P {} density = sum(j k) |r|;"),
             "expected `,`, `)` or a relation `!=`, `<`, `<=`, `>`, `>=`"

@@ -150,7 +150,7 @@ fn expand_power(dag: &mut Dag, x: Id, k: i32) -> Id {
             let xx = dag.mul(x, x);
             dag.mul(xx, x)
         }
-        -1 | -2 | -3 => {
+        -3..=-1 => {
             let p = expand_power(dag, x, -k);
             let one = dag.constant(1.0);
             dag.div(one, p)

@@ -88,6 +88,82 @@ struct Layout {
     chunks: usize,
 }
 
+/// Sites are processed in blocks of this many, slot by slot, so the per-slot work runs as
+/// straight loops over sites and the kernel loop holds nothing else.
+const BLOCK: usize = 64;
+
+/// One worker's buffers: the ring of site-row fluxes and a block of jets and fluxes.
+struct Scratch<T, const M: usize, const N: usize> {
+    ring: Vec<[T; N]>,
+    jets: Vec<Jet<T, M, N>>,
+    rests: Vec<Jet<T, M, N>>,
+    fluxes: Vec<Flux<T, M, N>>,
+    values: Vec<[T; N]>,
+}
+
+impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
+    fn empty() -> Self {
+        Self {
+            ring: Vec::new(),
+            jets: Vec::new(),
+            rests: Vec::new(),
+            fluxes: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+
+    fn ensure(&mut self, ring_len: usize) {
+        if self.ring.len() != ring_len {
+            self.ring.clear();
+            self.ring.resize(ring_len, [T::ZERO; N]);
+        }
+        if self.jets.len() != BLOCK {
+            self.jets = vec![Jet::zero(); BLOCK];
+            self.rests = vec![Jet::zero(); BLOCK];
+            self.fluxes = vec![Flux::zero(); BLOCK];
+            self.values = vec![[T::ZERO; N]; BLOCK];
+        }
+    }
+}
+
+/// Writes `values[j]` into slot `key` of `jets[j]`, the slot chosen once for the block.
+#[inline(always)]
+fn put_block<T: Real, const M: usize, const N: usize>(
+    jets: &mut [Jet<T, M, N>],
+    key: SlotAt,
+    values: &[[T; N]],
+) {
+    match key {
+        SlotAt::Value => jets.iter_mut().zip(values).for_each(|(j, v)| j.r = *v),
+        SlotAt::D1(a) => jets.iter_mut().zip(values).for_each(|(j, v)| j.d1[a] = *v),
+        SlotAt::D2(a, b) => jets.iter_mut().zip(values).for_each(|(j, v)| {
+            j.d2[a][b] = *v;
+            j.d2[b][a] = *v;
+        }),
+    }
+}
+
+/// `values[j] = Σ_points w x[g + j + o]` for the sites `g .. g + values.len()`.
+#[inline(always)]
+fn gather_block<T: Real, const N: usize>(
+    points: &[(isize, T)],
+    x: &[[T; N]],
+    g: usize,
+    values: &mut [[T; N]],
+) {
+    let len = values.len();
+    let values = values.as_flattened_mut();
+    for (k, &(o, w)) in points.iter().enumerate() {
+        let start = g.wrapping_add_signed(o);
+        let src = x[start..start + len].as_flattened();
+        if k == 0 {
+            values.iter_mut().zip(src).for_each(|(v, &s)| *v = w * s);
+        } else {
+            values.iter_mut().zip(src).for_each(|(v, &s)| *v += w * s);
+        }
+    }
+}
+
 /// Everything about a potential's discretisation that does not depend on the kernel type.
 struct Plan<T, const M: usize, const N: usize> {
     grid: Grid<T, M>,
@@ -96,7 +172,7 @@ struct Plan<T, const M: usize, const N: usize> {
     gather: Vec<GatherEntry<T>>,
     ring_slots: usize,
     volume: T,
-    scratch: Vec<Mutex<Vec<[T; N]>>>,
+    scratch: Vec<Mutex<Scratch<T, M, N>>>,
     chunk_energy: Vec<Mutex<T>>,
 }
 
@@ -182,7 +258,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let line_pad_base: Vec<usize> = (0..lines_per_row)
             .map(|l| {
                 let p = grid.multi_index(l * line_len);
-                in_row.clone().map(|a| (p[a] + 1) * pad_strides[a]).sum::<usize>()
+                in_row
+                    .clone()
+                    .map(|a| (p[a] + 1) * pad_strides[a])
+                    .sum::<usize>()
             })
             .collect();
         let target_chunks = (grid.len() / 2048).clamp(1, 64);
@@ -246,12 +325,17 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
         }
 
-        let linear = |o: &[isize; M]| -> isize {
-            (0..M).map(|a| o[a] * strides[a] as isize).sum()
+        let linear = |o: &[isize; M]| -> isize { (0..M).map(|a| o[a] * strides[a] as isize).sum() };
+        let row_of = |o: &[isize; M]| -> isize {
+            if M >= 2 {
+                o[0]
+            } else {
+                0
+            }
         };
-        let row_of = |o: &[isize; M]| -> isize { if M >= 2 { o[0] } else { 0 } };
-        let pad_of =
-            |o: &[isize; M]| -> isize { in_row.clone().map(|a| o[a] * pad_strides[a] as isize).sum() };
+        let pad_of = |o: &[isize; M]| -> isize {
+            in_row.clone().map(|a| o[a] * pad_strides[a] as isize).sum()
+        };
         let volume = grid.cell_volume();
 
         let mut kinds = Vec::new();
@@ -319,7 +403,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                         while c < line_len && exists(first + c) {
                             c += 1;
                         }
-                        runs.push(Run { start: first + start, len: c - start, rest_at: sites });
+                        runs.push(Run {
+                            start: first + start,
+                            len: c - start,
+                            rest_at: sites,
+                        });
                         sites += c - start;
                     } else {
                         c += 1;
@@ -351,7 +439,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let ring_len = ring_slots * 3 * layout.padded_row;
         let warm = rayon::current_num_threads().min(layout.chunks);
         let scratch = (0..layout.chunks)
-            .map(|i| Mutex::new(if i < warm { vec![[T::ZERO; N]; ring_len] } else { Vec::new() }))
+            .map(|i| {
+                let mut s = Scratch::empty();
+                if i < warm {
+                    s.ensure(ring_len);
+                }
+                Mutex::new(s)
+            })
             .collect();
         let chunk_energy = (0..layout.chunks).map(|_| Mutex::new(T::ZERO)).collect();
         Ok(Self {
@@ -436,12 +530,19 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         t: T,
         r: isize,
         own: &Range<usize>,
-        ring: &mut [[T; N]],
+        scratch: &mut Scratch<T, M, N>,
     ) -> T {
         let lay = &self.layout;
         let pr = lay.padded_row;
         let rr = (r + 3) as usize % 3;
         let mut total = T::ZERO;
+        let Scratch {
+            ring,
+            jets,
+            rests,
+            fluxes,
+            values,
+        } = scratch;
         for kind in &self.kinds {
             if r < own.start as isize - kind.row_hi || r > own.end as isize - 1 - kind.row_lo {
                 continue;
@@ -463,11 +564,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     }
                 }
             };
-            let mut jet = Jet::<T, M, N>::zero();
-            let mut rest = Jet::<T, M, N>::zero();
-            let mut flux = Flux::<T, M, N>::zero();
-            jet.t = t;
             let nr = kind.rest.len();
+            for jet in jets.iter_mut() {
+                jet.t = t;
+            }
             for l in 0..lay.lines_per_row {
                 let line = r * lay.lines_per_row + l;
                 let first = line * lay.line_len;
@@ -476,36 +576,56 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 for run in &kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]] {
                     let c0 = run.start - first;
                     zero(ring, pad, cursor, c0);
-                    for j in 0..run.len {
-                        let g = run.start + j;
+                    let mut b0 = 0;
+                    while b0 < run.len {
+                        let len = BLOCK.min(run.len - b0);
+                        let g = run.start + b0;
+                        let (jets, rests, fluxes) =
+                            (&mut jets[..len], &mut rests[..len], &mut fluxes[..len]);
+                        let values = &mut values[..len];
                         for sp in &kind.body {
-                            put(&mut jet, sp.key, gather_slot(&sp.points, x, g));
-                            clear(&mut flux, sp.key);
+                            gather_block(&sp.points, x, g, values);
+                            put_block(jets, sp.key, values);
+                            for f in fluxes.iter_mut() {
+                                clear(f, sp.key);
+                            }
                         }
-                        let rd = &kind.rest_data[(run.rest_at + j) * nr..][..nr];
-                        for (sp, &v) in kind.rest.iter().zip(rd) {
-                            put(&mut rest, sp.key, v);
+                        for (s, sp) in kind.rest.iter().enumerate() {
+                            for (j, v) in values.iter_mut().enumerate() {
+                                *v = kind.rest_data[(run.rest_at + b0 + j) * nr + s];
+                            }
+                            put_block(rests, sp.key, values);
                         }
                         if kind.uses_q {
-                            jet.q = self.site_q(kind, g);
+                            for (j, jet) in jets.iter_mut().enumerate() {
+                                jet.q = self.site_q(kind, g + j);
+                            }
                         }
                         let mut dens = T::ZERO;
-                        for (term, range) in &kind.evals {
-                            dens += p.term_flux(
-                                *term,
-                                &kind.indices[range.clone()],
-                                &jet,
-                                &rest,
-                                &mut flux,
-                            );
+                        for ((jet, rest), flux) in
+                            jets.iter().zip(rests.iter()).zip(fluxes.iter_mut())
+                        {
+                            for (term, range) in &kind.evals {
+                                dens += p.term_flux(
+                                    *term,
+                                    &kind.indices[range.clone()],
+                                    jet,
+                                    rest,
+                                    flux,
+                                );
+                            }
                         }
                         if counted {
                             total += dens;
                         }
                         for (s, sp) in kind.body.iter().enumerate() {
-                            ring[((kind.first_slot + s) * 3 + rr) * pr + pad + c0 + j] =
-                                take(&flux, sp.key);
+                            let base = ((kind.first_slot + s) * 3 + rr) * pr + pad + c0 + b0;
+                            for (dst, flux) in ring[base..base + len].iter_mut().zip(fluxes.iter())
+                            {
+                                *dst = take(flux, sp.key);
+                            }
                         }
+                        b0 += len;
                     }
                     cursor = c0 + run.len;
                 }
@@ -550,22 +670,21 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let lay = &self.layout;
         let own = c * lay.chunk_rows..((c + 1) * lay.chunk_rows).min(lay.rows);
         let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
-        let mut ring = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
-        let ring_len = self.ring_slots * 3 * lay.padded_row;
-        if ring.len() != ring_len {
-            ring.clear();
-            ring.resize(ring_len, [T::ZERO; N]);
-        }
+        let mut guard = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
+        let scratch = &mut *guard;
+        scratch.ensure(self.ring_slots * 3 * lay.padded_row);
         let mut total = T::ZERO;
         let start = own.start as isize;
-        total += self.site_row(p, x, t, start - 1, &own, &mut ring);
-        total += self.site_row(p, x, t, start, &own, &mut ring);
+        total += self.site_row(p, x, t, start - 1, &own, scratch);
+        total += self.site_row(p, x, t, start, &own, scratch);
         for i in own.clone() {
-            total += self.site_row(p, x, t, i as isize + 1, &own, &mut ring);
+            total += self.site_row(p, x, t, i as isize + 1, &own, scratch);
             let f = &mut force[(i - own.start) * lay.row_len..(i - own.start + 1) * lay.row_len];
-            self.gather_row(i, &ring, f, overwrite);
+            self.gather_row(i, &scratch.ring, f, overwrite);
         }
-        *self.chunk_energy[c].lock().unwrap_or_else(|e| e.into_inner()) = total;
+        *self.chunk_energy[c]
+            .lock()
+            .unwrap_or_else(|e| e.into_inner()) = total;
     }
 
     fn sum_chunks(&self) -> T {
@@ -613,7 +732,9 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPo
         (0..lay.chunks).into_par_iter().for_each(|c| {
             let rows = c * lay.chunk_rows..((c + 1) * lay.chunk_rows).min(lay.rows);
             let e = plan.density_rows(&self.potential, x, t, rows);
-            *plan.chunk_energy[c].lock().unwrap_or_else(|e| e.into_inner()) = e;
+            *plan.chunk_energy[c]
+                .lock()
+                .unwrap_or_else(|e| e.into_inner()) = e;
         });
         plan.sum_chunks()
     }
@@ -621,9 +742,12 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPo
     fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T {
         let plan = &self.plan;
         let lay = &plan.layout;
-        force.par_chunks_mut(lay.chunk_rows * lay.row_len).enumerate().for_each(|(c, f)| {
-            plan.chunk_force(&self.potential, x, t, c, f, overwrite);
-        });
+        force
+            .par_chunks_mut(lay.chunk_rows * lay.row_len)
+            .enumerate()
+            .for_each(|(c, f)| {
+                plan.chunk_force(&self.potential, x, t, c, f, overwrite);
+            });
         plan.sum_chunks()
     }
 }
@@ -648,7 +772,9 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         check_positions(grid, rest)?;
         let mut plan = Plan::new(grid, &potential)?;
         plan.set_rest(rest);
-        Ok(Self { inner: Box::new(Assembled { potential, plan }) })
+        Ok(Self {
+            inner: Box::new(Assembled { potential, plan }),
+        })
     }
 
     /// The potential's name.
@@ -719,7 +845,11 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         if got == expected {
             Ok(())
         } else {
-            Err(Error::StateLength { part, expected, got })
+            Err(Error::StateLength {
+                part,
+                expected,
+                got,
+            })
         }
     }
 }
@@ -730,7 +860,10 @@ pub(crate) fn check_positions<T: Real, const M: usize, const N: usize>(
     rest: &[[T; N]],
 ) -> Result<()> {
     if rest.len() != grid.len() {
-        return Err(Error::RestShapeLength { expected: grid.len(), got: rest.len() });
+        return Err(Error::RestShapeLength {
+            expected: grid.len(),
+            got: rest.len(),
+        });
     }
     for node in grid.nodes() {
         if let Some(component) = rest[node].iter().position(|v| !v.is_finite()) {

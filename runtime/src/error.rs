@@ -55,16 +55,29 @@ pub enum Error {
     NonFiniteRestShape { node: usize, component: usize },
     /// A state has the wrong number of nodes.
     #[error("state {part}s have {got} nodes, but the grid has {expected}")]
-    StateLength { part: StatePart, expected: usize, got: usize },
+    StateLength {
+        part: StatePart,
+        expected: usize,
+        got: usize,
+    },
     /// A state value at a node in Q is not finite.
     #[error("state {part} at node {node} has non-finite component {component}")]
-    NonFiniteState { part: StatePart, node: usize, component: usize },
+    NonFiniteState {
+        part: StatePart,
+        node: usize,
+        component: usize,
+    },
     /// A potential's coefficient is unusable.
     #[error(transparent)]
     Coefficient(#[from] CoefficientError),
     /// A term names a fixed axis the grid does not have.
     #[error("potential `{potential}`, term `{term}` reads axis {axis}, but Q has only {m} axes")]
-    FixedAxis { potential: &'static str, term: &'static str, axis: usize, m: usize },
+    FixedAxis {
+        potential: &'static str,
+        term: &'static str,
+        axis: usize,
+        m: usize,
+    },
     /// The mass density is not finite, or negative, somewhere.
     #[error("mass density at q = {q:?} is {value}, but must be finite and non-negative")]
     BadMassDensity { q: Vec<f64>, value: f64 },
@@ -76,7 +89,11 @@ pub enum Error {
     PinIndex { node: usize, len: usize },
     /// A gravity or damping parameter is not finite (or damping is negative).
     #[error("{what} is {value}, but must be finite{extra}")]
-    BadParameter { what: &'static str, value: f64, extra: &'static str },
+    BadParameter {
+        what: &'static str,
+        value: f64,
+        extra: &'static str,
+    },
     /// A time step is not finite or not positive.
     #[error("time step is {dt}, but must be finite and positive")]
     BadTimeStep { dt: f64 },

@@ -6,7 +6,8 @@ use std::sync::Arc;
 use crate::real::Real;
 
 /// A prescribed path `x(q, t)` for pinned nodes.
-pub type PinPath<T, const M: usize, const N: usize> = Arc<dyn Fn(&[T; M], T) -> [T; N] + Send + Sync>;
+pub type PinPath<T, const M: usize, const N: usize> =
+    Arc<dyn Fn(&[T; M], T) -> [T; N] + Send + Sync>;
 
 /// Which nodes a pin holds.
 #[derive(Clone)]
@@ -32,7 +33,10 @@ impl<T, const M: usize, const N: usize> fmt::Debug for Pin<T, M, N> {
             PinSelection::Nodes(n) => format!("{} nodes", n.len()),
             PinSelection::Where(_) => "predicate".to_string(),
         };
-        f.debug_struct("Pin").field("selection", &sel).field("path", &self.path.is_some()).finish()
+        f.debug_struct("Pin")
+            .field("selection", &sel)
+            .field("path", &self.path.is_some())
+            .finish()
     }
 }
 
@@ -48,7 +52,10 @@ pub struct Loads<T, const N: usize> {
 
 impl<T: Real, const N: usize> Default for Loads<T, N> {
     fn default() -> Self {
-        Self { gravity: [T::ZERO; N], damping: T::ZERO }
+        Self {
+            gravity: [T::ZERO; N],
+            damping: T::ZERO,
+        }
     }
 }
 

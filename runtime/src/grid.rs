@@ -30,10 +30,16 @@ impl<T: Real, const M: usize> Grid<T, M> {
                 return Err(Error::ZeroResolution { axis: a });
             }
             if !origin[a].is_finite() {
-                return Err(Error::BadOrigin { axis: a, value: origin[a].to_f64() });
+                return Err(Error::BadOrigin {
+                    axis: a,
+                    value: origin[a].to_f64(),
+                });
             }
             if !(spacing[a].is_finite() && spacing[a] > T::ZERO) {
-                return Err(Error::BadSpacing { axis: a, value: spacing[a].to_f64() });
+                return Err(Error::BadSpacing {
+                    axis: a,
+                    value: spacing[a].to_f64(),
+                });
             }
             len = len.checked_mul(counts[a]).ok_or(Error::TooManyNodes)?;
         }
@@ -41,7 +47,14 @@ impl<T: Real, const M: usize> Grid<T, M> {
         for a in (0..M.saturating_sub(1)).rev() {
             strides[a] = strides[a + 1] * counts[a + 1];
         }
-        Ok(Self { counts, strides, origin, spacing, inside: vec![true; len], inside_count: len })
+        Ok(Self {
+            counts,
+            strides,
+            origin,
+            spacing,
+            inside: vec![true; len],
+            inside_count: len,
+        })
     }
 
     /// The box `[lo, hi]` cut into `resolution[a]` cells along axis `a` (so
@@ -54,7 +67,10 @@ impl<T: Real, const M: usize> Grid<T, M> {
                 return Err(Error::ZeroResolution { axis: a });
             }
             if !hi[a].is_finite() {
-                return Err(Error::BadOrigin { axis: a, value: hi[a].to_f64() });
+                return Err(Error::BadOrigin {
+                    axis: a,
+                    value: hi[a].to_f64(),
+                });
             }
             counts[a] = resolution[a].checked_add(1).ok_or(Error::TooManyNodes)?;
             spacing[a] = (hi[a] - lo[a]) / T::from_usize(resolution[a]);
@@ -71,7 +87,10 @@ impl<T: Real, const M: usize> Grid<T, M> {
     /// Keeps in Q only the nodes `i` with `mask[i]` (one entry per node, row-major).
     pub fn with_mask_nodes(mut self, mask: Vec<bool>) -> Result<Self> {
         if mask.len() != self.len() {
-            return Err(Error::MaskLength { expected: self.len(), got: mask.len() });
+            return Err(Error::MaskLength {
+                expected: self.len(),
+                got: mask.len(),
+            });
         }
         let count = mask.iter().filter(|&&b| b).count();
         if count == 0 {
@@ -193,7 +212,11 @@ impl<T: Real, const M: usize> Grid<T, M> {
 
     /// Indices of the nodes in Q, in increasing order.
     pub fn nodes(&self) -> impl Iterator<Item = usize> + '_ {
-        self.inside.iter().enumerate().filter(|(_, &b)| b).map(|(i, _)| i)
+        self.inside
+            .iter()
+            .enumerate()
+            .filter(|(_, &b)| b)
+            .map(|(i, _)| i)
     }
 
     /// Whether the cell whose lowest corner is node `i` exists and has every corner in Q.
@@ -263,7 +286,9 @@ mod tests {
         assert_eq!(disc.inside_count(), 13);
         let c = disc.index(&[2, 2]).unwrap();
         assert_eq!(disc.neighbour(c, 0, -2), disc.index(&[0, 2]));
-        assert!(disc.neighbour(disc.index(&[1, 2]).unwrap(), 1, -2).is_none());
+        assert!(disc
+            .neighbour(disc.index(&[1, 2]).unwrap(), 1, -2)
+            .is_none());
     }
 
     #[test]
@@ -301,10 +326,16 @@ mod tests {
             Err(Error::BadSpacing { axis: 0, .. })
         ));
         let g = Grid::<f64, 1>::new([3], [0.0], [1.0]).unwrap();
-        assert!(matches!(g.clone().with_mask(|_| false), Err(Error::EmptyMask)));
+        assert!(matches!(
+            g.clone().with_mask(|_| false),
+            Err(Error::EmptyMask)
+        ));
         assert!(matches!(
             g.with_mask_nodes(vec![true; 2]),
-            Err(Error::MaskLength { expected: 3, got: 2 })
+            Err(Error::MaskLength {
+                expected: 3,
+                got: 2
+            })
         ));
     }
 }

@@ -43,7 +43,10 @@ pub fn obj_string<T: Real, const M: usize, const N: usize>(
     let mut s = String::new();
     let _ = writeln!(s, "# frechet frame: M = {M}, N = {N}, t = {t}");
     if N > 3 {
-        let _ = writeln!(s, "# lines `#x` hold coordinates 3..{N} of the vertex before them");
+        let _ = writeln!(
+            s,
+            "# lines `#x` hold coordinates 3..{N} of the vertex before them"
+        );
     }
     let mut vertex = vec![0usize; grid.len()];
     let lo = grid.origin();
@@ -68,7 +71,11 @@ pub fn obj_string<T: Real, const M: usize, const N: usize>(
         s.push_str("vt");
         for a in 0..M.min(3) {
             let span = (hi[a] - lo[a]).to_f64();
-            let u = if span > 0.0 { (q[a] - lo[a]).to_f64() / span } else { 0.0 };
+            let u = if span > 0.0 {
+                (q[a] - lo[a]).to_f64() / span
+            } else {
+                0.0
+            };
             let _ = write!(s, " {u}");
         }
         s.push('\n');
@@ -135,7 +142,11 @@ pub fn obj_string<T: Real, const M: usize, const N: usize>(
 }
 
 fn face(s: &mut String, quad: [usize; 4]) {
-    let _ = writeln!(s, "f {0}/{0} {1}/{1} {2}/{2} {3}/{3}", quad[0], quad[1], quad[2], quad[3]);
+    let _ = writeln!(
+        s,
+        "f {0}/{0} {1}/{1} {2}/{2} {3}/{3}",
+        quad[0], quad[1], quad[2], quad[3]
+    );
 }
 
 /// Writes numbered frames `frame_00000.obj`, `frame_00001.obj`, … into a folder.
@@ -149,7 +160,10 @@ impl FrameWriter {
     /// Creates the folder if needed; numbering starts at 0.
     pub fn new(dir: impl AsRef<Path>) -> Result<Self> {
         fs::create_dir_all(dir.as_ref())?;
-        Ok(Self { dir: dir.as_ref().to_path_buf(), next: 0 })
+        Ok(Self {
+            dir: dir.as_ref().to_path_buf(),
+            next: 0,
+        })
     }
 
     /// The folder frames go to.

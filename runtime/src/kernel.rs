@@ -6,7 +6,8 @@
 //!
 //! Singular points have a fixed, finite convention: [`unit`] of the zero vector is the zero
 //! vector (the minimum-norm subgradient of `|v|` at 0), so the gradient of a norm is finite
-//! everywhere.
+//! everywhere; [`scaled_unit`] and [`axpy_unit`] follow it, and [`recip_or_zero`] carries it
+//! to the derivatives of `sqrt` (0 at 0) and `atan2` (0 at the origin).
 
 use crate::real::Real;
 

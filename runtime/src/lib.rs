@@ -3,6 +3,10 @@
 //! [`stencil`]), exact discrete forces ([`assemble`]), bodies with masses, loads and pins
 //! ([`model`], [`external`]), time integration ([`integrate`]) and output ([`io`], [`scene`]).
 
+// Index loops over small const dimensions read like the formulas; boxed closures of q are the
+// public way to give fields, masks and paths.
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 pub mod assemble;
 pub mod error;
 pub mod external;

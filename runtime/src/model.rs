@@ -48,7 +48,9 @@ pub struct ModelBuilder<T: Real, const M: usize, const N: usize> {
 impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
     /// Adds a potential (any `Potential`, generated or hand-written) with its coefficients.
     pub fn potential<P: Potential<T, M, N> + 'static>(mut self, potential: P) -> Self {
-        self.potentials.push(Box::new(move |grid, rest| Assembly::new(grid, potential, rest)));
+        self.potentials.push(Box::new(move |grid, rest| {
+            Assembly::new(grid, potential, rest)
+        }));
         self
     }
 
@@ -91,13 +93,22 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
     /// Pins these nodes where they are.
     pub fn pin_nodes(mut self, nodes: impl IntoIterator<Item = usize>) -> Self {
         let nodes = nodes.into_iter().collect();
-        self.pins.push(Pin { selection: PinSelection::Nodes(nodes), path: None });
+        self.pins.push(Pin {
+            selection: PinSelection::Nodes(nodes),
+            path: None,
+        });
         self
     }
 
     /// Pins the nodes of Q whose `q` satisfies `predicate` where they are.
-    pub fn pin_where(mut self, predicate: impl Fn(&[T; M]) -> bool + Send + Sync + 'static) -> Self {
-        self.pins.push(Pin { selection: PinSelection::Where(Arc::new(predicate)), path: None });
+    pub fn pin_where(
+        mut self,
+        predicate: impl Fn(&[T; M]) -> bool + Send + Sync + 'static,
+    ) -> Self {
+        self.pins.push(Pin {
+            selection: PinSelection::Where(Arc::new(predicate)),
+            path: None,
+        });
         self
     }
 
@@ -120,16 +131,29 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         let rest = match self.rest.ok_or(Error::MissingRestShape)? {
             Rest::Positions(p) => p,
             Rest::Function(f) => (0..grid.len())
-                .map(|i| if grid.is_inside(i) { f(&grid.q(i)) } else { [T::ZERO; N] })
+                .map(|i| {
+                    if grid.is_inside(i) {
+                        f(&grid.q(i))
+                    } else {
+                        [T::ZERO; N]
+                    }
+                })
                 .collect(),
         };
         check_positions(&grid, &rest)?;
-        let potentials =
-            self.potentials.into_iter().map(|p| p(&grid, &rest)).collect::<Result<Vec<_>>>()?;
+        let potentials = self
+            .potentials
+            .into_iter()
+            .map(|p| p(&grid, &rest))
+            .collect::<Result<Vec<_>>>()?;
 
         for (what, v) in self.loads.gravity.iter().map(|g| ("gravity", *g)) {
             if !v.is_finite() {
-                return Err(Error::BadParameter { what, value: v.to_f64(), extra: "" });
+                return Err(Error::BadParameter {
+                    what,
+                    value: v.to_f64(),
+                    extra: "",
+                });
             }
         }
         let gamma = self.loads.damping;
@@ -154,7 +178,10 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                 PinSelection::Nodes(nodes) => {
                     for &i in nodes {
                         if !grid.is_inside(i) {
-                            return Err(Error::PinIndex { node: i, len: grid.len() });
+                            return Err(Error::PinIndex {
+                                node: i,
+                                len: grid.len(),
+                            });
                         }
                         hold(i);
                     }
@@ -168,9 +195,14 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                 }
             }
         }
-        let pinned: Vec<usize> = (0..grid.len()).filter(|&i| pin_of[i] != usize::MAX).collect();
-        let path_pins: Vec<(usize, usize)> =
-            pinned.iter().filter(|&&i| pin_of[i] < paths.len()).map(|&i| (i, pin_of[i])).collect();
+        let pinned: Vec<usize> = (0..grid.len())
+            .filter(|&i| pin_of[i] != usize::MAX)
+            .collect();
+        let path_pins: Vec<(usize, usize)> = pinned
+            .iter()
+            .filter(|&&i| pin_of[i] < paths.len())
+            .map(|&i| (i, pin_of[i]))
+            .collect();
 
         // Lumped masses: each masked-in cell gives c_mass(centre) V / 2^M to each corner.
         let mut mass = vec![T::ZERO; grid.len()];
@@ -194,7 +226,11 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                 });
             }
             for corner in 0..1usize << M {
-                let j = i + (0..M).filter(|a| corner >> a & 1 == 1).map(|a| strides[a]).sum::<usize>();
+                let j = i
+                    + (0..M)
+                        .filter(|a| corner >> a & 1 == 1)
+                        .map(|a| strides[a])
+                        .sum::<usize>();
                 mass[j] += c * share;
             }
         }
@@ -301,8 +337,11 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
 
     /// The body at rest: positions the rest shape (pinned paths at t = 0), velocities zero.
     pub fn rest_state(&self) -> State<T, N> {
-        let mut state =
-            State { t: T::ZERO, x: self.rest.clone(), v: vec![[T::ZERO; N]; self.grid.len()] };
+        let mut state = State {
+            t: T::ZERO,
+            x: self.rest.clone(),
+            v: vec![[T::ZERO; N]; self.grid.len()],
+        };
         for &(i, p) in &self.path_pins {
             state.x[i] = (self.paths[p])(&self.grid.q(i), T::ZERO);
         }
@@ -312,13 +351,24 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Checks lengths and that every position and velocity in Q is finite.
     pub fn check_state(&self, state: &State<T, N>) -> Result<()> {
         let n = self.grid.len();
-        for (part, a) in [(StatePart::Position, &state.x), (StatePart::Velocity, &state.v)] {
+        for (part, a) in [
+            (StatePart::Position, &state.x),
+            (StatePart::Velocity, &state.v),
+        ] {
             if a.len() != n {
-                return Err(Error::StateLength { part, expected: n, got: a.len() });
+                return Err(Error::StateLength {
+                    part,
+                    expected: n,
+                    got: a.len(),
+                });
             }
             for node in self.grid.nodes() {
                 if let Some(component) = a[node].iter().position(|c| !c.is_finite()) {
-                    return Err(Error::NonFiniteState { part, node, component });
+                    return Err(Error::NonFiniteState {
+                        part,
+                        node,
+                        component,
+                    });
                 }
             }
         }
@@ -330,14 +380,22 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         if got == expected {
             Ok(())
         } else {
-            Err(Error::StateLength { part, expected, got })
+            Err(Error::StateLength {
+                part,
+                expected,
+                got,
+            })
         }
     }
 
     /// The sum of the potentials' discrete energies at positions `x`, time `t`.
     pub fn internal_energy(&self, x: &[[T; N]], t: T) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
-        Ok(self.potentials.iter().map(|p| p.energy_unchecked(x, t)).fold(T::ZERO, |a, b| a + b))
+        Ok(self
+            .potentials
+            .iter()
+            .map(|p| p.energy_unchecked(x, t))
+            .fold(T::ZERO, |a, b| a + b))
     }
 
     /// Internal energy plus the potential energy of gravity.

@@ -62,7 +62,13 @@ impl<T: Real, const M: usize, const N: usize> Scene<T, M, N> {
         integrator: impl Integrator<T, M, N> + 'static,
         dt: T,
     ) -> Self {
-        Self { model, state, integrator: Box::new(integrator), dt, frames: None }
+        Self {
+            model,
+            state,
+            integrator: Box::new(integrator),
+            dt,
+            frames: None,
+        }
     }
 
     /// Writes a frame before the first step and after every `every`-th step (0 counts as 1)
@@ -98,7 +104,8 @@ impl<T: Real, const M: usize, const N: usize> Scene<T, M, N> {
             }
         }
         for k in 1..=steps {
-            self.integrator.step(&self.model, &mut self.state, self.dt)?;
+            self.integrator
+                .step(&self.model, &mut self.state, self.dt)?;
             if let Some((w, every)) = &mut self.frames {
                 if k % *every == 0 {
                     w.write(self.model.grid(), &self.state.x, self.state.t)?;

@@ -116,8 +116,10 @@ pub fn resolve_slot(slot: Slot, outer: usize, index: &[usize], m: usize) -> Vec<
 pub fn place<const M: usize>(info: &TermInfo, index: &[usize]) -> Placement<M> {
     let outer = info.outer as usize;
     let collect = |slots: &[Slot]| {
-        let mut v: Vec<SlotAt> =
-            slots.iter().flat_map(|&s| resolve_slot(s, outer, index, M)).collect();
+        let mut v: Vec<SlotAt> = slots
+            .iter()
+            .flat_map(|&s| resolve_slot(s, outer, index, M))
+            .collect();
         v.sort();
         v.dedup();
         v
@@ -140,7 +142,11 @@ pub fn place<const M: usize>(info: &TermInfo, index: &[usize]) -> Placement<M> {
     for a in 0..M {
         staggered[a] &= !pure[a];
     }
-    Placement { staggered, body, rest }
+    Placement {
+        staggered,
+        body,
+        rest,
+    }
 }
 
 /// The 1-D operator of one axis: (offset, weight) pairs.
@@ -164,7 +170,10 @@ pub fn slot_stencil<T: Real, const M: usize>(
     staggered: &[bool; M],
     spacing: &[T; M],
 ) -> Vec<StencilPoint<T, M>> {
-    let mut points = vec![StencilPoint { offset: [0isize; M], weight: T::ONE }];
+    let mut points = vec![StencilPoint {
+        offset: [0isize; M],
+        weight: T::ONE,
+    }];
     for a in 0..M {
         let op = axis_operator(staggered[a], slot.order(a), spacing[a]);
         let mut next = Vec::with_capacity(points.len() * op.len());
@@ -172,7 +181,10 @@ pub fn slot_stencil<T: Real, const M: usize>(
             for &(o, w) in &op {
                 let mut offset = p.offset;
                 offset[a] = o;
-                next.push(StencilPoint { offset, weight: p.weight * w });
+                next.push(StencilPoint {
+                    offset,
+                    weight: p.weight * w,
+                });
             }
         }
         points = next;
@@ -183,7 +195,13 @@ pub fn slot_stencil<T: Real, const M: usize>(
 
 /// The displacement of a site from its base node: `½ h_a` along every staggered axis.
 pub fn site_shift<T: Real, const M: usize>(staggered: &[bool; M], spacing: &[T; M]) -> [T; M] {
-    core::array::from_fn(|a| if staggered[a] { T::HALF * spacing[a] } else { T::ZERO })
+    core::array::from_fn(|a| {
+        if staggered[a] {
+            T::HALF * spacing[a]
+        } else {
+            T::ZERO
+        }
+    })
 }
 
 #[cfg(test)]
@@ -216,7 +234,11 @@ mod tests {
 
         static SHEAR: [Slot; 2] = [Slot::D1(J), Slot::D1(K)];
         let mut shear = info(&SHEAR, 2, 0);
-        shear.constraints = &[Constraint { index: 1, relation: Relation::Ne, other: 0 }];
+        shear.constraints = &[Constraint {
+            index: 1,
+            relation: Relation::Ne,
+            other: 0,
+        }];
         let p = place::<3>(&shear, &[2, 0]);
         assert_eq!(p.staggered, [true, false, true]);
 
@@ -231,7 +253,10 @@ mod tests {
 
         let laplace = info(&[Slot::D2(J, J)], 0, 1);
         let p = place::<3>(&laplace, &[]);
-        assert_eq!(p.body, vec![SlotAt::D2(0, 0), SlotAt::D2(1, 1), SlotAt::D2(2, 2)]);
+        assert_eq!(
+            p.body,
+            vec![SlotAt::D2(0, 0), SlotAt::D2(1, 1), SlotAt::D2(2, 2)]
+        );
         assert_eq!(p.staggered, [false; 3]);
 
         static BOTH: [Slot; 2] = [Slot::D1(J), Slot::D2(J, J)];
@@ -279,9 +304,7 @@ mod tests {
             ] {
                 let approx: f64 = slot_stencil(slot, &staggered, &h)
                     .iter()
-                    .map(|p| {
-                        p.weight * f([p.offset[0] as f64 * h[0], p.offset[1] as f64 * h[1]])
-                    })
+                    .map(|p| p.weight * f([p.offset[0] as f64 * h[0], p.offset[1] as f64 * h[1]]))
                     .sum();
                 assert!((approx - exact).abs() < 1e-12, "{slot:?} {staggered:?}");
             }

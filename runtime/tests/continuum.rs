@@ -5,6 +5,8 @@
 //! The reference `δE/δr` is evaluated from the closed-form body with nested forward-mode dual
 //! numbers (exact derivatives up to fourth order), not with finite differences.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 mod common;
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -56,50 +58,80 @@ struct D<S> {
 impl<S: Num> Add for D<S> {
     type Output = Self;
     fn add(self, o: Self) -> Self {
-        D { v: self.v + o.v, d: self.d + o.d }
+        D {
+            v: self.v + o.v,
+            d: self.d + o.d,
+        }
     }
 }
 impl<S: Num> Sub for D<S> {
     type Output = Self;
     fn sub(self, o: Self) -> Self {
-        D { v: self.v - o.v, d: self.d - o.d }
+        D {
+            v: self.v - o.v,
+            d: self.d - o.d,
+        }
     }
 }
 impl<S: Num> Mul for D<S> {
     type Output = Self;
     fn mul(self, o: Self) -> Self {
-        D { v: self.v * o.v, d: self.d * o.v + self.v * o.d }
+        D {
+            v: self.v * o.v,
+            d: self.d * o.v + self.v * o.d,
+        }
     }
 }
 impl<S: Num> Div for D<S> {
     type Output = Self;
     fn div(self, o: Self) -> Self {
-        D { v: self.v / o.v, d: (self.d * o.v - self.v * o.d) / (o.v * o.v) }
+        D {
+            v: self.v / o.v,
+            d: (self.d * o.v - self.v * o.d) / (o.v * o.v),
+        }
     }
 }
 impl<S: Num> Neg for D<S> {
     type Output = Self;
     fn neg(self) -> Self {
-        D { v: -self.v, d: -self.d }
+        D {
+            v: -self.v,
+            d: -self.d,
+        }
     }
 }
 impl<S: Num> Num for D<S> {
     fn c(x: f64) -> Self {
-        D { v: S::c(x), d: S::c(0.0) }
+        D {
+            v: S::c(x),
+            d: S::c(0.0),
+        }
     }
     fn sin(self) -> Self {
-        D { v: self.v.sin(), d: self.d * self.v.cos() }
+        D {
+            v: self.v.sin(),
+            d: self.d * self.v.cos(),
+        }
     }
     fn cos(self) -> Self {
-        D { v: self.v.cos(), d: -(self.d * self.v.sin()) }
+        D {
+            v: self.v.cos(),
+            d: -(self.d * self.v.sin()),
+        }
     }
     fn exp(self) -> Self {
         let e = self.v.exp();
-        D { v: e, d: self.d * e }
+        D {
+            v: e,
+            d: self.d * e,
+        }
     }
     fn sqrt(self) -> Self {
         let r = self.v.sqrt();
-        D { v: r, d: self.d / (S::c(2.0) * r) }
+        D {
+            v: r,
+            d: self.d / (S::c(2.0) * r),
+        }
     }
 }
 
@@ -146,9 +178,16 @@ fn d1<S: Num, const N: usize>(f: impl Fn([D<S>; 2]) -> [D<S>; N], q: [S; 2], j: 
 }
 
 /// `∂²_j f(q)`.
-fn d2<S: Num, const N: usize>(f: impl Fn([D<D<S>>; 2]) -> [D<D<S>>; N], q: [S; 2], j: usize) -> [S; N] {
+fn d2<S: Num, const N: usize>(
+    f: impl Fn([D<D<S>>; 2]) -> [D<D<S>>; N],
+    q: [S; 2],
+    j: usize,
+) -> [S; N] {
     let mut qd = q.map(|x| lift(lift(x)));
-    qd[j] = D { v: var(q[j]), d: lift(S::c(1.0)) };
+    qd[j] = D {
+        v: var(q[j]),
+        d: lift(S::c(1.0)),
+    };
     f(qd).map(|x| x.d.d)
 }
 
@@ -212,7 +251,10 @@ fn bending_el<const N: usize>(q: [f64; 2], c: [f64; 2], phase: f64) -> [f64; N] 
     let mut out = [0.0; N];
     for j in 0..2 {
         let mut qd = q.map(|x| lift(lift(x)));
-        qd[j] = D { v: var(q[j]), d: lift(1.0) };
+        qd[j] = D {
+            v: var(q[j]),
+            d: lift(1.0),
+        };
         let rjj: [D<D<f64>>; N] = d2(|p| body(p, phase), qd, j);
         let sjj: [D<D<f64>>; N] = d2(rest, qd, j);
         let g = D::c(c[j]) * (D::c(1.0) - norm(sjj) / norm(rjj));
@@ -261,7 +303,10 @@ fn convergence<const N: usize, P: Potential<f64, 2, N> + Clone + 'static>(
         let e = el([0.5, 0.5]);
         e.iter().fold(0.0f64, |m, v| m.max(v.abs()))
     };
-    assert!(scale > 0.1, "{name}: the test body must be far from equilibrium");
+    assert!(
+        scale > 0.1,
+        "{name}: the test body must be far from equilibrium"
+    );
     use std::fmt::Write;
     let mut table = format!("{name} in R^{N} (|δE/δr| at centre = {scale:.3}):\n");
     let _ = writeln!(table, "  {:>8} {:>12} {:>7}", "h", "max error", "order");
@@ -289,9 +334,24 @@ fn convergence<const N: usize, P: Potential<f64, 2, N> + Clone + 'static>(
 fn all<const N: usize>(phase: f64) {
     let c1 = [0.8, 1.3];
     let c2 = [[0.0, 0.7], [0.7, 0.0]];
-    convergence::<N, _>("stretch (21)", Stretch { c: c1 }, &|q| stretch_el(q, c1, phase), phase);
-    convergence::<N, _>("shear (26)", Shear { c: c2 }, &|q| shear_el(q, c2, phase), phase);
-    convergence::<N, _>("bending (16)", Bending { c: c1 }, &|q| bending_el(q, c1, phase), phase);
+    convergence::<N, _>(
+        "stretch (21)",
+        Stretch { c: c1 },
+        &|q| stretch_el(q, c1, phase),
+        phase,
+    );
+    convergence::<N, _>(
+        "shear (26)",
+        Shear { c: c2 },
+        &|q| shear_el(q, c2, phase),
+        phase,
+    );
+    convergence::<N, _>(
+        "bending (16)",
+        Bending { c: c1 },
+        &|q| bending_el(q, c1, phase),
+        phase,
+    );
 }
 
 #[test]

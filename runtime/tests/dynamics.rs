@@ -1,6 +1,8 @@
 //! Time integration: bounded energy error for the symplectic integrators, fourth order for
 //! RK4, and the model's masses, gravity and pins.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 mod common;
 
 use common::*;
@@ -14,7 +16,9 @@ fn sheet() -> (Model<f64, 2, 3>, State<f64, 3>) {
     let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [5, 5]).unwrap();
     let model = Model::builder(grid)
         .potential(Stretch { c: [1.0, 1.2] })
-        .potential(Shear { c: [[0.0, 0.5], [0.5, 0.0]] })
+        .potential(Shear {
+            c: [[0.0, 0.5], [0.5, 0.0]],
+        })
         .potential(Bending { c: [0.01, 0.02] })
         .rest_shape(|q| [q[0], q[1], 0.1 * q[0] * q[1]])
         .mass_density(1.0)
@@ -55,21 +59,30 @@ fn no_drift(name: &str, history: &[f64]) {
         "{name}: E0 = {e0:.6}, max rel. error {worst:.3e}, first quarter {early:.3e}, last quarter {late:.3e}"
     );
     assert!(worst < 2e-2, "{name}: energy error {worst}");
-    assert!(late <= 2.0 * early + 1e-12, "{name}: energy drifts ({early:.3e} -> {late:.3e})");
+    assert!(
+        late <= 2.0 * early + 1e-12,
+        "{name}: energy drifts ({early:.3e} -> {late:.3e})"
+    );
 }
 
 #[test]
 fn symplectic_euler_energy_is_bounded() {
     let (model, _) = sheet();
     let mut integrator = SymplecticEuler::new(&model);
-    no_drift("symplectic Euler", &energy_history(&mut integrator, 2e-3, 100_000));
+    no_drift(
+        "symplectic Euler",
+        &energy_history(&mut integrator, 2e-3, 100_000),
+    );
 }
 
 #[test]
 fn verlet_energy_is_bounded() {
     let (model, _) = sheet();
     let mut integrator = VelocityVerlet::new(&model);
-    no_drift("velocity Verlet", &energy_history(&mut integrator, 2e-3, 100_000));
+    no_drift(
+        "velocity Verlet",
+        &energy_history(&mut integrator, 2e-3, 100_000),
+    );
 }
 
 #[test]
@@ -90,12 +103,11 @@ fn rk4_converges_at_fourth_order() {
     let mut orders = Vec::new();
     for steps in [10, 20, 40] {
         let s = run(steps);
-        let err = s
-            .x
-            .iter()
-            .zip(&reference.x)
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs()))
-            .fold(0.0, f64::max);
+        let err =
+            s.x.iter()
+                .zip(&reference.x)
+                .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs()))
+                .fold(0.0, f64::max);
         let dt = t_end / steps as f64;
         let order = last.map(|(dt0, e0)| (e0 / err).ln() / (dt0 / dt).ln());
         table += &format!(
@@ -114,7 +126,9 @@ fn rk4_converges_at_fourth_order() {
 #[test]
 fn masses_are_cell_shares() {
     let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [2.0, 1.0], [8, 4]).unwrap();
-    let disc = grid.with_mask(|q| (q[0] - 1.0).hypot(q[1] - 0.5) < 0.6).unwrap();
+    let disc = grid
+        .with_mask(|q| (q[0] - 1.0).hypot(q[1] - 0.5) < 0.6)
+        .unwrap();
     let model = Model::builder(disc.clone())
         .potential(Stretch { c: [1.0; 2] })
         .rest_shape(|q| [q[0], q[1], 0.0])
@@ -145,13 +159,18 @@ fn gravity_accelerates_free_nodes_and_pins_hold() {
         .rest_shape(|q| [q[0], q[1], 0.0])
         .gravity(g)
         .pin_where(|q| q[1] == 0.0)
-        .pin_path(|q| q[1] == 1.0 && q[0] == 1.0, |q, t| [q[0] + 0.1 * t, q[1], 0.0])
+        .pin_path(
+            |q| q[1] == 1.0 && q[0] == 1.0,
+            |q, t| [q[0] + 0.1 * t, q[1], 0.0],
+        )
         .build()
         .unwrap();
     assert_eq!(model.pinned().len(), 6);
     let state = model.rest_state();
     let mut acc = vec![[0.0; 3]; grid.len()];
-    model.accelerations(&state.x, &state.v, 0.0, &mut acc).unwrap();
+    model
+        .accelerations(&state.x, &state.v, 0.0, &mut acc)
+        .unwrap();
     for i in grid.nodes() {
         if model.pinned().contains(&i) {
             assert_eq!(acc[i], [0.0; 3]);
@@ -162,7 +181,8 @@ fn gravity_accelerates_free_nodes_and_pins_hold() {
             }
         }
     }
-    let mut scene = Scene::new(model, state, VelocityVerlet::new(&model_again()), 1e-3);
+    let verlet = VelocityVerlet::new(&model);
+    let mut scene = Scene::new(model, state, verlet, 1e-3);
     let summary = scene.run(200).unwrap();
     println!("{summary}");
     let s = scene.state();
@@ -172,7 +192,10 @@ fn gravity_accelerates_free_nodes_and_pins_hold() {
         if q[1] == 0.0 {
             assert_eq!(s.x[i], [q[0], q[1], 0.0], "pinned node {i} moved");
         } else if q[1] == 1.0 && q[0] == 1.0 {
-            assert!((s.x[i][0] - (1.0 + 0.1 * s.t)).abs() < 1e-12, "path pin {i}");
+            assert!(
+                (s.x[i][0] - (1.0 + 0.1 * s.t)).abs() < 1e-12,
+                "path pin {i}"
+            );
             assert!((s.v[i][0] - 0.1).abs() < 1e-9);
         } else {
             assert!(s.x[i][2] < 0.0, "free node {i} did not fall");
@@ -181,22 +204,19 @@ fn gravity_accelerates_free_nodes_and_pins_hold() {
     assert!((s.t - 0.2).abs() < 1e-12);
 }
 
-fn model_again() -> Model<f64, 2, 3> {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [4, 4]).unwrap();
-    Model::builder(grid).potential(Stretch { c: [1.0; 2] }).rest_shape(|q| [q[0], q[1], 0.0]).build().unwrap()
-}
-
 #[test]
 fn damping_removes_energy() {
     let (model, state) = sheet();
     let grid = model.grid().clone();
+    drop(model);
     let damped = Model::builder(grid)
         .potential(Stretch { c: [1.0, 1.2] })
         .rest_shape(|q| [q[0], q[1], 0.1 * q[0] * q[1]])
         .damping(2.0)
         .build()
         .unwrap();
-    let mut scene = Scene::new(damped, state, SymplecticEuler::new(&model), 1e-3);
+    let euler = SymplecticEuler::new(&damped);
+    let mut scene = Scene::new(damped, state, euler, 1e-3);
     let summary = scene.run(2000).unwrap();
     assert!(summary.energy_end < 0.2 * summary.energy_start, "{summary}");
 }

@@ -1,6 +1,8 @@
 //! Invariance of the internal potentials: zero net force and torque, energy unchanged by rigid
 //! motions, no zero-energy (zig-zag) modes of stretch, zero energy at the rest shape.
 
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
 mod common;
 
 use common::*;
@@ -30,7 +32,9 @@ fn random_state<const M: usize, const N: usize>(
     grid: &Grid<f64, M>,
     rng: &mut Rng,
 ) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
-    let rest: Vec<[f64; N]> = (0..grid.len()).map(|i| smooth_map(&grid.q(i), 0.4)).collect();
+    let rest: Vec<[f64; N]> = (0..grid.len())
+        .map(|i| smooth_map(&grid.q(i), 0.4))
+        .collect();
     let x = rest
         .iter()
         .map(|s| {
@@ -50,19 +54,35 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     let name = potential.name();
     let (rest, x) = random_state::<M, N>(grid, &mut rng);
     let asm = Assembly::new(grid, potential, &rest).unwrap();
-    assert_eq!(asm.energy(&rest, 0.0).unwrap(), 0.0, "{name}: E_h(s) must vanish exactly");
+    assert_eq!(
+        asm.energy(&rest, 0.0).unwrap(),
+        0.0,
+        "{name}: E_h(s) must vanish exactly"
+    );
     let mut f = vec![[0.0; N]; grid.len()];
     let e = asm.force(&x, 0.0, &mut f).unwrap();
     assert!(e > 0.0);
-    let fscale: f64 = grid.nodes().map(|i| f[i].iter().map(|v| v.abs()).sum::<f64>()).sum();
-    let xscale: f64 = grid.nodes().map(|i| x[i].iter().map(|v| v.abs()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let fscale: f64 = grid
+        .nodes()
+        .map(|i| f[i].iter().map(|v| v.abs()).sum::<f64>())
+        .sum();
+    let xscale: f64 = grid
+        .nodes()
+        .map(|i| x[i].iter().map(|v| v.abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
     for d in 0..N {
         let net: f64 = grid.nodes().map(|i| f[i][d]).sum();
-        assert!(net.abs() <= 1e-12 * fscale, "{name}: net force {net} along {d}");
+        assert!(
+            net.abs() <= 1e-12 * fscale,
+            "{name}: net force {net} along {d}"
+        );
     }
     for a in 0..N {
         for b in a + 1..N {
-            let torque: f64 = grid.nodes().map(|i| x[i][a] * f[i][b] - x[i][b] * f[i][a]).sum();
+            let torque: f64 = grid
+                .nodes()
+                .map(|i| x[i][a] * f[i][b] - x[i][b] * f[i][a])
+                .sum();
             assert!(
                 torque.abs() <= 1e-12 * fscale * xscale,
                 "{name}: torque {torque} in plane ({a}, {b})"
@@ -76,16 +96,37 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
         .map(|p| core::array::from_fn(|i| (0..N).map(|k| rot[i][k] * p[k]).sum::<f64>() + shift[i]))
         .collect();
     let e2 = asm.energy(&moved, 0.0).unwrap();
-    assert!((e2 - e).abs() <= 1e-10 * e, "{name}: energy {e} became {e2} under a rigid motion");
+    assert!(
+        (e2 - e).abs() <= 1e-10 * e,
+        "{name}: energy {e} became {e2} under a rigid motion"
+    );
 }
 
 fn internal<const M: usize, const N: usize>(grid: &Grid<f64, M>, seed: u64) {
     let mut rng = Rng::new(seed);
-    check::<M, N, _>(grid, Stretch { c: per_axis::<M>(&mut rng) }, seed);
-    check::<M, N, _>(grid, Bending { c: per_axis::<M>(&mut rng) }, seed + 1);
+    check::<M, N, _>(
+        grid,
+        Stretch {
+            c: per_axis::<M>(&mut rng),
+        },
+        seed,
+    );
+    check::<M, N, _>(
+        grid,
+        Bending {
+            c: per_axis::<M>(&mut rng),
+        },
+        seed + 1,
+    );
     check::<M, N, _>(grid, Laplace { c: 0.8 }, seed + 2);
     if M >= 2 {
-        check::<M, N, _>(grid, Shear { c: per_pair::<M>(&mut rng) }, seed + 3);
+        check::<M, N, _>(
+            grid,
+            Shear {
+                c: per_pair::<M>(&mut rng),
+            },
+            seed + 3,
+        );
         check::<M, N, _>(grid, Twist { c: 1.1 }, seed + 4);
     }
 }
@@ -109,24 +150,53 @@ fn invariance_2_4() {
 
 #[test]
 fn invariance_3_3() {
-    internal::<3, 3>(&Grid::new([5, 4, 6], [0.0; 3], [0.2, 0.3, 0.25]).unwrap(), 40);
+    internal::<3, 3>(
+        &Grid::new([5, 4, 6], [0.0; 3], [0.2, 0.3, 0.25]).unwrap(),
+        40,
+    );
 }
 
 #[test]
 fn zig_zag_raises_stretch_energy() {
     let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [12, 12]).unwrap();
-    let flat: Vec<[f64; 3]> = (0..grid.len()).map(|i| [grid.q(i)[0], grid.q(i)[1], 0.0]).collect();
+    let flat: Vec<[f64; 3]> = (0..grid.len())
+        .map(|i| [grid.q(i)[0], grid.q(i)[1], 0.0])
+        .collect();
     let asm = Assembly::new(&grid, Stretch { c: [1.0; 2] }, &flat).unwrap();
-    let shear = Assembly::new(&grid, Shear { c: [[0.0, 1.0], [1.0, 0.0]] }, &flat).unwrap();
+    let shear = Assembly::new(
+        &grid,
+        Shear {
+            c: [[0.0, 1.0], [1.0, 0.0]],
+        },
+        &flat,
+    )
+    .unwrap();
     assert_eq!(asm.energy(&flat, 0.0).unwrap(), 0.0);
     let patterns: [(&str, fn([usize; 2]) -> f64); 3] = [
-        ("checkerboard", |p| if (p[0] + p[1]) % 2 == 0 { 1.0 } else { -1.0 }),
-        ("stripes along 0", |p| if p[0] % 2 == 0 { 1.0 } else { -1.0 }),
-        ("stripes along 1", |p| if p[1] % 2 == 0 { 1.0 } else { -1.0 }),
+        ("checkerboard", |p| {
+            if (p[0] + p[1]) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        }),
+        (
+            "stripes along 0",
+            |p| if p[0] % 2 == 0 { 1.0 } else { -1.0 },
+        ),
+        (
+            "stripes along 1",
+            |p| if p[1] % 2 == 0 { 1.0 } else { -1.0 },
+        ),
     ];
     let eps = 1e-3;
     for (name, sign) in patterns {
-        for dir in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+        for dir in [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ] {
             let perturbed = |amp: f64| -> Vec<[f64; 3]> {
                 (0..grid.len())
                     .map(|i| {
@@ -144,7 +214,11 @@ fn zig_zag_raises_stretch_energy() {
                 let es = shear.energy(&perturbed(eps), 0.0).unwrap();
                 assert!(es < 1e-3 * e1, "{name}: shear sees {es} vs stretch {e1}");
                 // In-plane modes cost energy at second order in the amplitude.
-                assert!((e2 / e1 - 4.0).abs() < 0.1, "{name} {dir:?}: ratio {}", e2 / e1);
+                assert!(
+                    (e2 / e1 - 4.0).abs() < 0.1,
+                    "{name} {dir:?}: ratio {}",
+                    e2 / e1
+                );
             }
         }
     }

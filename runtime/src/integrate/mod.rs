@@ -40,7 +40,12 @@ pub(crate) fn check_step<T: Real, const M: usize, const N: usize>(
 
 /// `y = a + s * b`, elementwise.
 #[inline]
-pub(crate) fn axpy_into<T: Real, const N: usize>(y: &mut [[T; N]], a: &[[T; N]], s: T, b: &[[T; N]]) {
+pub(crate) fn axpy_into<T: Real, const N: usize>(
+    y: &mut [[T; N]],
+    a: &[[T; N]],
+    s: T,
+    b: &[[T; N]],
+) {
     for ((y, a), b) in y.iter_mut().zip(a).zip(b) {
         for d in 0..N {
             y[d] = a[d] + s * b[d];

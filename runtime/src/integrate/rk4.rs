@@ -21,7 +21,12 @@ impl<T: Real, const N: usize> Rk4<T, N> {
     pub fn new<const M: usize>(model: &Model<T, M, N>) -> Self {
         let n = model.grid().len();
         let z = || vec![[T::ZERO; N]; n];
-        Self { x: z(), v: z(), kx: [z(), z(), z(), z()], kv: [z(), z(), z(), z()] }
+        Self {
+            x: z(),
+            v: z(),
+            kx: [z(), z(), z(), z()],
+            kv: [z(), z(), z(), z()],
+        }
     }
 }
 
@@ -33,7 +38,11 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for Rk4<T, N> 
     fn step(&mut self, model: &Model<T, M, N>, state: &mut State<T, N>, dt: T) -> Result<()> {
         check_step(model, state, dt)?;
         let n = state.x.len();
-        for b in [&mut self.x, &mut self.v].into_iter().chain(&mut self.kx).chain(&mut self.kv) {
+        for b in [&mut self.x, &mut self.v]
+            .into_iter()
+            .chain(&mut self.kx)
+            .chain(&mut self.kv)
+        {
             b.resize(n, [T::ZERO; N]);
         }
         let half = T::HALF * dt;

@@ -15,7 +15,9 @@ pub struct SymplecticEuler<T, const N: usize> {
 impl<T: Real, const N: usize> SymplecticEuler<T, N> {
     /// Buffers sized for `model`.
     pub fn new<const M: usize>(model: &Model<T, M, N>) -> Self {
-        Self { acc: vec![[T::ZERO; N]; model.grid().len()] }
+        Self {
+            acc: vec![[T::ZERO; N]; model.grid().len()],
+        }
     }
 }
 

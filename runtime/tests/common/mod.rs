@@ -4,8 +4,7 @@
 
 use frechet_runtime::kernel::{add, dot, norm, scale, sub, unit};
 use frechet_runtime::{
-    Axis, CoefficientError, Constraint, Field, Flux, Jet, Potential, Real, Relation, Slot,
-    TermInfo,
+    Axis, CoefficientError, Constraint, Field, Flux, Jet, Potential, Real, Relation, Slot, TermInfo,
 };
 
 const J: Axis = Axis::Index(0);
@@ -18,7 +17,12 @@ fn check_per_axis<T: Real, const M: usize>(
 ) -> Result<(), CoefficientError> {
     for (j, v) in c.iter().enumerate() {
         if !(v.is_finite() && *v >= T::ZERO) {
-            return Err(CoefficientError { potential, name, at: format!("[{j}]"), value: v.to_f64() });
+            return Err(CoefficientError {
+                potential,
+                name,
+                at: format!("[{j}]"),
+                value: v.to_f64(),
+            });
         }
     }
     Ok(())
@@ -65,7 +69,10 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Stretch<T, 
         let j = i[0];
         let l = norm(jet.d1[j]);
         let d = l - norm(rest.d1[j]);
-        flux.d1[j] = add(flux.d1[j], scale(T::TWO * self.c[j] * d, unit(jet.d1[j], l)));
+        flux.d1[j] = add(
+            flux.d1[j],
+            scale(T::TWO * self.c[j] * d, unit(jet.d1[j], l)),
+        );
         self.c[j] * d * d
     }
     fn euler_lagrange(&self) -> &'static str {
@@ -86,8 +93,11 @@ pub struct Shear<T, const M: usize> {
 }
 
 static SHEAR_READS: [Slot; 2] = [Slot::D1(J), Slot::D1(K)];
-static SHEAR_CONSTRAINTS: [Constraint; 1] =
-    [Constraint { index: 1, relation: Relation::Ne, other: 0 }];
+static SHEAR_CONSTRAINTS: [Constraint; 1] = [Constraint {
+    index: 1,
+    relation: Relation::Ne,
+    other: 0,
+}];
 static SHEAR_TERMS: [TermInfo; 1] = [TermInfo {
     source: "sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2",
     outer: 2,
@@ -191,7 +201,10 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Bending<T, 
         let j = i[0];
         let l = norm(jet.d2[j][j]);
         let d = l - norm(rest.d2[j][j]);
-        flux.d2[j][j] = add(flux.d2[j][j], scale(T::TWO * self.c[j] * d, unit(jet.d2[j][j], l)));
+        flux.d2[j][j] = add(
+            flux.d2[j][j],
+            scale(T::TWO * self.c[j] * d, unit(jet.d2[j][j], l)),
+        );
         self.c[j] * d * d
     }
     fn euler_lagrange(&self) -> &'static str {
@@ -311,7 +324,10 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Twist<T> {
         let (j, k) = (i[0], i[1]);
         let l = norm(jet.d2[j][k]);
         let d = l - norm(rest.d2[j][k]);
-        flux.d2[j][k] = add(flux.d2[j][k], scale(T::TWO * self.c * d, unit(jet.d2[j][k], l)));
+        flux.d2[j][k] = add(
+            flux.d2[j][k],
+            scale(T::TWO * self.c * d, unit(jet.d2[j][k], l)),
+        );
         self.c * d * d
     }
     fn euler_lagrange(&self) -> &'static str {

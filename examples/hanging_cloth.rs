@@ -1,0 +1,157 @@
+//! A square of cloth, 1 m × 1 m, held at two corners, falls from the horizontal and swings
+//! under gravity: stretch, shear and bending (the paper's three potentials) on a 48 × 48 grid,
+//! integrated with velocity Verlet.
+//!
+//! ```text
+//! cargo run --release --example hanging_cloth [OUTPUT_DIR]
+//! ```
+//!
+//! Writes one Wavefront OBJ per frame (quads, with `vt` texture coordinates from `q`) into
+//! `OUTPUT_DIR` (default `out/hanging_cloth`), y up.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use frechet::potentials::{Bending, Shear, Stretch};
+use frechet::{Grid, Model, Scene, VelocityVerlet};
+
+/// Nodes per side.
+const NODES: usize = 48;
+/// Side length (m).
+const SIDE: f64 = 1.0;
+/// Mass per area (kg/m²): a light cotton.
+const DENSITY: f64 = 0.2;
+/// Stretch stiffness per axis (N/m): strains stay around a percent under the cloth's own
+/// weight, except right at the two pins that carry it.
+const STRETCH: f64 = 300.0;
+/// Shear stiffness of each ordered pair of axes (N/m): softer than stretch, as woven cloth is.
+const SHEAR: f64 = 20.0;
+/// Bending stiffness per axis (N·m): small, so folds form but a crease does not stay sharp.
+const BENDING: f64 = 2e-5;
+/// Velocity damping (1/s): a little air drag.
+const DAMPING: f64 = 0.2;
+const GRAVITY: f64 = 9.81;
+/// Simulated time (s) and frames per second of output.
+const DURATION: f64 = 4.0;
+const FPS: f64 = 30.0;
+
+fn main() -> ExitCode {
+    let dir = output_dir("hanging_cloth");
+    match run(&dir) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hanging_cloth: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let cells = NODES - 1;
+    let grid = Grid::<f64, 2>::from_box([0.0; 2], [SIDE; 2], [cells, cells])?;
+    let h = grid.spacing();
+
+    // The sheet lies flat in the horizontal plane y = 0; q_0 runs along x, q_1 along z.
+    // The pins are the two corners at q_1 = 0, so the sheet swings about the x axis.
+    let tol = 0.25 * h[0];
+    let model = Model::builder(grid)
+        .rest_shape(|q: &[f64; 2]| [q[0], 0.0, q[1]])
+        .potential(Stretch::new([STRETCH; 2]))
+        .potential(Shear::new([[SHEAR; 2]; 2]))
+        .potential(Bending::new([BENDING; 2]))
+        .mass_density(DENSITY)
+        .gravity([0.0, -GRAVITY, 0.0])
+        .damping(DAMPING)
+        .pin_where(move |q: &[f64; 2]| q[1] < tol && (q[0] < tol || q[0] > SIDE - tol))
+        .build()?;
+
+    let dt = stable_step(h, DENSITY);
+    let frame_every = ((1.0 / FPS) / dt).ceil() as usize;
+    let dt = 1.0 / FPS / frame_every as f64;
+    let steps = (DURATION * FPS).round() as usize * frame_every;
+
+    clear_frames(dir)?;
+    let state = model.rest_state();
+    let integrator = VelocityVerlet::new(&model);
+    let nodes = model.grid().inside_count();
+    let mut scene = Scene::new(model, state, integrator, dt).write_frames(dir, frame_every)?;
+    let summary = scene.run(steps)?;
+    println!("hanging_cloth ({NODES}×{NODES} nodes, dt = {dt:.3e} s): {summary}");
+
+    check_frames(dir, summary.frames, nodes)?;
+    println!(
+        "{} OBJ frames ({FPS} fps) in {}/frame_*.obj; view them in Blender (File > Import > \
+         Wavefront OBJ with a sequence or stop-motion importer add-on), or open any frame in \
+         an OBJ viewer",
+        summary.frames,
+        dir.display()
+    );
+    Ok(())
+}
+
+/// Half the largest step symplectic integrators are stable at, from a Gershgorin bound on
+/// the stiffness of an interior node at rest over its lumped mass `ρ h_0 h_1`.
+///
+/// Per axis: stretch springs `k = 2 c V / h²` on two edges (bound `4k`); bending through
+/// `(1, −2, 1) / h²` (`|stencil|² = 16`, so `16 · 2 c V / h⁴`); shear of both ordered pairs
+/// behaves like a spring of `2 · 2 c_jk V / h²` across a face.
+fn stable_step(h: [f64; 2], density: f64) -> f64 {
+    let v = h[0] * h[1];
+    let mass = density * v;
+    let mut omega2 = 0.0;
+    for hj in h {
+        omega2 += 4.0 * 2.0 * STRETCH * v / (hj * hj);
+        omega2 += 16.0 * 2.0 * BENDING * v / hj.powi(4);
+        omega2 += 4.0 * 2.0 * 2.0 * SHEAR * v / (hj * hj);
+    }
+    let omega = (omega2 / mass).sqrt();
+    0.5 * 2.0 / omega
+}
+
+/// The output folder: the first command-line argument, or `out/<name>`.
+fn output_dir(name: &str) -> PathBuf {
+    std::env::args_os().nth(1).map_or_else(|| Path::new("out").join(name), PathBuf::from)
+}
+
+/// Removes frames of an earlier run, so that a longer old sequence does not leave its tail
+/// behind in the folder.
+fn clear_frames(dir: &Path) -> std::io::Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    for entry in entries {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with("frame_") && name.ends_with(".obj") {
+            std::fs::remove_file(&path)?;
+        }
+    }
+    Ok(())
+}
+
+/// Checks that `frames` frames were written and that the last one holds every node.
+fn check_frames(dir: &Path, frames: usize, nodes: usize) -> Result<(), String> {
+    let count = std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot read {}: {e}", dir.display()))?
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_str().is_some_and(|n| n.starts_with("frame_")))
+        .count();
+    if count != frames || frames == 0 {
+        return Err(format!("expected {frames} frames in {}, found {count}", dir.display()));
+    }
+    let last = dir.join(format!("frame_{:05}.obj", frames - 1));
+    let text =
+        std::fs::read_to_string(&last).map_err(|e| format!("cannot read {}: {e}", last.display()))?;
+    let vertices = text.lines().filter(|l| l.starts_with("v ")).count();
+    let finite = text
+        .lines()
+        .filter(|l| l.starts_with("v "))
+        .flat_map(|l| l.split_whitespace().skip(1))
+        .all(|c| c.parse::<f64>().is_ok_and(f64::is_finite));
+    if vertices != nodes || !finite {
+        return Err(format!(
+            "{} has {vertices} vertices (expected {nodes}){}",
+            last.display(),
+            if finite { "" } else { " and non-finite coordinates" }
+        ));
+    }
+    Ok(())
+}

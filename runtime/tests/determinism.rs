@@ -1,0 +1,131 @@
+//! Forces and energies are bitwise identical for any number of threads.
+
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
+mod common;
+
+use common::*;
+use frechet_runtime::{Field, Grid, Model};
+
+fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
+    let mut rng = Rng::new(seed);
+    let x: Vec<[f64; N]> = model
+        .rest_shape()
+        .iter()
+        .map(|s| {
+            let n: [f64; N] = rng.vector(0.02);
+            core::array::from_fn(|d| s[d] + n[d])
+        })
+        .collect();
+    let run = |threads| {
+        in_pool(threads, || {
+            let mut f = vec![[0.0; N]; model.grid().len()];
+            let e = model.internal_force(&x, 0.0, &mut f).unwrap();
+            let e2 = model.internal_energy(&x, 0.0).unwrap();
+            (f, e, e2)
+        })
+    };
+    let (f1, e1, g1) = run(1);
+    for threads in [2, 3] {
+        let (f2, e2, g2) = run(threads);
+        assert_eq!(
+            e1.to_bits(),
+            e2.to_bits(),
+            "energy from force, {threads} threads"
+        );
+        assert_eq!(g1.to_bits(), g2.to_bits(), "energy, {threads} threads");
+        for (i, (a, b)) in f1.iter().zip(&f2).enumerate() {
+            for d in 0..N {
+                assert_eq!(
+                    a[d].to_bits(),
+                    b[d].to_bits(),
+                    "node {i} comp {d}, {threads} threads"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn sheet_forces_are_thread_independent() {
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [150, 120]).unwrap();
+    let grid = grid
+        .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.2)
+        .unwrap();
+    let mut rng = Rng::new(5);
+    let model = Model::<f64, 2, 3>::builder(grid)
+        .potential(Stretch {
+            c: per_axis::<2>(&mut rng),
+        })
+        .potential(Shear {
+            c: per_pair::<2>(&mut rng),
+        })
+        .potential(Bending {
+            c: per_axis::<2>(&mut rng),
+        })
+        .potential(Twist { c: 0.3 })
+        .potential(Mixed {
+            c: Field::new(|q: &[f64; 2]| 1.0 + q[0]),
+        })
+        .rest_shape(|q| smooth_map(q, 0.1))
+        .build()
+        .unwrap();
+    check(&model, 1);
+}
+
+#[test]
+fn solid_forces_are_thread_independent() {
+    let grid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [24, 20, 18]).unwrap();
+    let mut rng = Rng::new(6);
+    let model = Model::<f64, 3, 3>::builder(grid)
+        .potential(Stretch {
+            c: per_axis::<3>(&mut rng),
+        })
+        .potential(Shear {
+            c: per_pair::<3>(&mut rng),
+        })
+        .potential(Laplace { c: 0.5 })
+        .rest_shape(|q| smooth_map(q, 0.2))
+        .build()
+        .unwrap();
+    check(&model, 2);
+}
+
+#[test]
+fn f32_forces_are_thread_independent() {
+    let grid: Grid<f32, 2> = Grid::from_box([0.0; 2], [1.0; 2], [100, 90]).unwrap();
+    let model = Model::builder(grid)
+        .potential(Stretch { c: [1.0f32; 2] })
+        .potential(Bending { c: [0.1f32; 2] })
+        .rest_shape(|q| [q[0], q[1], 0.3 * q[0] * q[1]])
+        .build()
+        .unwrap();
+    let x: Vec<[f32; 3]> = model
+        .rest_shape()
+        .iter()
+        .map(|s| [s[0] * 1.01, s[1], s[2] + 0.01 * s[0]])
+        .collect();
+    let run = |threads| {
+        in_pool(threads, || {
+            let mut f = vec![[0.0f32; 3]; model.grid().len()];
+            let e = model.internal_force(&x, 0.0, &mut f).unwrap();
+            (f, e)
+        })
+    };
+    let (f1, e1) = run(1);
+    let (f2, e2) = run(2);
+    assert_eq!(e1.to_bits(), e2.to_bits());
+    assert!(e1 > 0.0);
+    assert!(f1
+        .iter()
+        .zip(&f2)
+        .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
+}
