@@ -9,7 +9,9 @@
 //! Writes one Wavefront OBJ per frame (quads, with `vt` texture coordinates from `q`) into
 //! `OUTPUT_DIR` (default `out/hanging_cloth`), y up.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::ExitCode;
 
 use frechet::potentials::{Bending, Shear, Stretch};
@@ -23,7 +25,7 @@ const SIDE: f64 = 1.0;
 const DENSITY: f64 = 0.2;
 /// Stretch stiffness per axis (N/m): strains stay around a percent under the cloth's own
 /// weight, except right at the two pins that carry it.
-const STRETCH: f64 = 300.0;
+const STRETCH: f64 = 200.0;
 /// Shear stiffness of each ordered pair of axes (N/m): softer than stretch, as woven cloth is.
 const SHEAR: f64 = 20.0;
 /// Bending stiffness per axis (N·m): small, so folds form but a crease does not stay sharp.
@@ -32,11 +34,11 @@ const BENDING: f64 = 2e-5;
 const DAMPING: f64 = 0.2;
 const GRAVITY: f64 = 9.81;
 /// Simulated time (s) and frames per second of output.
-const DURATION: f64 = 4.0;
+const DURATION: f64 = 3.0;
 const FPS: f64 = 30.0;
 
 fn main() -> ExitCode {
-    let dir = output_dir("hanging_cloth");
+    let dir = common::output_dir("hanging_cloth");
     match run(&dir) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -70,7 +72,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let dt = 1.0 / FPS / frame_every as f64;
     let steps = (DURATION * FPS).round() as usize * frame_every;
 
-    clear_frames(dir)?;
+    common::clear_frames(dir)?;
     let state = model.rest_state();
     let integrator = VelocityVerlet::new(&model);
     let nodes = model.grid().inside_count();
@@ -78,7 +80,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let summary = scene.run(steps)?;
     println!("hanging_cloth ({NODES}×{NODES} nodes, dt = {dt:.3e} s): {summary}");
 
-    check_frames(dir, summary.frames, nodes)?;
+    common::check_frames(dir, summary.frames, nodes)?;
     println!(
         "{} OBJ frames ({FPS} fps) in {}/frame_*.obj; view them in Blender (File > Import > \
          Wavefront OBJ with a sequence or stop-motion importer add-on), or open any frame in \
@@ -106,52 +108,4 @@ fn stable_step(h: [f64; 2], density: f64) -> f64 {
     }
     let omega = (omega2 / mass).sqrt();
     0.5 * 2.0 / omega
-}
-
-/// The output folder: the first command-line argument, or `out/<name>`.
-fn output_dir(name: &str) -> PathBuf {
-    std::env::args_os().nth(1).map_or_else(|| Path::new("out").join(name), PathBuf::from)
-}
-
-/// Removes frames of an earlier run, so that a longer old sequence does not leave its tail
-/// behind in the folder.
-fn clear_frames(dir: &Path) -> std::io::Result<()> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
-    for entry in entries {
-        let path = entry?.path();
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if name.starts_with("frame_") && name.ends_with(".obj") {
-            std::fs::remove_file(&path)?;
-        }
-    }
-    Ok(())
-}
-
-/// Checks that `frames` frames were written and that the last one holds every node.
-fn check_frames(dir: &Path, frames: usize, nodes: usize) -> Result<(), String> {
-    let count = std::fs::read_dir(dir)
-        .map_err(|e| format!("cannot read {}: {e}", dir.display()))?
-        .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_str().is_some_and(|n| n.starts_with("frame_")))
-        .count();
-    if count != frames || frames == 0 {
-        return Err(format!("expected {frames} frames in {}, found {count}", dir.display()));
-    }
-    let last = dir.join(format!("frame_{:05}.obj", frames - 1));
-    let text =
-        std::fs::read_to_string(&last).map_err(|e| format!("cannot read {}: {e}", last.display()))?;
-    let vertices = text.lines().filter(|l| l.starts_with("v ")).count();
-    let finite = text
-        .lines()
-        .filter(|l| l.starts_with("v "))
-        .flat_map(|l| l.split_whitespace().skip(1))
-        .all(|c| c.parse::<f64>().is_ok_and(f64::is_finite));
-    if vertices != nodes || !finite {
-        return Err(format!(
-            "{} has {vertices} vertices (expected {nodes}){}",
-            last.display(),
-            if finite { "" } else { " and non-finite coordinates" }
-        ));
-    }
-    Ok(())
 }

@@ -8,7 +8,8 @@ use std::collections::HashSet;
 
 use crate::ast::{AxisArg, BinOp, Binder, Decl, Expr, ExprKind, Input, Sp};
 use crate::typed::{
-    Ax, Body, Coef, CoefKind, Func, Potential, Rel, SlotKey, Space, TExpr, Term, Ty,
+    Ax, Body, Coef, CoefKind, DimUse, Func, Literal, Potential, Rel, SlotKey, Space, TExpr, Term,
+    Ty,
 };
 
 /// Collects errors (as serde_derive's `Ctxt` does).
@@ -113,6 +114,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
         cx,
         coeffs: &coeffs,
         bound_anywhere,
+        literals: RefCell::default(),
     };
     let mut terms = Vec::new();
     let mut split = Vec::new();
@@ -137,6 +139,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
         return None;
     }
     Some(Potential {
+        literals: checker.literals.into_inner(),
         attrs: decl.attrs.clone(),
         vis: decl.vis.clone(),
         name: decl.name.clone(),
@@ -188,6 +191,8 @@ struct Checker<'a> {
     /// Every index name some sum of the density binds, to tell "outside its sum" from
     /// "unknown".
     bound_anywhere: HashSet<String>,
+    /// Literal components and axes seen so far.
+    literals: RefCell<Vec<Literal>>,
 }
 
 /// The indices in scope, innermost last, with the term's running count.
@@ -207,6 +212,20 @@ impl Scope {
 }
 
 impl Checker<'_> {
+    /// Records that `e` uses `ax` as `what`, if it is a literal.
+    fn literal(&self, what: DimUse, e: &Expr, ax: Ax) {
+        let Ax::Fixed(value) = ax else { return };
+        let lit = Literal {
+            what,
+            source: e.to_string(),
+            value,
+        };
+        let mut all = self.literals.borrow_mut();
+        if !all.contains(&lit) {
+            all.push(lit);
+        }
+    }
+
     fn term(&self, e: &Expr, mut negate: bool) -> Option<Term> {
         let source = if negate {
             format!("-{e}")
@@ -341,7 +360,20 @@ impl Checker<'_> {
             ExprKind::Paren(inner) => self.expr(inner, scope),
             ExprKind::Name(id) => self.name(id, e.sp, scope),
             ExprKind::Index(..) => self.index(e, scope),
-            ExprKind::D(of, axes) => self.derivative(e.sp, of, axes, scope),
+            ExprKind::D(of, axes) => {
+                let (x, ty) = self.derivative(e.sp, of, axes, scope);
+                if let TExpr::Jet(_, slot) = &x {
+                    let axes = match *slot {
+                        SlotKey::Value => vec![],
+                        SlotKey::D1(a) => vec![a],
+                        SlotKey::D2(a, b) => vec![a, b],
+                    };
+                    for a in axes {
+                        self.literal(DimUse::Axis, e, a);
+                    }
+                }
+                (x, ty)
+            }
             ExprKind::Call(func, args) => self.call(e.sp, func, args, scope),
             ExprKind::Norm(inner) => {
                 let (x, ty) = self.expr(inner, scope);
@@ -492,6 +524,9 @@ impl Checker<'_> {
                 if resolved.iter().any(Option::is_none) {
                     return (TExpr::Error, Ty::Error);
                 }
+                for ax in resolved.iter().flatten() {
+                    self.literal(DimUse::CoefficientIndex, e, *ax);
+                }
                 return (
                     TExpr::Coef(i, resolved.into_iter().flatten().collect()),
                     Ty::Scalar,
@@ -518,6 +553,11 @@ impl Checker<'_> {
                             "a component of a vector in R^N must be an integer literal: sum indices run over the axes of Q",
                         );
                     }
+                    let what = match space {
+                        Space::N => DimUse::Component,
+                        Space::M => DimUse::PointComponent,
+                    };
+                    self.literal(what, e, ax);
                     x = TExpr::Component(Box::new(x), ax);
                     ty = Ty::Scalar;
                 }

@@ -354,3 +354,24 @@ impl Printer<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod scratch {
+    #[test]
+    fn print_all() {
+        for src in [
+            "struct Bending { c: per_axis } density = sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2;",
+            "struct Stretch { c: per_axis } density = sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2;",
+            "struct Shear { c: per_pair } density = sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2;",
+            "struct Lap { c: scalar } density = c * |sum(j) d(r, j, j)|^2;",
+            "struct Lap2 { c: scalar, w: field } density = c * |sum(j) d(r, j, j)|^2 - w * atan2(r[0], 1 + q[0]^2) / sqrt(t);",
+            "struct G { c: scalar } density = c * r[2];",
+            "struct G2 { c: scalar } density = sum(j) c * |d(r, j)|^2 / (1 + |r|^2);",
+        ] {
+            let ast = crate::parse::parse(src.parse().unwrap()).unwrap();
+            let ps = crate::check::check(&ast).unwrap();
+            let c = crate::expand::compile(&ps[0]);
+            eprintln!("{}\n  {}\n", c.euler_lagrange, c.euler_lagrange_latex);
+        }
+    }
+}

@@ -7,7 +7,7 @@ use quote::{format_ident, quote};
 use crate::body::{index_ident, Gen};
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
-use crate::typed::{Ax, Body, CoefKind, Potential, Rel, SlotKey, Term};
+use crate::typed::{Ax, Body, CoefKind, DimUse, Potential, Rel, SlotKey, Term};
 
 /// One term after lowering, differentiation and simplification.
 pub struct CompiledTerm<'a> {
@@ -161,6 +161,42 @@ fn check_coefficients(p: &Potential) -> TokenStream {
     }
 }
 
+/// The override of `check_dimensions`: each literal component or axis against `N` or `M`,
+/// which the kernels index with it. Nothing where the density has no literals.
+fn check_dimensions(p: &Potential) -> TokenStream {
+    if p.literals.is_empty() {
+        return quote!();
+    }
+    let potential = p.name.to_string();
+    let checks = p.literals.iter().map(|l| {
+        let (what, bound) = match l.what {
+            DimUse::Component => (quote!(Component), quote!(N)),
+            DimUse::PointComponent => (quote!(PointComponent), quote!(M)),
+            DimUse::Axis => (quote!(Axis), quote!(M)),
+            DimUse::CoefficientIndex => (quote!(CoefficientIndex), quote!(M)),
+        };
+        let value = Literal::usize_unsuffixed(l.value as usize);
+        let source = &l.source;
+        quote! {
+            if #value >= #bound {
+                return ::core::result::Result::Err(::frechet::DimensionError {
+                    potential: #potential,
+                    what: ::frechet::DimensionUse::#what,
+                    expression: #source,
+                    literal: #value,
+                    dimension: #bound,
+                });
+            }
+        }
+    });
+    quote! {
+        fn check_dimensions(&self) -> ::core::result::Result<(), ::frechet::DimensionError> {
+            #(#checks)*
+            ::core::result::Result::Ok(())
+        }
+    }
+}
+
 /// The `match term { ... }` of `term_density` (flux: `false`) or `term_flux` (`true`).
 fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> TokenStream {
     let arms = c.terms.iter().enumerate().map(|(i, ct)| {
@@ -237,6 +273,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let density = kernel_match(c, &coeffs, false);
     let flux = kernel_match(c, &coeffs, true);
     let check = check_coefficients(p);
+    let dimensions = check_dimensions(p);
     let struct_doc = if attrs.iter().any(|a| a.path().is_ident("doc")) {
         quote!()
     } else {
@@ -319,6 +356,8 @@ pub fn potential(c: &Compiled) -> TokenStream {
             }
 
             #check
+
+            #dimensions
         }
     }
 }
@@ -398,6 +437,34 @@ mod tests {
         assert!(out.contains("let ix_k_1: usize = index[1];"));
         assert!(out.contains("1 => {"));
         assert!(out.contains("relation: ::frechet::Relation::Ne"));
+    }
+
+    /// Every literal component, axis and coefficient index is checked against the dimension
+    /// it indexes, once; a density without literals keeps the provided (always `Ok`) method.
+    #[test]
+    fn literals_are_checked_against_dimensions() {
+        let out = expand(
+            "struct P { c: per_axis } density = c[1] * r[2] * r[2] + |d(r, 0, 1)| + q[1] * |r| + sum(j0) c[j0] * d(r, j0)[0];",
+        );
+        let check = &out[out.find("fn check_dimensions").expect("an override")..];
+        let order: Vec<usize> = [
+            "expression: \"c[1]\"",
+            "expression: \"r[2]\"",
+            "expression: \"d(r, 0, 1)\"",
+            "expression: \"q[1]\"",
+            "expression: \"d(r, j0)[0]\"",
+        ]
+        .iter()
+        .map(|e| check.find(e).unwrap_or_else(|| panic!("{e}: {check}")))
+        .collect();
+        assert!(order.windows(2).all(|w| w[0] < w[1]), "{check}");
+        assert_eq!(check.matches("\"r[2]\"").count(), 1, "once: {check}");
+        assert_eq!(check.matches("\"d(r, 0, 1)\"").count(), 2, "both axes: {check}");
+        assert!(check.contains("if 2 >= N"), "{check}");
+        assert!(check.contains("if 1 >= M"), "{check}");
+        assert!(check.contains("::frechet::DimensionUse::PointComponent"));
+        assert!(check.contains("::frechet::DimensionUse::CoefficientIndex"));
+        assert!(!expand(BENDING).contains("fn check_dimensions"));
     }
 
     /// The code emitted for Bending, against the checked-in snapshot; run with

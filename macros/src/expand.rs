@@ -1,5 +1,6 @@
 //! The pipeline: parse, check, then lower, differentiate, simplify and emit each potential.
-//! Errors stop the pipeline before code generation and come back as `compile_error!`s.
+//! Errors stop the pipeline before code generation and come back as `compile_error!`s,
+//! next to stand-in items that keep later uses of the declared structs quiet.
 
 use proc_macro2::TokenStream;
 
@@ -7,12 +8,16 @@ use crate::el_text::{self, Style, TermFlux};
 use crate::emit::{self, Compiled, CompiledTerm};
 use crate::ir::Dag;
 use crate::typed::Potential;
-use crate::{check, diff, lower, parse, simplify};
+use crate::{check, diff, lower, parse, simplify, stub};
 
 pub fn expand(input: TokenStream) -> TokenStream {
-    match expand_checked(input) {
+    match expand_checked(input.clone()) {
         Ok(tokens) => tokens,
-        Err(e) => e.to_compile_error(),
+        Err(e) => {
+            let mut out = e.to_compile_error();
+            out.extend(stub::stubs(input));
+            out
+        }
     }
 }
 
@@ -122,6 +127,7 @@ mod tests {
     fn errors_become_compile_errors() {
         let out = expand("struct P {} density = |t|;".parse().unwrap()).to_string();
         assert!(out.contains("compile_error"), "{out}");
-        assert!(!out.contains("impl"), "no code on error: {out}");
+        assert!(!out.contains("match term"), "no kernels on error: {out}");
+        assert!(out.contains("struct P"), "a stand-in struct: {out}");
     }
 }

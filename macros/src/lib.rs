@@ -16,6 +16,7 @@ mod ir;
 mod lower;
 mod parse;
 mod simplify;
+mod stub;
 mod typed;
 
 #[cfg(test)]

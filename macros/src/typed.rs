@@ -259,7 +259,31 @@ impl Term {
     }
 }
 
+/// What a literal component or axis counts (mirrors `frechet::DimensionUse`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DimUse {
+    /// A component of a vector in R^N.
+    Component,
+    /// A component of the point `q`.
+    PointComponent,
+    /// A fixed axis of a derivative.
+    Axis,
+    /// A fixed index of a coefficient.
+    CoefficientIndex,
+}
+
+/// A literal the dimensions `M`, `N` must accommodate, with the expression that uses it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Literal {
+    pub what: DimUse,
+    pub source: String,
+    pub value: u8,
+}
+
 pub struct Potential {
+    /// Literal components and axes in source order, each once: checked against `M` and `N`
+    /// when the potential is used, since only then are they known.
+    pub literals: Vec<Literal>,
     pub attrs: Vec<syn::Attribute>,
     pub vis: syn::Visibility,
     pub name: Ident,

@@ -239,6 +239,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
         }
+        potential.check_dimensions()?;
         potential.check_coefficients()?;
 
         let counts = grid.counts();

@@ -1,6 +1,6 @@
 //! Every way set-up or a simulation step can refuse its input, each naming what and where.
 
-use crate::potential::CoefficientError;
+use crate::potential::{CoefficientError, DimensionError};
 
 /// Which part of a [`crate::model::State`] a value belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,6 +70,9 @@ pub enum Error {
     /// A potential's coefficient is unusable.
     #[error(transparent)]
     Coefficient(#[from] CoefficientError),
+    /// A literal component, axis or coefficient index of a density exceeds `M` or `N`.
+    #[error(transparent)]
+    Dimension(#[from] DimensionError),
     /// A term names a fixed axis the grid does not have.
     #[error("potential `{potential}`, term `{term}` reads axis {axis}, but Q has only {m} axes")]
     FixedAxis {

@@ -31,6 +31,9 @@ pub use integrate::{Integrator, Rk4, SymplecticEuler, VelocityVerlet};
 pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
 pub use model::{Model, ModelBuilder, State};
-pub use potential::{Axis, CoefficientError, Constraint, Potential, Relation, Slot, TermInfo};
+pub use potential::{
+    Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,
+    TermInfo,
+};
 pub use real::Real;
 pub use scene::{RunSummary, Scene};

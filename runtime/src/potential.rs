@@ -146,6 +146,56 @@ pub struct CoefficientError {
     pub value: f64,
 }
 
+/// What a literal number in a density counts, and so which dimension bounds it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DimensionUse {
+    /// A component of a vector in R^N (`r[2]`, `d(r, j)[1]`): below `N`.
+    Component,
+    /// A component of the point `q` of Q ⊂ R^M (`q[1]`): below `M`.
+    PointComponent,
+    /// A fixed axis of a derivative (`d(r, 1)`): below `M`.
+    Axis,
+    /// A fixed index of a per-axis or per-pair coefficient (`c[1]`): below `M`.
+    CoefficientIndex,
+}
+
+impl DimensionUse {
+    /// The dimension that bounds the literal: `"N"` or `"M"`.
+    pub fn bound(self) -> &'static str {
+        match self {
+            DimensionUse::Component => "N",
+            _ => "M",
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            DimensionUse::Component => "component",
+            DimensionUse::PointComponent => "component of the point q",
+            DimensionUse::Axis => "axis",
+            DimensionUse::CoefficientIndex => "coefficient index",
+        }
+    }
+}
+
+/// A literal component or axis in a density that the dimensions of the grid do not have,
+/// e.g. `r[3]` for a body in R^3, or `d(r, 1)` on a curve (M = 1).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "potential `{potential}` reads `{expression}`: {} {literal} needs {} > {literal}, but {} = {dimension}",
+    .what.describe(), .what.bound(), .what.bound()
+)]
+pub struct DimensionError {
+    pub potential: &'static str,
+    pub what: DimensionUse,
+    /// The expression as written in the density, e.g. `r[3]` or `d(r, 1)`.
+    pub expression: &'static str,
+    /// The literal component or axis.
+    pub literal: usize,
+    /// The dimension it must be below: `N` for components of R^N vectors, `M` otherwise.
+    pub dimension: usize,
+}
+
 /// An energy density `ℓ(q, t, r, ∂r, ∂²r; s, coefficients)`, summed over terms.
 ///
 /// The code generator implements this for every `potential!`. All methods are pointwise:
@@ -189,6 +239,14 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// Checks that every coefficient is finite and non-negative. Field coefficients are
     /// checked where a discretisation evaluates them.
     fn check_coefficients(&self) -> Result<(), CoefficientError>;
+
+    /// Checks that every literal component (`r[2]`, `q[1]`), fixed axis (`d(r, 1)`) and fixed
+    /// coefficient index (`c[1]`) of the density exists in `M` and `N`. A discretisation calls
+    /// this before any kernel: a kernel that reads a missing component panics on an index.
+    /// Generated potentials override it; a potential without literals needs nothing.
+    fn check_dimensions(&self) -> Result<(), DimensionError> {
+        Ok(())
+    }
 
     /// The whole density at one point: every term, every assignment of its sum indices.
     fn density(&self, jet: &Jet<T, M, N>, rest: &Jet<T, M, N>) -> T {

@@ -10,7 +10,7 @@ use proptest::test_runner::{Config, TestCaseError};
 
 /// Relative tolerance of a flux entry against its finite difference.
 pub const RELATIVE: f64 = 1e-6;
-const FACTOR: f64 = 1e3;
+const FACTOR: f64 = 32.0;
 
 /// The proptest configuration the numeric properties share: enough cases to meet every jet
 /// shape many times, few enough that the suite stays fast.
