@@ -21,7 +21,10 @@ fn main() {
     // axis anywhere shows.
     Body::<f64>::new([37, 53], [1.0, 0.8]).check();
     Body::<f32>::new([37, 53], [1.0, 0.8]).check();
-    let outer = rayon::ThreadPoolBuilder::new().num_threads(OUTER).build().unwrap();
+    let outer = rayon::ThreadPoolBuilder::new()
+        .num_threads(OUTER)
+        .build()
+        .unwrap();
     outer.install(divan::main);
 }
 
@@ -33,7 +36,11 @@ const SIZES: &[usize] = &[64, 256, 1024];
 /// The coefficients of the cloth example: stretch, shear (both ordered pairs) and bending.
 fn coefficients<T: Real>() -> Coefficients<T> {
     let t = T::from_f64;
-    Coefficients { stretch: [t(300.0), t(200.0)], shear: [t(20.0); 2], bending: [t(2e-5), t(3e-5)] }
+    Coefficients {
+        stretch: [t(300.0), t(200.0)],
+        shear: [t(20.0); 2],
+        bending: [t(2e-5), t(3e-5)],
+    }
 }
 
 /// A small deterministic generator (SplitMix64).
@@ -81,15 +88,25 @@ impl<T: Real> Body<T> {
             .map(|p| p.map(|c| c + t(amplitude * rng.signed())))
             .collect();
         let c = coefficients::<T>();
-        let model = Model::builder(grid)
-            .rest_positions(rest.clone())
-            .potential(Stretch::new(c.stretch))
-            .potential(Shear::new([[T::ZERO, c.shear[0]], [c.shear[1], T::ZERO]]))
-            .potential(Bending::new(c.bending))
-            .build()
-            .unwrap();
+        let model = Self::model(grid.clone(), &rest, Part::All);
         let hand = HandGrid::new(counts, h, c, &rest);
         Self { model, hand, x }
+    }
+
+    /// The runtime's model of `part` of the potentials.
+    fn model(grid: Grid<T, 2>, rest: &[[T; 3]], part: Part) -> Model<T, 2, 3> {
+        let c = coefficients::<T>();
+        let mut builder = Model::builder(grid).rest_positions(rest.to_vec());
+        if matches!(part, Part::All | Part::Stretch) {
+            builder = builder.potential(Stretch::new(c.stretch));
+        }
+        if matches!(part, Part::All | Part::Shear) {
+            builder = builder.potential(Shear::new([[T::ZERO, c.shear[0]], [c.shear[1], T::ZERO]]));
+        }
+        if matches!(part, Part::All | Part::Bending) {
+            builder = builder.potential(Bending::new(c.bending));
+        }
+        builder.build().unwrap()
     }
 
     fn generated(&self, force: &mut [[T; 3]]) -> T {
@@ -104,8 +121,14 @@ impl<T: Real> Body<T> {
     fn check(&self) {
         let n = self.x.len();
         let (mut fg, mut fh) = (vec![[T::ZERO; 3]; n], vec![[T::ZERO; 3]; n]);
-        let (eg, eh) = (self.generated(&mut fg).to_f64(), self.handwritten(&mut fh).to_f64());
-        let scale = fg.iter().flatten().fold(0.0f64, |m, v| m.max(v.to_f64().abs()));
+        let (eg, eh) = (
+            self.generated(&mut fg).to_f64(),
+            self.handwritten(&mut fh).to_f64(),
+        );
+        let scale = fg
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.to_f64().abs()));
         let diff = fg
             .iter()
             .flatten()
@@ -113,7 +136,11 @@ impl<T: Real> Body<T> {
             .fold(0.0f64, |m, (a, b)| m.max((a.to_f64() - b.to_f64()).abs()));
         // In f32, differencing positions of size 1 over a cell of 1e-3 loses ten bits: the two
         // sides' different orders of operations then differ by ~1e-4.
-        let tol = if T::EPSILON.to_f64() < 1e-10 { 1e-12 } else { 1e-3 };
+        let tol = if T::EPSILON.to_f64() < 1e-10 {
+            1e-12
+        } else {
+            1e-3
+        };
         let force_err = diff / scale;
         let energy_err = (eg - eh).abs() / eg.abs();
         assert!(
@@ -122,6 +149,15 @@ impl<T: Real> Body<T> {
              {energy_err:.2e} relative (tolerance {tol:.0e})"
         );
     }
+}
+
+/// Which of the three potentials a model holds.
+#[derive(Clone, Copy, Debug)]
+enum Part {
+    All,
+    Stretch,
+    Shear,
+    Bending,
 }
 
 #[derive(Clone, Copy)]
@@ -145,7 +181,10 @@ fn bench<T: Real>(bencher: Bencher, n: usize, threads: usize, side: Side) {
     if rayon::current_num_threads() == threads {
         bencher.bench_local(|| black_box(eval()));
     } else {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         bencher.bench_local(|| pool.install(|| black_box(eval())));
     }
 }
@@ -154,7 +193,10 @@ fn bench<T: Real>(bencher: Bencher, n: usize, threads: usize, side: Side) {
 /// one-thread evaluation pays it once.
 #[divan::bench]
 fn install_overhead(bencher: Bencher) {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     bencher.bench_local(|| pool.install(|| black_box(0)));
 }
 
@@ -178,4 +220,21 @@ fn generated_2_threads<T: Real>(bencher: Bencher, n: usize) {
 #[divan::bench(types = [f64, f32], args = SIZES, sample_count = 30, max_time = 2)]
 fn handwritten_2_threads<T: Real>(bencher: Bencher, n: usize) {
     bench::<T>(bencher, n, 2, Side::Handwritten);
+}
+
+/// Where the runtime's time goes: each potential alone (f64, N = 256, one thread), to set
+/// against the whole at the same size.
+#[divan::bench(args = [Part::Stretch, Part::Shear, Part::Bending], sample_count = 30, max_time = 2)]
+fn generated_part(bencher: Bencher, part: Part) {
+    let n = 256;
+    let body = Body::<f64>::new([n, n], [1.0, 1.0]);
+    let model = Body::<f64>::model(body.model.grid().clone(), body.model.rest_shape(), part);
+    let mut force = vec![[0.0; 3]; n * n];
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    bencher.counter(ItemsCount::new(n * n)).bench_local(|| {
+        pool.install(|| black_box(model.internal_force(&body.x, 0.0, &mut force).unwrap()))
+    });
 }

@@ -127,7 +127,16 @@ impl Offsets {
         let g1 = 3 * ring_row;
         let k1 = g1 + n1 + 1;
         let total = k1 + n1 + 2;
-        Self { ring_row, e0, fa, fb, b0, g1, k1, total }
+        Self {
+            ring_row,
+            e0,
+            fa,
+            fb,
+            b0,
+            g1,
+            k1,
+            total,
+        }
     }
 }
 
@@ -149,11 +158,13 @@ impl<T: Real> HandGrid<T> {
         let mut rest_pro = Vec::with_capacity((n0 - 1) * (n1 - 1));
         for i in 0..n0 - 1 {
             for j in 0..n1 {
-                rest_len0.push(dot(
-                    scale(inv_h[0], sub(at(i + 1, j), at(i, j))),
-                    scale(inv_h[0], sub(at(i + 1, j), at(i, j))),
-                )
-                .sqrt());
+                rest_len0.push(
+                    dot(
+                        scale(inv_h[0], sub(at(i + 1, j), at(i, j))),
+                        scale(inv_h[0], sub(at(i + 1, j), at(i, j))),
+                    )
+                    .sqrt(),
+                );
             }
             for j in 0..n1 - 1 {
                 let (a, b) = face_derivatives(
@@ -193,11 +204,20 @@ impl<T: Real> HandGrid<T> {
             e_shear: v * shear,
             e_bend: [v * c.bending[0], v * c.bending[1]],
             // ∂(V c e²)/∂r at an edge end: 2 V c e/|d| · d / h.
-            g_stretch: [two * v * c.stretch[0] * inv_h[0], two * v * c.stretch[1] * inv_h[1]],
+            g_stretch: [
+                two * v * c.stretch[0] * inv_h[0],
+                two * v * c.stretch[1] * inv_h[1],
+            ],
             // ∂(V C e²)/∂a = 2 V C e b, and ∂a/∂r = ±1/(2 h_0) at every corner.
-            g_shear: [two * v * shear * half_inv_h[0], two * v * shear * half_inv_h[1]],
+            g_shear: [
+                two * v * shear * half_inv_h[0],
+                two * v * shear * half_inv_h[1],
+            ],
             // ∂(V c e²)/∂r at the outer nodes: 2 V c e/|k| · k / h².
-            g_bend: [two * v * c.bending[0] * inv_h2[0], two * v * c.bending[1] * inv_h2[1]],
+            g_bend: [
+                two * v * c.bending[0] * inv_h2[0],
+                two * v * c.bending[1] * inv_h2[1],
+            ],
             inv_h,
             half_inv_h,
             inv_h2,
@@ -253,7 +273,12 @@ impl<T: Real> HandGrid<T> {
                 self.coupling_row(x, i as isize + 1, scratch, &off);
             }
             energy += self.in_row(x, i, scratch, &off);
-            self.gather(i, scratch, &off, &mut force[(i - first) * n1..(i - first + 1) * n1]);
+            self.gather(
+                i,
+                scratch,
+                &off,
+                &mut force[(i - first) * n1..(i - first + 1) * n1],
+            );
         }
         energy
     }
@@ -296,8 +321,10 @@ impl<T: Real> HandGrid<T> {
             let rest_pro = &self.rest_pro[i * (n1 - 1)..(i + 1) * (n1 - 1)];
             let faces = fa[1..n1].iter_mut().zip(&mut fb[1..n1]);
             for (j, ((pa, pb), &p)) in faces.zip(rest_pro).enumerate() {
-                let (a, b) =
-                    face_derivatives([here[j], next[j], here[j + 1], next[j + 1]], self.half_inv_h);
+                let (a, b) = face_derivatives(
+                    [here[j], next[j], here[j + 1], next[j + 1]],
+                    self.half_inv_h,
+                );
                 let e = dot(a, b) - p;
                 energy += self.e_shear * e * e;
                 let u = scale(self.g_shear[0] * e, b);

@@ -67,8 +67,14 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         TETHER * (-r2 / (TETHER_RADIUS * TETHER_RADIUS)).exp()
     }));
     for (name, el) in [
-        (Potential::<f64, 2, 3>::name(&metric), Potential::<f64, 2, 3>::euler_lagrange(&metric)),
-        (Potential::<f64, 2, 3>::name(&tether), Potential::<f64, 2, 3>::euler_lagrange(&tether)),
+        (
+            Potential::<f64, 2, 3>::name(&metric),
+            Potential::<f64, 2, 3>::euler_lagrange(&metric),
+        ),
+        (
+            Potential::<f64, 2, 3>::name(&tether),
+            Potential::<f64, 2, 3>::euler_lagrange(&tether),
+        ),
     ] {
         println!("δE/δr of {name}:\n    {el}");
     }

@@ -53,7 +53,12 @@ fn torus(q: &[f64; 2]) -> [f64; 4] {
 
 /// The flat sheet with the torus's metric, touching it at `q = 0`.
 fn flat(q: &[f64; 2]) -> [f64; 4] {
-    [FRAC_1_SQRT_2, FRAC_1_SQRT_2 * q[0], FRAC_1_SQRT_2, FRAC_1_SQRT_2 * q[1]]
+    [
+        FRAC_1_SQRT_2,
+        FRAC_1_SQRT_2 * q[0],
+        FRAC_1_SQRT_2,
+        FRAC_1_SQRT_2 * q[1],
+    ]
 }
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
@@ -120,7 +125,9 @@ fn mean_curvature(grid: &Grid<f64, 2>, x: &[[f64; 4]]) -> f64 {
                 continue;
             }
             let (a, b, c) = (x[i - stride[j]], x[i], x[i + stride[j]]);
-            let k2: f64 = (0..4).map(|d| ((a[d] - 2.0 * b[d] + c[d]) / (h[j] * h[j])).powi(2)).sum();
+            let k2: f64 = (0..4)
+                .map(|d| ((a[d] - 2.0 * b[d] + c[d]) / (h[j] * h[j])).powi(2))
+                .sum();
             sum += k2.sqrt();
             count += 1;
         }

@@ -4,13 +4,17 @@ use std::path::{Path, PathBuf};
 
 /// The output folder: the first command-line argument, or `out/<name>`.
 pub fn output_dir(name: &str) -> PathBuf {
-    std::env::args_os().nth(1).map_or_else(|| Path::new("out").join(name), PathBuf::from)
+    std::env::args_os()
+        .nth(1)
+        .map_or_else(|| Path::new("out").join(name), PathBuf::from)
 }
 
 /// Removes frames of an earlier run, so that a longer old sequence does not leave its tail
 /// behind in the folder.
 pub fn clear_frames(dir: &Path) -> std::io::Result<()> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
     for entry in entries {
         let path = entry?.path();
         let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
@@ -26,14 +30,21 @@ pub fn check_frames(dir: &Path, frames: usize, nodes: usize) -> Result<(), Strin
     let count = std::fs::read_dir(dir)
         .map_err(|e| format!("cannot read {}: {e}", dir.display()))?
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_str().is_some_and(|n| n.starts_with("frame_")))
+        .filter(|e| {
+            e.file_name()
+                .to_str()
+                .is_some_and(|n| n.starts_with("frame_"))
+        })
         .count();
     if count != frames || frames == 0 {
-        return Err(format!("expected {frames} frames in {}, found {count}", dir.display()));
+        return Err(format!(
+            "expected {frames} frames in {}, found {count}",
+            dir.display()
+        ));
     }
     let last = dir.join(format!("frame_{:05}.obj", frames - 1));
-    let text =
-        std::fs::read_to_string(&last).map_err(|e| format!("cannot read {}: {e}", last.display()))?;
+    let text = std::fs::read_to_string(&last)
+        .map_err(|e| format!("cannot read {}: {e}", last.display()))?;
     let vertices = text.lines().filter(|l| l.starts_with("v ")).count();
     let finite = text
         .lines()
@@ -44,7 +55,11 @@ pub fn check_frames(dir: &Path, frames: usize, nodes: usize) -> Result<(), Strin
         return Err(format!(
             "{} has {vertices} vertices (expected {nodes}){}",
             last.display(),
-            if finite { "" } else { " and non-finite coordinates" }
+            if finite {
+                ""
+            } else {
+                " and non-finite coordinates"
+            }
         ));
     }
     Ok(())

@@ -5,6 +5,8 @@
 //! specialised term by term: every flux of the simplified plan is printed inside the
 //! derivatives its slot calls for, under the term's sums.
 
+use std::cell::RefCell;
+
 use crate::diff::Accum;
 use crate::ir::{Ax, Body, Dag, Fn1, Id, Op, Rel, SlotKey, SumDef};
 use crate::typed::CoefKind;
@@ -29,21 +31,31 @@ pub struct Printer<'a> {
     pub coeffs: &'a [(String, CoefKind)],
     pub index_names: &'a [String],
     pub dag: &'a Dag,
+    /// Indices bound around the text being printed, innermost last, with the names they print
+    /// as: a sum whose index name is taken (the flux of `d(r, j, j)` under `Σ_j` containing
+    /// `Σ_j ∂_j∂_j r` again) binds a fresh name instead of shadowing.
+    scope: RefCell<Vec<(u8, String)>>,
 }
+
+/// A factor of a product as printed.
+enum Factor {
+    Node(Id),
+    Num(f64),
+    Basis(Ax),
+}
+
+/// Names a sum index may take when its own is taken, in order of preference.
+const FRESH: [&str; 8] = ["k", "l", "i", "p", "a", "b", "u", "v"];
 
 /// The whole operator.
 pub fn euler_lagrange(style: Style, coeffs: &[(String, CoefKind)], terms: &[TermFlux]) -> String {
     let mut parts: Vec<(bool, String)> = Vec::new();
     for t in terms {
-        let p = Printer {
-            style,
-            coeffs,
-            index_names: t.index_names,
-            dag: t.dag,
-        };
+        let p = Printer::new(style, coeffs, t.index_names, t.dag);
         let mut prefix = String::new();
         for (var, cons) in &t.outer {
             let cons: Vec<(Rel, Ax)> = cons.iter().map(|(r, o)| (*r, Ax::Var(*o))).collect();
+            p.bind(*var);
             prefix.push_str(&p.sigma(*var, &cons));
         }
         p.flatten(t.plan, &prefix, &mut parts);
@@ -76,14 +88,91 @@ pub fn euler_lagrange(style: Style, coeffs: &[(String, CoefKind)], terms: &[Term
     out
 }
 
-impl Printer<'_> {
+impl<'a> Printer<'a> {
+    pub fn new(
+        style: Style,
+        coeffs: &'a [(String, CoefKind)],
+        index_names: &'a [String],
+        dag: &'a Dag,
+    ) -> Self {
+        Printer {
+            style,
+            coeffs,
+            index_names,
+            dag,
+            scope: RefCell::default(),
+        }
+    }
+
+    fn minus(&self) -> &'static str {
+        match self.style {
+            Style::Text => "−",
+            Style::Latex => "-",
+        }
+    }
+
+    fn paren(&self, s: String) -> String {
+        match self.style {
+            Style::Text => format!("({s})"),
+            Style::Latex => format!("\\left({s}\\right)"),
+        }
+    }
+
+    fn paren_if(&self, yes: bool, s: String) -> String {
+        if yes {
+            self.paren(s)
+        } else {
+            s
+        }
+    }
+
+    /// Brings index `var` into scope under its own name, or a fresh one where that is taken.
+    fn bind(&self, var: u8) {
+        let own = self
+            .index_names
+            .get(var as usize)
+            .cloned()
+            .unwrap_or_else(|| format!("i{var}"));
+        let taken = |name: &str| {
+            self.scope.borrow().iter().any(|(_, n)| n == name)
+                || self.coeffs.iter().any(|(c, _)| c == name)
+        };
+        let name = if !taken(&own) {
+            own
+        } else {
+            let unused = |name: &&&str| {
+                !taken(name) && !self.index_names.iter().any(|n| n == *name)
+            };
+            match FRESH.iter().find(unused) {
+                Some(n) => n.to_string(),
+                None => {
+                    let prime = if self.style == Style::Latex { "'" } else { "′" };
+                    let mut n = own;
+                    while taken(&n) {
+                        n.push_str(prime);
+                    }
+                    n
+                }
+            }
+        };
+        self.scope.borrow_mut().push((var, name));
+    }
+
+    fn unbind(&self) {
+        self.scope.borrow_mut().pop();
+    }
+
     fn index(&self, ax: Ax) -> String {
         match ax {
-            Ax::Var(v) => self
-                .index_names
-                .get(v as usize)
-                .cloned()
-                .unwrap_or_else(|| format!("i{v}")),
+            Ax::Var(v) => {
+                if let Some((_, n)) = self.scope.borrow().iter().rev().find(|(i, _)| *i == v) {
+                    return n.clone();
+                }
+                self.index_names
+                    .get(v as usize)
+                    .cloned()
+                    .unwrap_or_else(|| format!("i{v}"))
+            }
             Ax::Fixed(a) => a.to_string(),
         }
     }
@@ -114,18 +203,19 @@ impl Printer<'_> {
         }
     }
 
+    /// One part per flux of the plan, each with its sign taken out front so that the parts
+    /// join as `a − b` rather than `a + −b`.
     fn flatten(&self, plan: &[Accum], prefix: &str, out: &mut Vec<(bool, String)>) {
         for a in plan {
             match a {
                 Accum::Slot { slot, adj } => {
-                    // A negated flux flips the sign of its part.
-                    let (flipped, adj) = match *self.dag.op(*adj) {
-                        Op::Neg(x) => (true, x),
-                        _ => (false, *adj),
-                    };
-                    let flux = self.expr(adj, 0);
+                    let (flipped, flux, prec) = self.signed(*adj);
                     let (negative, text) = match (self.style, slot) {
-                        (_, SlotKey::Value) => (false, format!("{prefix}{flux}")),
+                        (_, SlotKey::Value) => {
+                            // A sum needs parentheses under a Σ or after a minus.
+                            let bare = prefix.is_empty() && !flipped;
+                            (false, format!("{prefix}{}", self.paren_if(prec < 2 && !bare, flux)))
+                        }
                         (Style::Text, SlotKey::D1(a)) => {
                             (true, format!("{prefix}∂_{} {{ {flux} }}", self.index(*a)))
                         }
@@ -157,8 +247,10 @@ impl Printer<'_> {
                 }
                 Accum::Loop { sum, body } => {
                     let def: &SumDef = self.dag.sum_def(*sum);
+                    self.bind(def.var);
                     let inner = format!("{prefix}{}", self.sigma(def.var, &def.constraints));
                     self.flatten(body, &inner, out);
+                    self.unbind();
                 }
             }
         }
@@ -210,15 +302,188 @@ impl Printer<'_> {
 
     /// The node printed, parenthesised if its precedence is below `min`.
     pub fn expr(&self, id: Id, min: u8) -> String {
-        let s = self.bare(id);
-        if self.prec(id) < min {
-            match self.style {
-                Style::Text => format!("({s})"),
-                Style::Latex => format!("\\left({s}\\right)"),
-            }
+        let (negative, s, prec) = self.signed(id);
+        let (s, prec) = if negative {
+            (format!("{}{}", self.minus(), self.paren_if(prec < 2, s)), 3)
         } else {
-            s
+            (s, prec)
+        };
+        self.paren_if(prec < min, s)
+    }
+
+    /// The node as `(negative, text, precedence)`: `text` is its magnitude, the sign taken out
+    /// of products and negations so the caller can place it.
+    fn signed(&self, id: Id) -> (bool, String, u8) {
+        match *self.dag.op(id) {
+            Op::Const(bits) if f64::from_bits(bits) < 0.0 => {
+                (true, self.number(-f64::from_bits(bits)), 5)
+            }
+            Op::Neg(a) => {
+                let (n, s, p) = self.signed(a);
+                (!n, s, p)
+            }
+            Op::Mul(a, b) if a == b => (false, self.power(a, "2"), 4),
+            Op::Mul(..)
+            | Op::Scale(..)
+            | Op::Div(..)
+            | Op::NormGrad(..)
+            | Op::Basis(..)
+            | Op::F1(Fn1::RecipOrZero, _) => self.product(id),
+            Op::Add(a, b) => {
+                let (nb, sb, pb) = self.signed(b);
+                let op = if nb { self.minus() } else { "+" };
+                let sb = self.paren_if(nb && pb < 2, sb);
+                (false, format!("{} {op} {sb}", self.expr(a, 1)), 1)
+            }
+            Op::Sub(a, b) => {
+                let (nb, sb, pb) = self.signed(b);
+                let op = if nb { "+" } else { self.minus() };
+                let sb = self.paren_if(!nb && pb < 2, sb);
+                (false, format!("{} {op} {sb}", self.expr(a, 1)), 1)
+            }
+            Op::Sum(n) => {
+                let def = self.dag.sum_def(n);
+                self.bind(def.var);
+                let sigma = self.sigma(def.var, &def.constraints);
+                let (negative, body, prec) = self.signed(def.body);
+                self.unbind();
+                (negative, format!("{sigma}{}", self.paren_if(prec < 2, body)), 2)
+            }
+            _ => (false, self.bare(id), self.prec(id)),
         }
+    }
+
+    /// Gathers the factors of a product, quotient or scaling into numerator and denominator,
+    /// flipping `negative` for every negation met.
+    fn factors(
+        &self,
+        id: Id,
+        inverted: bool,
+        negative: &mut bool,
+        num: &mut Vec<Factor>,
+        den: &mut Vec<Factor>,
+    ) {
+        let mut push = |f: Factor| {
+            if inverted {
+                den.push(f)
+            } else {
+                num.push(f)
+            }
+        };
+        match *self.dag.op(id) {
+            Op::Mul(a, b) | Op::Scale(a, b) if a != b => {
+                self.factors(a, inverted, negative, num, den);
+                self.factors(b, inverted, negative, num, den);
+            }
+            Op::Div(a, b) => {
+                self.factors(a, inverted, negative, num, den);
+                self.factors(b, !inverted, negative, num, den);
+            }
+            Op::F1(Fn1::RecipOrZero, a) => self.factors(a, !inverted, negative, num, den),
+            Op::NormGrad(s, v, n) => {
+                self.factors(s, inverted, negative, num, den);
+                self.factors(v, inverted, negative, num, den);
+                self.factors(n, !inverted, negative, num, den);
+            }
+            Op::Basis(ax, s) => {
+                self.factors(s, inverted, negative, num, den);
+                if inverted {
+                    den.push(Factor::Basis(ax));
+                } else {
+                    num.push(Factor::Basis(ax));
+                }
+            }
+            Op::Neg(a) => {
+                *negative = !*negative;
+                self.factors(a, inverted, negative, num, den);
+            }
+            Op::Const(bits) => {
+                let x = f64::from_bits(bits);
+                if x < 0.0 {
+                    *negative = !*negative;
+                }
+                push(Factor::Num(x.abs()));
+            }
+            _ => push(Factor::Node(id)),
+        }
+    }
+
+    /// Juxtaposed factors, numbers first and multiplied into one, `1` only where nothing
+    /// else is; with the number of factors printed.
+    fn juxtapose(&self, factors: Vec<Factor>, negative: &mut bool) -> (String, usize) {
+        let mut number = 1.0;
+        let mut rest = Vec::new();
+        for f in factors {
+            match f {
+                Factor::Num(x) => number *= x,
+                other => rest.push(other),
+            }
+        }
+        let mut parts = Vec::new();
+        if number != 1.0 || rest.is_empty() {
+            parts.push(self.number(number));
+        }
+        let last = rest.len().saturating_sub(1);
+        for (i, f) in rest.into_iter().enumerate() {
+            parts.push(match f {
+                Factor::Num(_) => unreachable!("numbers are gathered above"),
+                Factor::Basis(ax) => match self.style {
+                    Style::Text => format!("e_{}", self.index(ax)),
+                    Style::Latex => format!("e_{{{}}}", self.index(ax)),
+                },
+                Factor::Node(id) => {
+                    let (n, s, p) = self.signed(id);
+                    *negative ^= n;
+                    // A Σ reaches to the end of the product: only the last factor may be one.
+                    let open_sum = matches!(self.dag.op(id), Op::Sum(_)) && i < last;
+                    self.paren_if(p < 2 || open_sum, s)
+                }
+            });
+        }
+        let count = parts.len();
+        (parts.join(" "), count)
+    }
+
+    /// A product as `numerator / denominator`, the quotient last so `a / b c` never appears.
+    fn product(&self, id: Id) -> (bool, String, u8) {
+        let mut negative = false;
+        let (mut num, mut den) = (Vec::new(), Vec::new());
+        self.factors(id, false, &mut negative, &mut num, &mut den);
+        num.retain(|f| !matches!(f, Factor::Num(x) if *x == 1.0));
+        den.retain(|f| !matches!(f, Factor::Num(x) if *x == 1.0));
+        // What came down to one factor prints as that factor.
+        if let ([Factor::Node(only)], []) = (num.as_slice(), den.as_slice()) {
+            let (n, s, p) = self.signed(*only);
+            return (n != negative, s, p);
+        }
+        if den.is_empty() {
+            let (s, _) = self.juxtapose(num, &mut negative);
+            return (negative, s, 2);
+        }
+        let latex = self.style == Style::Latex;
+        // In LaTeX a unit vector stays outside the fraction.
+        let basis: Vec<Factor> = if latex {
+            let (b, rest): (Vec<Factor>, Vec<Factor>) =
+                num.into_iter().partition(|f| matches!(f, Factor::Basis(_)));
+            num = rest;
+            b
+        } else {
+            Vec::new()
+        };
+        let sum_below = den.len() == 1 && matches!(den[0], Factor::Node(d) if matches!(self.dag.op(d), Op::Sum(_)));
+        let (n, _) = self.juxtapose(num, &mut negative);
+        let (d, count) = self.juxtapose(den, &mut negative);
+        let text = if latex {
+            let tail = if basis.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", self.juxtapose(basis, &mut negative).0)
+            };
+            format!("\\frac{{{n}}}{{{d}}}{tail}")
+        } else {
+            format!("{n} / {}", self.paren_if(count > 1 || sum_below, d))
+        };
+        (negative, text, 2)
     }
 
     fn power(&self, base: Id, exponent: &str) -> String {
@@ -228,28 +493,10 @@ impl Printer<'_> {
         }
     }
 
-    /// A right operand of a product.
-    fn factor(&self, id: Id) -> String {
-        let negative = match self.dag.op(id) {
-            Op::Neg(_) => true,
-            Op::Const(bits) => f64::from_bits(*bits) < 0.0,
-            _ => false,
-        };
-        self.expr(id, if negative { 4 } else { 2 })
-    }
-
     fn bare(&self, id: Id) -> String {
         let latex = self.style == Style::Latex;
-        let minus = if latex { "-" } else { "−" };
         match self.dag.op(id).clone() {
-            Op::Const(bits) => {
-                let x = f64::from_bits(bits);
-                if x < 0.0 {
-                    format!("{minus}{}", self.number(-x))
-                } else {
-                    self.number(x)
-                }
-            }
+            Op::Const(bits) => self.number(f64::from_bits(bits).abs()),
             Op::Jet(b, slot) => self.slot(b, slot),
             Op::Point => "q".into(),
             Op::Time => "t".into(),
@@ -263,55 +510,10 @@ impl Printer<'_> {
                     (_, true) => format!("{name}_{{{}}}", axes.join("")),
                 }
             }
-            Op::Sum(n) => {
-                let def = self.dag.sum_def(n);
-                format!(
-                    "{}{}",
-                    self.sigma(def.var, &def.constraints),
-                    self.expr(def.body, 2)
-                )
-            }
             Op::Zero => "0".into(),
-            Op::Add(a, b) => format!("{} + {}", self.expr(a, 1), self.expr(b, 1)),
-            Op::Sub(a, b) => format!("{} {minus} {}", self.expr(a, 1), self.expr(b, 2)),
-            Op::Neg(a) => format!("{minus}{}", self.expr(a, 3)),
-            // Juxtaposition is associative, but a negative factor needs parentheses.
-            Op::Mul(a, b) if a == b => self.power(a, "2"),
-            Op::Mul(a, b) | Op::Scale(a, b) => match *self.dag.op(b) {
-                Op::F1(Fn1::RecipOrZero, d) if !latex => {
-                    format!("{} / {}", self.expr(a, 2), self.expr(d, 3))
-                }
-                _ => format!("{} {}", self.expr(a, 2), self.factor(b)),
-            },
-            Op::Div(a, b) if latex => {
-                format!("\\frac{{{}}}{{{}}}", self.expr(a, 0), self.expr(b, 0))
-            }
-            Op::Div(a, b) => format!("{} / {}", self.expr(a, 2), self.expr(b, 3)),
-            Op::NormGrad(s, v, n) if self.dag.as_const(s) == Some(1.0) => {
-                let (v, n) = (self.expr(v, 2), self.expr(n, 3));
-                if latex {
-                    format!("\\frac{{{v}}}{{{n}}}")
-                } else {
-                    format!("{v} / {n}")
-                }
-            }
-            Op::NormGrad(s, v, n) if latex => format!(
-                "\\frac{{{} {}}}{{{}}}",
-                self.expr(s, 2),
-                self.expr(v, 3),
-                self.expr(n, 0)
-            ),
-            Op::NormGrad(s, v, n) => format!(
-                "{} {} / {}",
-                self.expr(s, 2),
-                self.factor(v),
-                self.expr(n, 3)
-            ),
             Op::Powi(a, k) => self.power(a, &k.to_string()),
             Op::Pow(a, b) if latex => format!("{}^{{{}}}", self.expr(a, 5), self.expr(b, 0)),
             Op::Pow(a, b) => format!("{}^{}", self.expr(a, 5), self.expr(b, 5)),
-            Op::F1(Fn1::RecipOrZero, a) if latex => format!("\\frac{{1}}{{{}}}", self.expr(a, 0)),
-            Op::F1(Fn1::RecipOrZero, a) => format!("1 / {}", self.expr(a, 3)),
             Op::F1(Fn1::Sqrt, a) if latex => format!("\\sqrt{{{}}}", self.expr(a, 0)),
             Op::F1(Fn1::Abs, a) if latex => format!("\\lvert {} \\rvert", self.expr(a, 0)),
             Op::F1(f, a) => {
@@ -349,11 +551,21 @@ impl Printer<'_> {
                 format!("{}_{{{}}}", self.expr(v, 5), self.index(ax))
             }
             Op::Component(v, ax) => format!("{}[{}]", self.expr(v, 5), self.index(ax)),
-            Op::Basis(ax, s) if latex => format!("{} e_{{{}}}", self.expr(s, 2), self.index(ax)),
-            Op::Basis(ax, s) => format!("{} e_{}", self.expr(s, 2), self.index(ax)),
+            // Signed forms, sums and products are printed by `signed`.
+            Op::Neg(_)
+            | Op::Add(..)
+            | Op::Sub(..)
+            | Op::Sum(_)
+            | Op::Mul(..)
+            | Op::Scale(..)
+            | Op::Div(..)
+            | Op::NormGrad(..)
+            | Op::Basis(..) => self.expr(id, 0),
         }
     }
+
 }
+
 
 #[cfg(test)]
 mod scratch {
@@ -367,6 +579,7 @@ mod scratch {
             "struct Lap2 { c: scalar, w: field } density = c * |sum(j) d(r, j, j)|^2 - w * atan2(r[0], 1 + q[0]^2) / sqrt(t);",
             "struct G { c: scalar } density = c * r[2];",
             "struct G2 { c: scalar } density = sum(j) c * |d(r, j)|^2 / (1 + |r|^2);",
+            "struct G3 { c: scalar, k: scalar } density = sum(j) sum(k2) c * <d(r, j, k2), sum(k) d(r, k, k)>;",
         ] {
             let ast = crate::parse::parse(src.parse().unwrap()).unwrap();
             let ps = crate::check::check(&ast).unwrap();

@@ -378,6 +378,11 @@ impl Dag {
         if let Op::Neg(y) = *self.op(b) {
             return self.add(a, y);
         }
+        // `−b − b`, as reverse mode yields for a square written `<v, v>`.
+        if *self.op(a) == Op::Neg(b) {
+            let twice = self.add(b, b);
+            return self.neg(twice);
+        }
         self.intern(Op::Sub(a, b), shape)
     }
 

@@ -10,11 +10,18 @@ use proptest::test_runner::{Config, TestCaseError};
 
 /// Relative tolerance of a flux entry against its finite difference.
 pub const RELATIVE: f64 = 1e-6;
-const FACTOR: f64 = 32.0;
+/// Safety factor on the estimate of the rounding error of a difference quotient (the largest
+/// ratio of observed error to estimate, over many jets of every shape, is about 3).
+const ROUNDING: f64 = 32.0;
 
 /// The proptest configuration the numeric properties share: enough cases to meet every jet
-/// shape many times, few enough that the suite stays fast.
+/// shape many times, few enough that the suite stays fast. `PROPTEST_CASES` overrides the
+/// count for a longer soak.
 pub fn config(cases: u32) -> Config {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(cases);
     Config {
         cases,
         failure_persistence: None,
@@ -67,6 +74,12 @@ pub fn derivative<const M: usize, const N: usize>(
 /// values of `f`, and `ε · |x| · |∂f/∂x| / h` for the rounding of intermediates of the size of
 /// `x` (a norm of the slot): near a minimum the flux at `x` is tiny but the flux at `x ± h`,
 /// where `f` is sampled, is not; so that term uses the flux at `x ± 2h`.
+///
+/// The first step is relative to the slot ([`step`]). Where the slot is small, a density may
+/// still hold intermediates of order one (`ln(1 + |r|²)` at `|r| ~ 1e-6` rounds `1 + |r|²`
+/// long before `f` notices a step of 1e-10): then no step relative to the slot resolves the
+/// derivative, and steps ten, a hundred, ... times larger, up to 1e-3, are tried as well; the
+/// entry passes if one of them agrees.
 pub fn check_flux<const M: usize, const N: usize>(
     what: &str,
     f: impl Fn(&Jet<f64, M, N>) -> f64,
@@ -75,24 +88,39 @@ pub fn check_flux<const M: usize, const N: usize>(
     jet: &Jet<f64, M, N>,
 ) -> Result<(), TestCaseError> {
     for e in entries::<M, N>() {
-        let h = step(jet, e);
-        let (fd, magnitude) = derivative(&f, jet, e, h);
         let g = flux_entry(flux, e);
         let nearby = |dx: f64| {
             let mut j = *jet;
             *jet_entry(&mut j, e) += dx;
             flux_entry(&grad(&j), e).abs()
         };
-        let scale = jet_slot_norm(jet, e).max(h);
-        let rounding = FACTOR * f64::EPSILON * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h))) / h;
-        if std::env::var("FD_STATS").is_ok() { let r = (g - fd).abs() / (f64::EPSILON * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h))) / h); let q = (g-fd).abs() / (g.abs() + flux_slot_norm(flux, e)); eprintln!("STAT {r:e} {q:e}"); }
-        let tol = RELATIVE * (g.abs() + flux_slot_norm(flux, e)) + rounding;
-        if !((g - fd).abs() <= tol) {
-            return Err(TestCaseError::fail(format!(
-                "{what}: flux entry {e:?} is {g:e}, finite difference {fd:e} \
-                 (|difference| {:e} > tolerance {tol:e}, step {h:e})\njet = {jet:?}\nflux = {flux:?}",
-                (g - fd).abs()
-            )));
+        let mut h = step(jet, e);
+        // The closest miss, for the message: (|difference|, tolerance, fd, step).
+        let mut best = (f64::INFINITY, 0.0, 0.0, h);
+        loop {
+            let (fd, magnitude) = derivative(&f, jet, e, h);
+            let scale = jet_slot_norm(jet, e).max(h);
+            let rounding = ROUNDING
+                * f64::EPSILON
+                * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h)))
+                / h;
+            let tol = RELATIVE * (g.abs() + flux_slot_norm(flux, e)) + rounding;
+            let miss = (g - fd).abs();
+            if miss <= tol {
+                break;
+            }
+            if !(miss / tol >= best.0 / best.1) {
+                best = (miss, tol, fd, h);
+            }
+            h *= 10.0;
+            if h > 1e-3 {
+                let (miss, tol, fd, h) = best;
+                return Err(TestCaseError::fail(format!(
+                    "{what}: flux entry {e:?} is {g:e}, finite difference {fd:e} \
+                     (|difference| {miss:e} > tolerance {tol:e}, step {h:e})\n\
+                     jet = {jet:?}\nflux = {flux:?}"
+                )));
+            }
         }
     }
     Ok(())
