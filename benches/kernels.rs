@@ -17,7 +17,8 @@ use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Flux, Jet, Potential, Real};
 
 fn main() {
-    divan::main();
+    // Many short samples: the medians and minima then hold up on a machine that is busy.
+    divan::Divan::from_args().sample_count(1000).main();
 }
 
 /// Jets per batch: enough to leave the loop overhead of the harness out of the numbers, few

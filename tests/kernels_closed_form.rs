@@ -23,6 +23,9 @@
 //! forms, so they agree with the generated ones; both are checked in f32 too, to 1e-5 of the
 //! same scales.
 
+// Component loops index several arrays at once, as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::fd::config;
@@ -54,7 +57,9 @@ fn vector_close<const D: usize>(
     tol: f64,
 ) -> Result<(), TestCaseError> {
     for i in 0..D {
-        if !((got[i] - want[i]).abs() <= tol * scale) {
+        // Written so that a NaN fails.
+        let ok = (got[i] - want[i]).abs() <= tol * scale;
+        if !ok {
             return Err(TestCaseError::fail(format!(
                 "{what}[{i}]: kernel {:e}, closed form {:e} (scale {scale:e})\n\
                  kernel {got:?}\nclosed form {want:?}",
@@ -66,7 +71,10 @@ fn vector_close<const D: usize>(
 }
 
 fn zero<const D: usize>(what: &str, v: &[f64; D]) -> Result<(), TestCaseError> {
-    prop_assert!(v.iter().all(|x| *x == 0.0), "{what} should be zero, is {v:?}");
+    prop_assert!(
+        v.iter().all(|x| *x == 0.0),
+        "{what} should be zero, is {v:?}"
+    );
     Ok(())
 }
 
@@ -98,7 +106,10 @@ fn bending_closed_form<const M: usize, const N: usize>(
         vector_close(&what, &flux.d2[j][j], &want, scale, tol)?;
         for k in 0..M {
             if k != j {
-                zero(&format!("{kernel} bending flux.d2[{j}][{k}]"), &flux.d2[j][k])?;
+                zero(
+                    &format!("{kernel} bending flux.d2[{j}][{k}]"),
+                    &flux.d2[j][k],
+                )?;
             }
         }
         zero(&format!("{kernel} bending flux.d1[{j}]"), &flux.d1[j])?;
@@ -131,7 +142,10 @@ fn stretch_closed_form<const M: usize, const N: usize>(
         let what = format!("{kernel} stretch flux.d1[{j}]");
         vector_close(&what, &flux.d1[j], &want, scale, tol)?;
         for k in 0..M {
-            zero(&format!("{kernel} stretch flux.d2[{j}][{k}]"), &flux.d2[j][k])?;
+            zero(
+                &format!("{kernel} stretch flux.d2[{j}][{k}]"),
+                &flux.d2[j][k],
+            )?;
         }
     }
     zero(&format!("{kernel} stretch flux.r"), &flux.r)?;
@@ -165,8 +179,7 @@ fn shear_closed_form<const M: usize, const N: usize>(
                 want[i] += g * jet.d1[k][i];
             }
             // Rounding of `rr − ss` is relative to its parts, not to the difference.
-            let parts =
-                norm(&jet.d1[j]) * norm(&jet.d1[k]) + norm(&rest.d1[j]) * norm(&rest.d1[k]);
+            let parts = norm(&jet.d1[j]) * norm(&jet.d1[k]) + norm(&rest.d1[j]) * norm(&rest.d1[k]);
             scale += 4.0 * c[j][k] * parts * norm(&jet.d1[k]);
             want_density += c[j][k] * (rr - ss) * (rr - ss);
             density_scale += c[j][k] * parts * parts;
@@ -194,7 +207,12 @@ fn computed<'a, const M: usize, const N: usize>(
 ) -> Computed<'a, M, N> {
     let mut flux = Flux::zero();
     let density = run(&mut flux);
-    Computed { kernel, flux, density, tol }
+    Computed {
+        kernel,
+        flux,
+        density,
+        tol,
+    }
 }
 
 /// Runs an f32 kernel on the f32 rounding of the jets, and widens its results.
@@ -210,7 +228,12 @@ fn computed_f32<'a, const M: usize, const N: usize>(
         d1: flux.d1.map(|v| v.map(|x| x as f64)),
         d2: flux.d2.map(|m| m.map(|v| v.map(|x| x as f64))),
     };
-    Computed { kernel, flux, density, tol: TOL_F32 }
+    Computed {
+        kernel,
+        flux,
+        density,
+        tol: TOL_F32,
+    }
 }
 
 /// The f32 rounding of a jet, widened back (exactly) so the closed forms see what the f32
@@ -234,7 +257,9 @@ fn bending_all<const M: usize, const N: usize>(
     let p = Bending::<f64, M>::new(c);
     let got = computed("generated", TOL, |f| p.flux(jet, rest, f));
     bending_closed_form(&got, jet, rest, c)?;
-    let got = computed("hand-written", TOL, |f| handwritten::bending_flux(&c, jet, rest, f));
+    let got = computed("hand-written", TOL, |f| {
+        handwritten::bending_flux(&c, jet, rest, f)
+    });
     bending_closed_form(&got, jet, rest, c)?;
 
     let (j32, r32, c32) = (to_f32(jet), to_f32(rest), c.map(|x| x as f32));
@@ -256,7 +281,9 @@ fn stretch_all<const M: usize, const N: usize>(
     let p = Stretch::<f64, M>::new(c);
     let got = computed("generated", TOL, |f| p.flux(jet, rest, f));
     stretch_closed_form(&got, jet, rest, c)?;
-    let got = computed("hand-written", TOL, |f| handwritten::stretch_flux(&c, jet, rest, f));
+    let got = computed("hand-written", TOL, |f| {
+        handwritten::stretch_flux(&c, jet, rest, f)
+    });
     stretch_closed_form(&got, jet, rest, c)?;
 
     let (j32, r32, c32) = (to_f32(jet), to_f32(rest), c.map(|x| x as f32));
@@ -278,12 +305,18 @@ fn shear_all<const M: usize, const N: usize>(
     let p = Shear::<f64, M>::new(c);
     let got = computed("generated", TOL, |f| p.flux(jet, rest, f));
     shear_closed_form(&got, jet, rest, c)?;
-    let got = computed("hand-written", TOL, |f| handwritten::shear_flux(&c, jet, rest, f));
+    let got = computed("hand-written", TOL, |f| {
+        handwritten::shear_flux(&c, jet, rest, f)
+    });
     shear_closed_form(&got, jet, rest, c)?;
 
     let (j32, r32) = (to_f32(jet), to_f32(rest));
     let c32 = c.map(|row| row.map(|x| x as f32));
-    let (jet, rest, c) = (rounded(jet), rounded(rest), c32.map(|row| row.map(|x| x as f64)));
+    let (jet, rest, c) = (
+        rounded(jet),
+        rounded(rest),
+        c32.map(|row| row.map(|x| x as f64)),
+    );
     let p = Shear::<f32, M>::new(c32);
     let got = computed_f32("generated f32", |f| p.flux(&j32, &r32, f));
     shear_closed_form(&got, &jet, &rest, c)?;

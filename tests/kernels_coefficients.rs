@@ -39,11 +39,20 @@ fn expect_error(
 fn valid_coefficients_pass() {
     assert_eq!(check(&Bending::<f64, 2>::new([1.0, 0.0])), Ok(()));
     assert_eq!(check(&Stretch::<f64, 3>::new([0.5, 2.0, 1e9])), Ok(()));
-    assert_eq!(check(&Shear::<f64, 2>::new([[0.0, 1.0], [1.0, 0.0]])), Ok(()));
+    assert_eq!(
+        check(&Shear::<f64, 2>::new([[0.0, 1.0], [1.0, 0.0]])),
+        Ok(())
+    );
     assert_eq!(check(&Bending::<f32, 2>::new([1.0, 3.0])), Ok(()));
     assert_eq!(check(&Attractor::<f64, 2>::new(1.0, 0.0)), Ok(()));
-    assert_eq!(check(&Assorted::<f64, 3>::new(1.0, 2.0, [0.0, 1.0, 2.0])), Ok(()));
-    assert_eq!(check(&Twist::<f64, 2>::new([[1.0, 2.0], [3.0, 4.0]])), Ok(()));
+    assert_eq!(
+        check(&Assorted::<f64, 3>::new(1.0, 2.0, [0.0, 1.0, 2.0])),
+        Ok(())
+    );
+    assert_eq!(
+        check(&Twist::<f64, 2>::new([[1.0, 2.0], [3.0, 4.0]])),
+        Ok(())
+    );
 }
 
 #[test]
@@ -103,7 +112,11 @@ fn per_pair_is_rejected_at_its_pair() {
         -2.0,
     );
     expect_error(
-        check(&Shear::<f64, 3>::new([[1.0; 3], [1.0; 3], [1.0, f64::NAN, 1.0]])),
+        check(&Shear::<f64, 3>::new([
+            [1.0; 3],
+            [1.0; 3],
+            [1.0, f64::NAN, 1.0],
+        ])),
         "Shear",
         "c",
         "[2][1]",

@@ -9,6 +9,9 @@
 //! - jets whose slots are tiny or huge (as far as the density itself is representable), or so
 //!   tiny that `|v|²` underflows to zero, give finite densities and fluxes, in f64 and f32.
 
+// Component loops index several arrays at once, as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::custom::{
@@ -40,7 +43,10 @@ fn bending_straight_axis<const M: usize, const N: usize>() {
         let mut flux = Flux::zero();
         let density = p.flux(&jet, &rest, &mut flux);
         assert!(density.is_finite() && flux_is_finite(&flux), "{flux:?}");
-        assert_eq!(flux.d2[j][j], [0.0; N], "R = 0 must give zero bending flux (seed {seed})");
+        assert_eq!(
+            flux.d2[j][j], [0.0; N],
+            "R = 0 must give zero bending flux (seed {seed})"
+        );
         let s = norm(&rest.d2[j][j]);
         assert!(s > 0.0);
         // The straight axis contributes c_j S² to the density.
@@ -78,7 +84,10 @@ fn stretch_collapsed_axis<const M: usize, const N: usize>() {
         let mut flux = Flux::zero();
         let density = p.flux(&jet, &rest, &mut flux);
         assert!(density.is_finite() && flux_is_finite(&flux), "{flux:?}");
-        assert_eq!(flux.d1[j], [0.0; N], "R = 0 must give zero stretch flux (seed {seed})");
+        assert_eq!(
+            flux.d1[j], [0.0; N],
+            "R = 0 must give zero stretch flux (seed {seed})"
+        );
         let s = norm(&rest.d1[j]);
         let want = c[j] * s * s;
         assert!((p.term_density(0, &[j], &jet, &rest) - want).abs() <= 1e-12 * want);
@@ -117,7 +126,10 @@ fn shear_collapsed_axis<const M: usize, const N: usize>() {
             }
         }
         for i in 0..N {
-            assert!((flux.d1[j][i] - want[i]).abs() <= 1e-12 * scale, "seed {seed}");
+            assert!(
+                (flux.d1[j][i] - want[i]).abs() <= 1e-12 * scale,
+                "seed {seed}"
+            );
         }
     }
 }
@@ -211,7 +223,10 @@ fn kinks_away_from_zero<const M: usize, const N: usize>() {
                 common::jets::flux_entry(&flux, e),
                 common::jets::flux_entry(&want, e),
             );
-            assert!((g - w).abs() <= 1e-12 * (1.0 + w.abs()) * (a + b), "{e:?}: {g} vs {w}");
+            assert!(
+                (g - w).abs() <= 1e-12 * (1.0 + w.abs()) * (a + b),
+                "{e:?}: {g} vs {w}"
+            );
         }
     }
 }
@@ -245,7 +260,10 @@ fn extremes<const M: usize, const N: usize>() {
                 ("stretch", Box::new(stretch::<M>(&mut rng))),
                 ("shear", Box::new(shear::<M>(&mut rng))),
                 ("membrane", Box::new(membrane::<M>(&mut rng))),
-                ("laplacian bending", Box::new(laplacian_bending::<M>(&mut rng))),
+                (
+                    "laplacian bending",
+                    Box::new(laplacian_bending::<M>(&mut rng)),
+                ),
                 ("attractor", Box::new(attractor::<M>(&mut rng))),
                 ("opening", Box::new(opening::<M>(&mut rng))),
                 ("graded", Box::new(graded::<M>(&mut rng))),

@@ -67,10 +67,18 @@ fn point_components_and_coefficient_indices_against_m() {
     // The first offending literal in source order.
     assert_eq!(e.what, DimensionUse::PointComponent);
     assert_eq!(e.expression, "q[1]");
+    assert_eq!(
+        e.to_string(),
+        "potential `Graded` reads `q[1]`: component 1 of q needs M > 1, but M = 1"
+    );
     assert_eq!(check::<_, 2, 3>(&Graded::<f64, 2>::new([1.0; 2])), Ok(()));
     let e = check::<_, 0, 3>(&Graded::<f64, 0>::new([])).unwrap_err();
     assert_eq!(e.what, DimensionUse::CoefficientIndex);
     assert_eq!(e.expression, "c[0]");
+    assert_eq!(
+        e.to_string(),
+        "potential `Graded` reads `c[0]`: index 0 needs M > 0, but M = 0"
+    );
 }
 
 /// Densities without literals keep the provided method.

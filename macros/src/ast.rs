@@ -54,8 +54,9 @@ pub struct Decl {
     pub vis: syn::Visibility,
     pub name: Ident,
     pub coeffs: Vec<CoefDecl>,
-    /// The `density` keyword.
-    pub density_kw: Ident,
+    /// Where the expression after `density =` starts: the token after `=`, or `=` itself
+    /// at the end of input.
+    pub density_at: Span,
     /// `None` where nothing follows `density =`.
     pub density: Option<Expr>,
 }

@@ -68,6 +68,7 @@ pub fn check(input: &Input) -> Result<Vec<Potential>, syn::Error> {
 
 fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
     let mut coeffs: Vec<Coef> = Vec::new();
+    let mut poisoned = HashSet::new();
     let mut ok = true;
     for c in &decl.coeffs {
         let name = c.name.to_string();
@@ -76,6 +77,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
                 c.name.span().into(),
                 format!("`{name}` is reserved and cannot name a coefficient"),
             );
+            poisoned.insert(name.clone());
             ok = false;
         } else if coeffs.iter().any(|o| o.name == c.name) {
             cx.error(
@@ -92,6 +94,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
                     c.kind
                 ),
             );
+            poisoned.insert(name);
             ok = false;
             continue;
         };
@@ -103,7 +106,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
     }
     let Some(density) = &decl.density else {
         cx.error(
-            decl.density_kw.span().into(),
+            decl.density_at.into(),
             "empty density: expected an expression after `density =`",
         );
         return None;
@@ -114,6 +117,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
         cx,
         coeffs: &coeffs,
         bound_anywhere,
+        poisoned,
         literals: RefCell::default(),
     };
     let mut terms = Vec::new();
@@ -191,6 +195,9 @@ struct Checker<'a> {
     /// Every index name some sum of the density binds, to tell "outside its sum" from
     /// "unknown".
     bound_anywhere: HashSet<String>,
+    /// Names of coefficients already reported (a reserved name, an unknown kind): their uses
+    /// are invalid without a further error, so one mistake gives one error.
+    poisoned: HashSet<String>,
     /// Literal components and axes seen so far.
     literals: RefCell<Vec<Literal>>,
 }
@@ -390,6 +397,12 @@ impl Checker<'_> {
                 let (x, tx) = self.expr(a, scope);
                 let (y, ty) = self.expr(b, scope);
                 let mut bad = false;
+                if (tx, ty) == (Ty::Scalar, Ty::Scalar) {
+                    return self.err(
+                        e.sp,
+                        "the inner product `<a, b>` needs two vectors, but both are scalars",
+                    );
+                }
                 for (t, sub) in [(tx, a), (ty, b)] {
                     if t == Ty::Scalar {
                         self.cx.error(
@@ -445,6 +458,9 @@ impl Checker<'_> {
 
     fn name(&self, id: &proc_macro2::Ident, sp: Sp, scope: &Scope) -> (TExpr, Ty) {
         let name = id.to_string();
+        if self.poisoned.contains(&name) {
+            return (TExpr::Error, Ty::Error);
+        }
         match name.as_str() {
             "r" => return (TExpr::Jet(Body::R, SlotKey::Value), Ty::Vector(Space::N)),
             "s" => return (TExpr::Jet(Body::S, SlotKey::Value), Ty::Vector(Space::N)),
@@ -500,6 +516,9 @@ impl Checker<'_> {
         }
         axes.reverse();
         if let ExprKind::Name(id) = &base.kind {
+            if self.poisoned.contains(&id.to_string()) {
+                return (TExpr::Error, Ty::Error);
+            }
             if let Some(i) = self.coeffs.iter().position(|c| c.name == *id) {
                 let kind = self.coeffs[i].kind;
                 if axes.len() != kind.arity() {
@@ -610,6 +629,9 @@ impl Checker<'_> {
     ) -> (TExpr, Ty) {
         let name = func.to_string();
         let Some(f) = Func::ALL.into_iter().find(|f| f.name() == name) else {
+            if self.poisoned.contains(&name) {
+                return (TExpr::Error, Ty::Error);
+            }
             if self.coeffs.iter().any(|c| c.name == *func) {
                 return self.err(
                     func.span().into(),
@@ -850,9 +872,9 @@ mod tests {
             "the inner product `<a, b>` needs two vectors, but this is a scalar"
         );
         assert_eq!(
-            errors("struct P {} density = <t, t> + |r|;").len(),
-            2,
-            "both operands are reported"
+            errors("struct P {} density = <t, t> + |r|;"),
+            ["the inner product `<a, b>` needs two vectors, but both are scalars"],
+            "one error for the whole product"
         );
         assert_eq!(
             error("", "<r, q>"),
@@ -979,5 +1001,32 @@ mod tests {
                 "inner product of a vector in R^N and a vector in R^M: both must be in the same space",
             ]
         );
+    }
+
+    /// One mistake, one error: a rejected coefficient's uses and a doubly scalar inner
+    /// product add nothing further.
+    #[test]
+    fn no_follow_on_errors() {
+        assert_eq!(
+            error("c: per_triple", "c * |r|^2 + c[0][1] * |r| + c(q) * |r|"),
+            "unknown coefficient kind `per_triple`: expected `scalar`, `per_axis`, `per_pair` or `field`"
+        );
+        assert_eq!(
+            error("r: scalar", "r * |d(r, 0)|^2"),
+            "`r` is reserved and cannot name a coefficient"
+        );
+        assert_eq!(
+            error("c: scalar", "c * <r[0], r[1]>"),
+            "the inner product `<a, b>` needs two vectors, but both are scalars"
+        );
+    }
+
+    /// The empty-density error points where the expression is missing.
+    #[test]
+    fn empty_density_points_at_the_gap() {
+        let ast = crate::parse::parse("struct P {} density = ;".parse().unwrap()).unwrap();
+        let e = super::check(&ast).err().expect("an error");
+        // `struct P {} density = ` is 22 columns: the caret is on the `;`.
+        assert_eq!(e.span().start().column, 22);
     }
 }

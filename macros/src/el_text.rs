@@ -140,13 +140,16 @@ impl<'a> Printer<'a> {
         let name = if !taken(&own) {
             own
         } else {
-            let unused = |name: &&&str| {
-                !taken(name) && !self.index_names.iter().any(|n| n == *name)
-            };
+            let unused =
+                |name: &&&str| !taken(name) && !self.index_names.iter().any(|n| n == *name);
             match FRESH.iter().find(unused) {
                 Some(n) => n.to_string(),
                 None => {
-                    let prime = if self.style == Style::Latex { "'" } else { "′" };
+                    let prime = if self.style == Style::Latex {
+                        "'"
+                    } else {
+                        "′"
+                    };
                     let mut n = own;
                     while taken(&n) {
                         n.push_str(prime);
@@ -347,7 +350,11 @@ impl<'a> Printer<'a> {
                 let sigma = self.sigma(def.var, &def.constraints);
                 let (negative, body, prec) = self.signed(def.body);
                 self.unbind();
-                (negative, format!("{sigma}{}", self.paren_if(prec < 2, body)), 2)
+                (
+                    negative,
+                    format!("{sigma}{}", self.paren_if(prec < 2, body)),
+                    2,
+                )
             }
             _ => (false, self.bare(id), self.prec(id)),
         }
@@ -409,34 +416,47 @@ impl<'a> Printer<'a> {
     }
 
     /// Juxtaposed factors, numbers first and multiplied into one, `1` only where nothing
-    /// else is; with the number of factors printed.
+    /// else is, a repeated factor as a power; with the number of factors printed.
     fn juxtapose(&self, factors: Vec<Factor>, negative: &mut bool) -> (String, usize) {
         let mut number = 1.0;
-        let mut rest = Vec::new();
+        let mut rest: Vec<(Factor, i32)> = Vec::new();
         for f in factors {
             match f {
                 Factor::Num(x) => number *= x,
-                other => rest.push(other),
+                Factor::Node(id) => {
+                    match rest
+                        .iter_mut()
+                        .find(|(g, _)| matches!(g, Factor::Node(o) if *o == id))
+                    {
+                        Some((_, k)) => *k += 1,
+                        None => rest.push((f, 1)),
+                    }
+                }
+                Factor::Basis(_) => rest.push((f, 1)),
             }
         }
         let mut parts = Vec::new();
         if number != 1.0 || rest.is_empty() {
             parts.push(self.number(number));
         }
+        let alone = parts.is_empty() && rest.len() == 1;
         let last = rest.len().saturating_sub(1);
-        for (i, f) in rest.into_iter().enumerate() {
+        for (i, (f, k)) in rest.into_iter().enumerate() {
             parts.push(match f {
                 Factor::Num(_) => unreachable!("numbers are gathered above"),
                 Factor::Basis(ax) => match self.style {
                     Style::Text => format!("e_{}", self.index(ax)),
                     Style::Latex => format!("e_{{{}}}", self.index(ax)),
                 },
+                Factor::Node(id) if k > 1 => self.power(id, &k.to_string()),
                 Factor::Node(id) => {
                     let (n, s, p) = self.signed(id);
                     *negative ^= n;
                     // A Σ reaches to the end of the product: only the last factor may be one.
                     let open_sum = matches!(self.dag.op(id), Op::Sum(_)) && i < last;
-                    self.paren_if(p < 2 || open_sum, s)
+                    // Alone in a LaTeX fraction, the fraction bar groups it.
+                    let grouped = alone && self.style == Style::Latex;
+                    self.paren_if(!grouped && (p < 2 || open_sum), s)
                 }
             });
         }
@@ -470,7 +490,8 @@ impl<'a> Printer<'a> {
         } else {
             Vec::new()
         };
-        let sum_below = den.len() == 1 && matches!(den[0], Factor::Node(d) if matches!(self.dag.op(d), Op::Sum(_)));
+        let sum_below =
+            matches!(den.as_slice(), [Factor::Node(d)] if matches!(self.dag.op(*d), Op::Sum(_)));
         let (n, _) = self.juxtapose(num, &mut negative);
         let (d, count) = self.juxtapose(den, &mut negative);
         let text = if latex {
@@ -563,28 +584,87 @@ impl<'a> Printer<'a> {
             | Op::Basis(..) => self.expr(id, 0),
         }
     }
-
 }
 
-
 #[cfg(test)]
-mod scratch {
+mod tests {
+    /// The operator of the first potential declared in `src`, as text and as LaTeX.
+    fn operator(src: &str) -> (String, String) {
+        let ast = crate::parse::parse(src.parse().unwrap()).unwrap();
+        let potentials = crate::check::check(&ast).unwrap_or_else(|e| panic!("{src}: {e}"));
+        let c = crate::expand::compile(&potentials[0]);
+        (c.euler_lagrange, c.euler_lagrange_latex)
+    }
+
+    fn text(src: &str) -> String {
+        operator(src).0
+    }
+
+    /// The built-ins read as eqs. (16), (21) and (26) of the paper, before using the symmetry
+    /// of the shear coefficients.
     #[test]
-    fn print_all() {
-        for src in [
+    fn builtins() {
+        let (bending, latex) = operator(
             "struct Bending { c: per_axis } density = sum(j) c[j] * (|d(r, j, j)| - |d(s, j, j)|)^2;",
-            "struct Stretch { c: per_axis } density = sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2;",
-            "struct Shear { c: per_pair } density = sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2;",
-            "struct Lap { c: scalar } density = c * |sum(j) d(r, j, j)|^2;",
-            "struct Lap2 { c: scalar, w: field } density = c * |sum(j) d(r, j, j)|^2 - w * atan2(r[0], 1 + q[0]^2) / sqrt(t);",
-            "struct G { c: scalar } density = c * r[2];",
-            "struct G2 { c: scalar } density = sum(j) c * |d(r, j)|^2 / (1 + |r|^2);",
-            "struct G3 { c: scalar, k: scalar } density = sum(j) sum(k2) c * <d(r, j, k2), sum(k) d(r, k, k)>;",
-        ] {
-            let ast = crate::parse::parse(src.parse().unwrap()).unwrap();
-            let ps = crate::check::check(&ast).unwrap();
-            let c = crate::expand::compile(&ps[0]);
-            eprintln!("{}\n  {}\n", c.euler_lagrange, c.euler_lagrange_latex);
-        }
+        );
+        assert_eq!(
+            bending,
+            "δE/δr = Σ_j ∂_j∂_j { 2 c[j] (|∂_j∂_j r| − |∂_j∂_j s|) ∂_j∂_j r / |∂_j∂_j r| }"
+        );
+        assert_eq!(
+            latex,
+            "\\frac{\\delta E}{\\delta r} = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ \\frac{2 c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right) \\partial_{j}\\partial_{j} r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} \\right\\}"
+        );
+        assert_eq!(
+            text(
+                "struct Stretch { c: per_axis } density = sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2;"
+            ),
+            "δE/δr = −Σ_j ∂_j { 2 c[j] (|∂_j r| − |∂_j s|) ∂_j r / |∂_j r| }"
+        );
+        assert_eq!(
+            text("struct Shear { c: per_pair } density = sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2;"),
+            "δE/δr = −Σ_j Σ_{k≠j} ∂_j { 2 c[j][k] (<∂_j r, ∂_k r> − <∂_j s, ∂_k s>) ∂_k r } \
+             − Σ_j Σ_{k≠j} ∂_k { 2 c[j][k] (<∂_j r, ∂_k r> − <∂_j s, ∂_k s>) ∂_j r }"
+        );
+    }
+
+    /// A sum inside a flux that binds an index already bound around it takes a fresh name.
+    #[test]
+    fn bound_indices_do_not_shadow() {
+        let (lap, latex) =
+            operator("struct Lap { c: scalar } density = c * |sum(j) d(r, j, j)|^2;");
+        assert_eq!(lap, "δE/δr = Σ_j ∂_j∂_j { 2 c Σ_k ∂_k∂_k r }");
+        assert_eq!(
+            latex,
+            "\\frac{\\delta E}{\\delta r} = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ 2 c \\sum_{k} \\partial_{k}\\partial_{k} r \\right\\}"
+        );
+        // Names in use by the term or the coefficients are skipped.
+        assert_eq!(
+            text("struct P { k: scalar } density = sum(l) k * <d(r, l), sum(j) d(r, j, j)>;"),
+            "δE/δr = −Σ_l ∂_l { k Σ_j ∂_j∂_j r } + Σ_l Σ_j ∂_j∂_j { k ∂_l r }"
+        );
+        assert_eq!(
+            text("struct P { k: scalar } density = k * <sum(j) d(r, j), sum(l) d(r, l)>;"),
+            "δE/δr = −Σ_j ∂_j { k Σ_l ∂_l r } − Σ_l ∂_l { k Σ_j ∂_j r }"
+        );
+    }
+
+    /// Signs come out of products to join the parts; a quotient is always last.
+    #[test]
+    fn signs_and_quotients() {
+        assert_eq!(
+            text("struct P { c: scalar } density = sum(j) c * |d(r, j)|^2 / (1 + |r|^2);"),
+            "δE/δr = −Σ_j ∂_j { 2 c ∂_j r / (1 + <r, r>) } \
+             − Σ_j 2 c <∂_j r, ∂_j r> r / (1 + <r, r>)^2"
+        );
+        assert_eq!(
+            text("struct P { c: scalar, w: field } density = c * |r|^2 - w * atan2(r[0], 1 + q[0]^2) / sqrt(t);"),
+            "δE/δr = 2 c r − (1 + q[0]^2) w(q) e_0 / (sqrt(t) (r[0]^2 + (1 + q[0]^2)^2))"
+        );
+        assert_eq!(text("struct P {} density = -r[2];"), "δE/δr = −e_2");
+        assert_eq!(
+            text("struct P {} density = |r| - 3 * <r, s>;"),
+            "δE/δr = r / |r| − 3 s"
+        );
     }
 }

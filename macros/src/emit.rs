@@ -459,7 +459,11 @@ mod tests {
         .collect();
         assert!(order.windows(2).all(|w| w[0] < w[1]), "{check}");
         assert_eq!(check.matches("\"r[2]\"").count(), 1, "once: {check}");
-        assert_eq!(check.matches("\"d(r, 0, 1)\"").count(), 2, "both axes: {check}");
+        assert_eq!(
+            check.matches("\"d(r, 0, 1)\"").count(),
+            2,
+            "both axes: {check}"
+        );
         assert!(check.contains("if 2 >= N"), "{check}");
         assert!(check.contains("if 1 >= M"), "{check}");
         assert!(check.contains("::frechet::DimensionUse::PointComponent"));

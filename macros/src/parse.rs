@@ -60,12 +60,13 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
         }
         body.parse::<Token![,]>()?;
     }
-    let density_kw = match s.parse::<syn::Ident>() {
-        Ok(kw) if kw == "density" => kw,
+    match s.parse::<syn::Ident>() {
+        Ok(kw) if kw == "density" => {}
         Ok(other) => return Err(syn::Error::new(other.span(), "expected `density`")),
         Err(_) => return Err(s.error("expected `density = ...;`")),
     };
-    s.parse::<Token![=]>()?;
+    let eq = s.parse::<Token![=]>()?;
+    let density_at = if s.is_empty() { eq.span } else { s.span() };
     let density = if s.is_empty() || s.peek(Token![;]) {
         None
     } else {
@@ -80,7 +81,7 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
         vis,
         name,
         coeffs,
-        density_kw,
+        density_at,
         density,
     })
 }

@@ -216,10 +216,16 @@ mod tests {
         let out = stub_of(
             "/// Docs.\npub(crate) struct P { /// Stiffness.\n c: per_axis, w: field, c: scalar, b: nonsense } density = |r;",
         );
-        assert!(out.contains("pub(crate) struct P<T, const M: usize>"), "{out}");
+        assert!(
+            out.contains("pub(crate) struct P<T, const M: usize>"),
+            "{out}"
+        );
         assert!(out.contains("pub c: [T; M],"), "{out}");
         assert!(out.contains("pub w: ::frechet::Field<T, M>,"), "{out}");
-        assert!(out.contains("pub b: T,"), "unknown kinds become scalars: {out}");
+        assert!(
+            out.contains("pub b: T,"),
+            "unknown kinds become scalars: {out}"
+        );
         assert_eq!(out.matches("pub c:").count(), 1, "each name once: {out}");
         assert!(out.contains("pub fn new(c: [T; M], w: ::frechet::Field<T, M>, b: T)"));
         assert!(out.contains("::frechet::Potential<T, M, N>") && out.contains("for P<T, M>"));

@@ -136,9 +136,32 @@ fn put_block<T: Real, const M: usize, const N: usize>(
     match key {
         SlotAt::Value => jets.iter_mut().zip(values).for_each(|(j, v)| j.r = *v),
         SlotAt::D1(a) => jets.iter_mut().zip(values).for_each(|(j, v)| j.d1[a] = *v),
+        SlotAt::D2(a, b) if a == b => jets.iter_mut().zip(values).for_each(|(j, v)| {
+            j.d2[a][a] = *v;
+        }),
         SlotAt::D2(a, b) => jets.iter_mut().zip(values).for_each(|(j, v)| {
             j.d2[a][b] = *v;
             j.d2[b][a] = *v;
+        }),
+    }
+}
+
+/// Writes each site's stored rest value into slot `key` of `rests[j]`.
+#[inline(always)]
+fn put_rest_block<T: Real, const M: usize, const N: usize>(
+    rests: &mut [Jet<T, M, N>],
+    key: SlotAt,
+    values: impl Iterator<Item = [T; N]>,
+) {
+    match key {
+        SlotAt::Value => rests.iter_mut().zip(values).for_each(|(j, v)| j.r = v),
+        SlotAt::D1(a) => rests.iter_mut().zip(values).for_each(|(j, v)| j.d1[a] = v),
+        SlotAt::D2(a, b) if a == b => rests.iter_mut().zip(values).for_each(|(j, v)| {
+            j.d2[a][a] = v;
+        }),
+        SlotAt::D2(a, b) => rests.iter_mut().zip(values).for_each(|(j, v)| {
+            j.d2[a][b] = v;
+            j.d2[b][a] = v;
         }),
     }
 }
@@ -160,6 +183,31 @@ fn gather_block<T: Real, const N: usize>(
             values.iter_mut().zip(src).for_each(|(v, &s)| *v = w * s);
         } else {
             values.iter_mut().zip(src).for_each(|(v, &s)| *v += w * s);
+        }
+    }
+}
+
+/// `f = Σ_k c_k s_k` (or `f += …`) elementwise over `K` source rows: one pass over the force
+/// row for up to four transposed-stencil entries, each a straight vectorisable stream.
+#[inline(always)]
+fn add_taps<T: Real, const K: usize>(f: &mut [T], src: [&[T]; K], coef: [T; K], overwrite: bool) {
+    let n = f.len();
+    let src = src.map(|s| &s[..n]);
+    if overwrite {
+        for i in 0..n {
+            let mut a = coef[0] * src[0][i];
+            for k in 1..K {
+                a += coef[k] * src[k][i];
+            }
+            f[i] = a;
+        }
+    } else {
+        for i in 0..n {
+            let mut a = coef[0] * src[0][i];
+            for k in 1..K {
+                a += coef[k] * src[k][i];
+            }
+            f[i] += a;
         }
     }
 }
@@ -200,28 +248,37 @@ fn put<T: Real, const M: usize, const N: usize>(jet: &mut Jet<T, M, N>, key: Slo
     }
 }
 
+/// Zeroes slot `key` of every flux, the slot chosen once for the block.
 #[inline(always)]
-fn clear<T: Real, const M: usize, const N: usize>(flux: &mut Flux<T, M, N>, key: SlotAt) {
+fn clear_block<T: Real, const M: usize, const N: usize>(fluxes: &mut [Flux<T, M, N>], key: SlotAt) {
     let z = [T::ZERO; N];
     match key {
-        SlotAt::Value => flux.r = z,
-        SlotAt::D1(a) => flux.d1[a] = z,
-        SlotAt::D2(a, b) => {
-            flux.d2[a][b] = z;
-            flux.d2[b][a] = z;
-        }
+        SlotAt::Value => fluxes.iter_mut().for_each(|f| f.r = z),
+        SlotAt::D1(a) => fluxes.iter_mut().for_each(|f| f.d1[a] = z),
+        SlotAt::D2(a, b) if a == b => fluxes.iter_mut().for_each(|f| f.d2[a][a] = z),
+        SlotAt::D2(a, b) => fluxes.iter_mut().for_each(|f| {
+            f.d2[a][b] = z;
+            f.d2[b][a] = z;
+        }),
     }
 }
 
-/// The flux of the jet entry a slot's stencil produced; `d2[a][b]` and `d2[b][a]` are the
-/// same stencil, so their fluxes add.
+/// The flux of the jet entry a slot's stencil produced, for every site of a block, the slot
+/// chosen once; `d2[a][b]` and `d2[b][a]` are the same stencil, so their fluxes add.
 #[inline(always)]
-fn take<T: Real, const M: usize, const N: usize>(flux: &Flux<T, M, N>, key: SlotAt) -> [T; N] {
+fn take_block<T: Real, const M: usize, const N: usize>(
+    fluxes: &[Flux<T, M, N>],
+    key: SlotAt,
+    out: &mut [[T; N]],
+) {
+    let out = out.iter_mut().zip(fluxes);
     match key {
-        SlotAt::Value => flux.r,
-        SlotAt::D1(a) => flux.d1[a],
-        SlotAt::D2(a, b) if a == b => flux.d2[a][a],
-        SlotAt::D2(a, b) => core::array::from_fn(|d| flux.d2[a][b][d] + flux.d2[b][a][d]),
+        SlotAt::Value => out.for_each(|(o, f)| *o = f.r),
+        SlotAt::D1(a) => out.for_each(|(o, f)| *o = f.d1[a]),
+        SlotAt::D2(a, b) if a == b => out.for_each(|(o, f)| *o = f.d2[a][a]),
+        SlotAt::D2(a, b) => out.for_each(|(o, f)| {
+            *o = core::array::from_fn(|d| f.d2[a][b][d] + f.d2[b][a][d]);
+        }),
     }
 }
 
@@ -265,8 +322,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     .sum::<usize>()
             })
             .collect();
-        let target_chunks = (grid.len() / 2048).clamp(1, 64);
-        let chunk_rows = rows.div_ceil(target_chunks);
+        // At most 64 chunks for load balance, but at least 16 rows each where the grid has
+        // them: the halo rows a chunk recomputes cost about 1 / chunk_rows of the work.
+        let chunk_rows = rows.div_ceil(64).max(16).min(rows.max(1));
         let chunks = rows.div_ceil(chunk_rows);
         let layout = Layout {
             rows,
@@ -587,33 +645,29 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                         for sp in &kind.body {
                             gather_block(&sp.points, x, g, values);
                             put_block(jets, sp.key, values);
-                            for f in fluxes.iter_mut() {
-                                clear(f, sp.key);
-                            }
+                            clear_block(fluxes, sp.key);
                         }
-                        for (s, sp) in kind.rest.iter().enumerate() {
-                            for (j, v) in values.iter_mut().enumerate() {
-                                *v = kind.rest_data[(run.rest_at + b0 + j) * nr + s];
+                        if nr > 0 {
+                            let rd = &kind.rest_data[(run.rest_at + b0) * nr..][..len * nr];
+                            for (s, sp) in kind.rest.iter().enumerate() {
+                                put_rest_block(rests, sp.key, rd.chunks_exact(nr).map(|c| c[s]));
                             }
-                            put_block(rests, sp.key, values);
                         }
                         if kind.uses_q {
                             for (j, jet) in jets.iter_mut().enumerate() {
                                 jet.q = self.site_q(kind, g + j);
                             }
                         }
+                        // Evaluation by evaluation, so that the term and its index are
+                        // invariant in the site loop and the inlined kernel's `match` and
+                        // index loads leave it.
                         let mut dens = T::ZERO;
-                        for ((jet, rest), flux) in
-                            jets.iter().zip(rests.iter()).zip(fluxes.iter_mut())
-                        {
-                            for (term, range) in &kind.evals {
-                                dens += p.term_flux(
-                                    *term,
-                                    &kind.indices[range.clone()],
-                                    jet,
-                                    rest,
-                                    flux,
-                                );
+                        for (term, range) in &kind.evals {
+                            let index = &kind.indices[range.clone()];
+                            for ((jet, rest), flux) in
+                                jets.iter().zip(rests.iter()).zip(fluxes.iter_mut())
+                            {
+                                dens += p.term_flux(*term, index, jet, rest, flux);
                             }
                         }
                         if counted {
@@ -621,10 +675,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                         }
                         for (s, sp) in kind.body.iter().enumerate() {
                             let base = ((kind.first_slot + s) * 3 + rr) * pr + pad + c0 + b0;
-                            for (dst, flux) in ring[base..base + len].iter_mut().zip(fluxes.iter())
-                            {
-                                *dst = take(flux, sp.key);
-                            }
+                            take_block(fluxes, sp.key, &mut ring[base..base + len]);
                         }
                         b0 += len;
                     }
@@ -641,19 +692,37 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let pr = lay.padded_row;
         let len = lay.line_len;
         for l in 0..lay.lines_per_row {
-            let f = &mut force[l * len..(l + 1) * len];
-            if overwrite {
-                f.fill([T::ZERO; N]);
+            let f = force[l * len..(l + 1) * len].as_flattened_mut();
+            if self.gather.is_empty() {
+                if overwrite {
+                    f.fill(T::ZERO);
+                }
+                continue;
             }
-            let f = f.as_flattened_mut();
             let pad = lay.line_pad_base[l];
-            for e in &self.gather {
+            let src = |e: &GatherEntry<T>| -> &[T] {
                 let rr = (i as isize - e.row_delta + 3) as usize % 3;
                 let base = ((e.ring_slot * 3 + rr) * pr + pad).wrapping_add_signed(-e.pad_offset);
-                let src = ring[base..base + len].as_flattened();
-                let coef = e.coef;
-                for (fi, &si) in f.iter_mut().zip(src) {
-                    *fi += coef * si;
+                ring[base..base + len].as_flattened()
+            };
+            for (k, group) in self.gather.chunks(4).enumerate() {
+                let overwrite = overwrite && k == 0;
+                match group {
+                    [a] => add_taps(f, [src(a)], [a.coef], overwrite),
+                    [a, b] => add_taps(f, [src(a), src(b)], [a.coef, b.coef], overwrite),
+                    [a, b, c] => add_taps(
+                        f,
+                        [src(a), src(b), src(c)],
+                        [a.coef, b.coef, c.coef],
+                        overwrite,
+                    ),
+                    [a, b, c, d] => add_taps(
+                        f,
+                        [src(a), src(b), src(c), src(d)],
+                        [a.coef, b.coef, c.coef, d.coef],
+                        overwrite,
+                    ),
+                    _ => unreachable!("groups have one to four entries"),
                 }
             }
         }

@@ -168,13 +168,15 @@ impl DimensionUse {
         }
     }
 
-    fn describe(self) -> &'static str {
-        match self {
-            DimensionUse::Component => "component",
-            DimensionUse::PointComponent => "component of the point q",
-            DimensionUse::Axis => "axis",
-            DimensionUse::CoefficientIndex => "coefficient index",
-        }
+    /// `component 2 needs N > 2`, and the like.
+    fn needs(self, literal: impl std::fmt::Display) -> String {
+        let what = match self {
+            DimensionUse::Component => format!("component {literal}"),
+            DimensionUse::PointComponent => format!("component {literal} of q"),
+            DimensionUse::Axis => format!("axis {literal}"),
+            DimensionUse::CoefficientIndex => format!("index {literal}"),
+        };
+        format!("{what} needs {} > {literal}", self.bound())
     }
 }
 
@@ -182,8 +184,8 @@ impl DimensionUse {
 /// e.g. `r[3]` for a body in R^3, or `d(r, 1)` on a curve (M = 1).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "potential `{potential}` reads `{expression}`: {} {literal} needs {} > {literal}, but {} = {dimension}",
-    .what.describe(), .what.bound(), .what.bound()
+    "potential `{potential}` reads `{expression}`: {}, but {} = {dimension}",
+    .what.needs(.literal), .what.bound()
 )]
 pub struct DimensionError {
     pub potential: &'static str,

@@ -75,11 +75,14 @@ pub fn derivative<const M: usize, const N: usize>(
 /// `x` (a norm of the slot): near a minimum the flux at `x` is tiny but the flux at `x ± h`,
 /// where `f` is sampled, is not; so that term uses the flux at `x ± 2h`.
 ///
-/// The first step is relative to the slot ([`step`]). Where the slot is small, a density may
-/// still hold intermediates of order one (`ln(1 + |r|²)` at `|r| ~ 1e-6` rounds `1 + |r|²`
-/// long before `f` notices a step of 1e-10): then no step relative to the slot resolves the
-/// derivative, and steps ten, a hundred, ... times larger, up to 1e-3, are tried as well; the
-/// entry passes if one of them agrees.
+/// The first step is relative to the slot ([`step`]), which suits densities that vary on the
+/// scale of the slot. Some vary on other scales: `ln(1 + |r|²)` at `|r| ~ 1e-6` holds an
+/// intermediate of order one, so a step relative to `|r|` is lost in its rounding; and
+/// `atan2(|v|, 1 + <v, w>)` with `|v|, |w| ~ 1e6` and `v ⟂ w` turns over on a scale of order
+/// one. So where the first step misses, steps up to 1e-2 and down to 1e-6 of it are tried too
+/// (by factors of ten) and the entry passes if one of them agrees to 1e-6 outright, with no
+/// allowance for rounding: a wrong flux would need the difference quotient at one of those
+/// steps to land within 1e-6 of the wrong value.
 pub fn check_flux<const M: usize, const N: usize>(
     what: &str,
     f: impl Fn(&Jet<f64, M, N>) -> f64,
@@ -94,33 +97,41 @@ pub fn check_flux<const M: usize, const N: usize>(
             *jet_entry(&mut j, e) += dx;
             flux_entry(&grad(&j), e).abs()
         };
-        let mut h = step(jet, e);
-        // The closest miss, for the message: (|difference|, tolerance, fd, step).
-        let mut best = (f64::INFINITY, 0.0, 0.0, h);
-        loop {
+        let h0 = step(jet, e);
+        let larger = (1..).map(|k| h0 * 10f64.powi(k)).take_while(|h| *h <= 1e-2);
+        let smaller = (1..=6).map(|k| h0 * 10f64.powi(-k));
+        // The closest miss, for the message: (|difference| / tolerance, fd, tolerance, step).
+        let mut best = (f64::INFINITY, 0.0, 0.0, h0);
+        let mut passed = false;
+        for h in core::iter::once(h0).chain(larger).chain(smaller) {
             let (fd, magnitude) = derivative(&f, jet, e, h);
             let scale = jet_slot_norm(jet, e).max(h);
-            let rounding = ROUNDING
-                * f64::EPSILON
-                * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h)))
-                / h;
+            // Only the first step is allowed its rounding error: at the others, to resolve what
+            // it could not, the quotient must agree outright.
+            let rounding = if h == h0 {
+                ROUNDING * f64::EPSILON * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h)))
+                    / h
+            } else {
+                0.0
+            };
             let tol = RELATIVE * (g.abs() + flux_slot_norm(flux, e)) + rounding;
             let miss = (g - fd).abs();
             if miss <= tol {
+                passed = true;
                 break;
             }
-            if !(miss / tol >= best.0 / best.1) {
-                best = (miss, tol, fd, h);
+            if miss / tol < best.0 {
+                best = (miss / tol, fd, tol, h);
             }
-            h *= 10.0;
-            if h > 1e-3 {
-                let (miss, tol, fd, h) = best;
-                return Err(TestCaseError::fail(format!(
-                    "{what}: flux entry {e:?} is {g:e}, finite difference {fd:e} \
-                     (|difference| {miss:e} > tolerance {tol:e}, step {h:e})\n\
-                     jet = {jet:?}\nflux = {flux:?}"
-                )));
-            }
+        }
+        if !passed {
+            let (_, fd, tol, h) = best;
+            return Err(TestCaseError::fail(format!(
+                "{what}: flux entry {e:?} is {g:e}, finite difference {fd:e} \
+                 (|difference| {:e} > tolerance {tol:e}, step {h:e}; the closest of all steps)\n\
+                 jet = {jet:?}\nflux = {flux:?}",
+                (g - fd).abs()
+            )));
         }
     }
     Ok(())

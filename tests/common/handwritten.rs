@@ -7,6 +7,8 @@
 //! `index` slice a generated `term_flux` takes, so both are driven by the same loop.
 
 #![allow(dead_code)]
+// Component loops index several arrays at once, as the formulas do.
+#![allow(clippy::needless_range_loop)]
 
 use frechet::{Flux, Jet, Real};
 

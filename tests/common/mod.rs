@@ -2,6 +2,8 @@
 //! reference fluxes and custom densities.
 
 #![allow(dead_code)]
+// Component loops index several arrays at once, as the formulas do.
+#![allow(clippy::needless_range_loop)]
 
 pub mod custom;
 pub mod fd;

@@ -33,7 +33,11 @@ fn exercise<T: Real, const M: usize, const N: usize>(p: &impl Potential<T, M, N>
     assert!(density.is_finite(), "{}: density {density}", p.name());
     assert!(p.density(&body, &rest).is_finite(), "{}", p.name());
     assert!(finite(&flux), "{}: {flux:?}", p.name());
-    assert!(flux != Flux::zero(), "{}: a bent, stretched, sheared jet has a flux", p.name());
+    assert!(
+        flux != Flux::zero(),
+        "{}: a bent, stretched, sheared jet has a flux",
+        p.name()
+    );
     assert!(p.check_coefficients().is_ok(), "{}", p.name());
     assert!(!p.terms().is_empty());
     assert!(!p.euler_lagrange().is_empty() && !p.euler_lagrange_latex().is_empty());

@@ -1,0 +1,272 @@
+//! Invariance of the macro-generated built-ins on the grid: zero net internal force and
+//! torque (in every plane of R^N), energy unchanged by rigid motions and zero at the rest
+//! shape, no zero-energy zig-zag modes of stretch, and forces independent of the number of
+//! threads, bit for bit.
+
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
+mod grid_common;
+
+use frechet::potentials::{Bending, Shear, Stretch};
+use frechet::{Assembly, Grid, Model, Potential};
+use grid_common::*;
+
+/// A random rotation of R^N: a product of Givens rotations in every plane.
+fn rotation<const N: usize>(rng: &mut Rng) -> [[f64; N]; N] {
+    let mut r = [[0.0; N]; N];
+    for (i, row) in r.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for a in 0..N {
+        for b in a + 1..N {
+            let th = rng.range(-3.0, 3.0);
+            let (c, s) = (th.cos(), th.sin());
+            for row in r.iter_mut() {
+                let (x, y) = (row[a], row[b]);
+                row[a] = c * x - s * y;
+                row[b] = s * x + c * y;
+            }
+        }
+    }
+    r
+}
+
+fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
+    label: &str,
+    grid: &Grid<f64, M>,
+    potential: P,
+    seed: u64,
+    vanishes_at_rest: bool,
+) {
+    let mut rng = Rng::new(seed);
+    let name = format!("{} on {label} (M={M}, N={N})", potential.name());
+    let (rest, x) = rest_and_state::<M, N>(grid, &mut rng);
+    let asm = Assembly::new(grid, potential, &rest).unwrap();
+    if vanishes_at_rest {
+        let e = asm.energy(&rest, 0.0).unwrap();
+        assert_eq!(e, 0.0, "{name}: E_h(s) = {e} must vanish exactly");
+    }
+    let mut f = vec![[0.0; N]; grid.len()];
+    let e = asm.force(&x, 0.0, &mut f).unwrap();
+    assert!(e.is_finite() && e > 0.0, "{name}: energy {e}");
+    let fscale: f64 = grid
+        .nodes()
+        .map(|i| f[i].iter().map(|v| v.abs()).sum::<f64>())
+        .sum();
+    let xscale = grid
+        .nodes()
+        .flat_map(|i| x[i])
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(fscale > 0.0, "{name}: zero force");
+    for d in 0..N {
+        let net: f64 = grid.nodes().map(|i| f[i][d]).sum();
+        assert!(
+            net.abs() <= 1e-12 * fscale,
+            "{name}: net force {net} along {d} (scale {fscale:.3e})"
+        );
+    }
+    for a in 0..N {
+        for b in a + 1..N {
+            let torque: f64 = grid
+                .nodes()
+                .map(|i| x[i][a] * f[i][b] - x[i][b] * f[i][a])
+                .sum();
+            assert!(
+                torque.abs() <= 1e-12 * fscale * xscale,
+                "{name}: torque {torque} in plane ({a}, {b})"
+            );
+        }
+    }
+    let rot = rotation::<N>(&mut rng);
+    let shift: [f64; N] = rng.vector(5.0);
+    let moved: Vec<[f64; N]> = x
+        .iter()
+        .map(|p| core::array::from_fn(|i| (0..N).map(|k| rot[i][k] * p[k]).sum::<f64>() + shift[i]))
+        .collect();
+    let e2 = asm.energy(&moved, 0.0).unwrap();
+    assert!(
+        (e2 - e).abs() <= 1e-10 * e,
+        "{name}: energy {e} became {e2} under a rigid motion"
+    );
+    // The force turns with the body: F(Rx + b) = R F(x).
+    let mut f2 = vec![[0.0; N]; grid.len()];
+    asm.force(&moved, 0.0, &mut f2).unwrap();
+    let fmax = grid
+        .nodes()
+        .flat_map(|i| f[i])
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    for i in grid.nodes() {
+        for d in 0..N {
+            let turned: f64 = (0..N).map(|k| rot[d][k] * f[i][k]).sum();
+            assert!(
+                (f2[i][d] - turned).abs() <= 1e-9 * fmax,
+                "{name}: node {i} comp {d}: force {} after the motion vs rotated {turned}",
+                f2[i][d]
+            );
+        }
+    }
+}
+
+fn internal<const M: usize, const N: usize>(seed: u64) {
+    for (g, (label, grid)) in grids::<M>().into_iter().enumerate() {
+        let seed = seed + 100 * g as u64;
+        let mut rng = Rng::new(seed);
+        let stretch = Stretch::<f64, M>::new(per_axis(&mut rng));
+        check::<M, N, _>(label, &grid, stretch, seed + 1, true);
+        let bending = Bending::<f64, M>::new(per_axis(&mut rng));
+        check::<M, N, _>(label, &grid, bending, seed + 2, true);
+        if M >= 2 {
+            let shear = Shear::<f64, M>::new(per_pair(&mut rng));
+            check::<M, N, _>(label, &grid, shear, seed + 3, true);
+        }
+        check::<M, N, _>(label, &grid, membrane::<M>(&mut rng), seed + 4, true);
+        check::<M, N, _>(label, &grid, laplacian_bending::<M>(&mut rng), seed + 5, false);
+    }
+}
+
+#[test]
+fn invariance_1_3() {
+    internal::<1, 3>(1);
+}
+
+#[test]
+fn invariance_2_3() {
+    internal::<2, 3>(10);
+}
+
+#[test]
+fn invariance_2_4() {
+    internal::<2, 4>(20);
+}
+
+#[test]
+fn invariance_3_3() {
+    internal::<3, 3>(30);
+}
+
+#[test]
+fn zig_zag_raises_stretch_energy() {
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [12, 12]).unwrap();
+    let flat: Vec<[f64; 3]> = (0..grid.len())
+        .map(|i| [grid.q(i)[0], grid.q(i)[1], 0.0])
+        .collect();
+    let asm = Assembly::new(&grid, Stretch::new([1.0; 2]), &flat).unwrap();
+    assert_eq!(asm.energy(&flat, 0.0).unwrap(), 0.0);
+    let patterns: [(&str, fn([usize; 2]) -> f64); 3] = [
+        ("checkerboard", |p| {
+            if (p[0] + p[1]) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        }),
+        ("stripes along 0", |p| {
+            if p[0] % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        }),
+        ("stripes along 1", |p| {
+            if p[1] % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        }),
+    ];
+    let eps = 1e-3;
+    for (name, sign) in patterns {
+        for dir in [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ] {
+            let perturbed = |amp: f64| -> Vec<[f64; 3]> {
+                (0..grid.len())
+                    .map(|i| {
+                        let s = sign(grid.multi_index(i)) * amp;
+                        core::array::from_fn(|d| flat[i][d] + s * dir[d])
+                    })
+                    .collect()
+            };
+            let e1 = asm.energy(&perturbed(eps), 0.0).unwrap();
+            let e2 = asm.energy(&perturbed(2.0 * eps), 0.0).unwrap();
+            assert!(e1 > 0.0, "{name} {dir:?}: stretch energy {e1}");
+            assert!(e2 > e1, "{name} {dir:?}: stretch energy {e1} -> {e2} does not grow");
+        }
+    }
+}
+
+fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+fn thread_independent<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
+    let mut rng = Rng::new(seed);
+    let x: Vec<[f64; N]> = model
+        .rest_shape()
+        .iter()
+        .map(|s| {
+            let n: [f64; N] = rng.vector(0.02);
+            core::array::from_fn(|d| s[d] + n[d])
+        })
+        .collect();
+    let run = |threads| {
+        in_pool(threads, || {
+            let mut f = vec![[0.0; N]; model.grid().len()];
+            let e = model.internal_force(&x, 0.0, &mut f).unwrap();
+            let e2 = model.internal_energy(&x, 0.0).unwrap();
+            (f, e, e2)
+        })
+    };
+    let (f1, e1, g1) = run(1);
+    assert!(e1 > 0.0);
+    let (f2, e2, g2) = run(2);
+    assert_eq!(e1.to_bits(), e2.to_bits(), "energy from force, 2 threads");
+    assert_eq!(g1.to_bits(), g2.to_bits(), "energy, 2 threads");
+    for (i, (a, b)) in f1.iter().zip(&f2).enumerate() {
+        for d in 0..N {
+            assert_eq!(a[d].to_bits(), b[d].to_bits(), "node {i} comp {d}, 2 threads");
+        }
+    }
+}
+
+#[test]
+fn sheet_forces_are_thread_independent() {
+    // Large enough to be cut into several chunks.
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [110, 90]).unwrap();
+    let grid = grid
+        .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.2)
+        .unwrap();
+    let mut rng = Rng::new(5);
+    let model = Model::<f64, 2, 3>::builder(grid)
+        .potential(Stretch::new(per_axis::<2>(&mut rng)))
+        .potential(Shear::new(per_pair::<2>(&mut rng)))
+        .potential(Bending::new(per_axis::<2>(&mut rng)))
+        .potential(graded::<2>(&mut rng))
+        .rest_shape(|q| smooth_map(q, 0.1))
+        .build()
+        .unwrap();
+    thread_independent(&model, 1);
+}
+
+#[test]
+fn solid_forces_are_thread_independent() {
+    let grid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [20, 18, 16]).unwrap();
+    let mut rng = Rng::new(6);
+    let model = Model::<f64, 3, 3>::builder(grid)
+        .potential(Stretch::new(per_axis::<3>(&mut rng)))
+        .potential(Shear::new(per_pair::<3>(&mut rng)))
+        .potential(Bending::new(per_axis::<3>(&mut rng)))
+        .potential(laplacian_bending::<3>(&mut rng))
+        .rest_shape(|q| smooth_map(q, 0.2))
+        .build()
+        .unwrap();
+    thread_independent(&model, 2);
+}
