@@ -52,8 +52,9 @@ fn convergence<const N: usize, P: Potential<f64, 2, N> + Clone + 'static>(
 ) {
     let scale = el([0.5, 0.5]).iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(scale > 0.1, "{name}: the body must be far from equilibrium");
-    println!("{name} in R^{N}, generated (|δE/δr| at centre = {scale:.3}):");
-    println!("  {:>8} {:>12} {:>7}", "h", "max error", "order");
+    // One `print!` per table, so tables of tests running in parallel do not interleave.
+    let mut table = format!("{name} in R^{N}, generated (|δE/δr| at centre = {scale:.3}):\n");
+    table += &format!("  {:>8} {:>12} {:>7}\n", "h", "max error", "order");
     let mut last: Option<(f64, f64)> = None;
     let mut orders = Vec::new();
     for n in [20, 40, 80] {
@@ -62,13 +63,14 @@ fn convergence<const N: usize, P: Potential<f64, 2, N> + Clone + 'static>(
         match last {
             Some((h0, e0)) => {
                 let order = (e0 / e).ln() / (h0 / h).ln();
-                println!("  {h:>8.4} {e:>12.4e} {order:>7.3}");
+                table += &format!("  {h:>8.4} {e:>12.4e} {order:>7.3}\n");
                 orders.push(order);
             }
-            None => println!("  {h:>8.4} {e:>12.4e} {:>7}", "-"),
+            None => table += &format!("  {h:>8.4} {e:>12.4e} {:>7}\n", "-"),
         }
         last = Some((h, e));
     }
+    print!("{table}");
     assert!(last.unwrap().1 < 0.01 * scale, "{name}: error too large");
     for o in orders {
         assert!(o >= 1.9, "{name}: observed order {o} < 1.9");

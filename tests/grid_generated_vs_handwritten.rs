@@ -69,7 +69,10 @@ fn compare<const M: usize, const N: usize, G, H>(
         "{name}: generated energy {e2} vs hand-written {eh}"
     );
     let scale = fh.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(scale > 0.0 && scale.is_finite(), "{name}: force scale {scale}");
+    assert!(
+        scale > 0.0 && scale.is_finite(),
+        "{name}: force scale {scale}"
+    );
     let mut worst = 0.0f64;
     for i in 0..grid.len() {
         for d in 0..N {
@@ -83,7 +86,11 @@ fn compare<const M: usize, const N: usize, G, H>(
             );
         }
     }
-    println!("{name}: |ΔE|/E = {:.1e}, max |ΔF|/max|F| = {:.1e}", (eg - eh).abs() / eh, worst / scale);
+    println!(
+        "{name}: |ΔE|/E = {:.1e}, max |ΔF|/max|F| = {:.1e}",
+        (eg - eh).abs() / eh,
+        worst / scale
+    );
 }
 
 fn all<const M: usize, const N: usize>(seed: u64) {
@@ -91,21 +98,9 @@ fn all<const M: usize, const N: usize>(seed: u64) {
         let seed = seed + 100 * g as u64;
         let mut rng = Rng::new(seed);
         let c = per_axis::<M>(&mut rng);
-        compare::<M, N, _, _>(
-            label,
-            &grid,
-            Stretch::new(c),
-            hand::Stretch { c },
-            seed + 1,
-        );
+        compare::<M, N, _, _>(label, &grid, Stretch::new(c), hand::Stretch { c }, seed + 1);
         let c = per_axis::<M>(&mut rng);
-        compare::<M, N, _, _>(
-            label,
-            &grid,
-            Bending::new(c),
-            hand::Bending { c },
-            seed + 2,
-        );
+        compare::<M, N, _, _>(label, &grid, Bending::new(c), hand::Bending { c }, seed + 2);
         if M >= 2 {
             let c = per_pair::<M>(&mut rng);
             compare::<M, N, _, _>(label, &grid, Shear::new(c), hand::Shear { c }, seed + 3);

@@ -37,7 +37,10 @@ fn check_gradient<const M: usize, const N: usize, P: Potential<f64, M, N> + 'sta
         .nodes()
         .flat_map(|i| force[i])
         .fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(scale > 0.0 && scale.is_finite(), "{name}: force scale {scale}");
+    assert!(
+        scale > 0.0 && scale.is_finite(),
+        "{name}: force scale {scale}"
+    );
     let eps = 1e-6;
     let mut worst = 0.0f64;
     for i in 0..grid.len() {

@@ -120,7 +120,13 @@ fn internal<const M: usize, const N: usize>(seed: u64) {
             check::<M, N, _>(label, &grid, shear, seed + 3, true);
         }
         check::<M, N, _>(label, &grid, membrane::<M>(&mut rng), seed + 4, true);
-        check::<M, N, _>(label, &grid, laplacian_bending::<M>(&mut rng), seed + 5, false);
+        check::<M, N, _>(
+            label,
+            &grid,
+            laplacian_bending::<M>(&mut rng),
+            seed + 5,
+            false,
+        );
     }
 }
 
@@ -160,20 +166,26 @@ fn zig_zag_raises_stretch_energy() {
                 -1.0
             }
         }),
-        ("stripes along 0", |p| {
-            if p[0] % 2 == 0 {
-                1.0
-            } else {
-                -1.0
-            }
-        }),
-        ("stripes along 1", |p| {
-            if p[1] % 2 == 0 {
-                1.0
-            } else {
-                -1.0
-            }
-        }),
+        (
+            "stripes along 0",
+            |p| {
+                if p[0] % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            },
+        ),
+        (
+            "stripes along 1",
+            |p| {
+                if p[1] % 2 == 0 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            },
+        ),
     ];
     let eps = 1e-3;
     for (name, sign) in patterns {
@@ -194,7 +206,10 @@ fn zig_zag_raises_stretch_energy() {
             let e1 = asm.energy(&perturbed(eps), 0.0).unwrap();
             let e2 = asm.energy(&perturbed(2.0 * eps), 0.0).unwrap();
             assert!(e1 > 0.0, "{name} {dir:?}: stretch energy {e1}");
-            assert!(e2 > e1, "{name} {dir:?}: stretch energy {e1} -> {e2} does not grow");
+            assert!(
+                e2 > e1,
+                "{name} {dir:?}: stretch energy {e1} -> {e2} does not grow"
+            );
         }
     }
 }
@@ -232,7 +247,11 @@ fn thread_independent<const M: usize, const N: usize>(model: &Model<f64, M, N>, 
     assert_eq!(g1.to_bits(), g2.to_bits(), "energy, 2 threads");
     for (i, (a, b)) in f1.iter().zip(&f2).enumerate() {
         for d in 0..N {
-            assert_eq!(a[d].to_bits(), b[d].to_bits(), "node {i} comp {d}, 2 threads");
+            assert_eq!(
+                a[d].to_bits(),
+                b[d].to_bits(),
+                "node {i} comp {d}, 2 threads"
+            );
         }
     }
 }

@@ -79,7 +79,12 @@ pub fn disc<const M: usize>(grid: &Grid<f64, M>) -> Grid<f64, M> {
     let bound = [0.8, 1.05, 1.3][(M - 1).min(2)];
     let masked = grid
         .clone()
-        .with_mask(|q| (0..M).map(|a| ((q[a] - c[a]) / half[a]).powi(2)).sum::<f64>() < bound)
+        .with_mask(|q| {
+            (0..M)
+                .map(|a| ((q[a] - c[a]) / half[a]).powi(2))
+                .sum::<f64>()
+                < bound
+        })
         .unwrap();
     assert!(masked.inside_count() < grid.len() && masked.inside_count() > grid.len() / 3);
     masked
@@ -111,7 +116,11 @@ pub fn l_shape<const M: usize>(grid: &Grid<f64, M>) -> Grid<f64, M> {
 /// The grid unmasked, cut to a disc, and cut to an L-shape with a hole.
 pub fn grids<const M: usize>() -> Vec<(&'static str, Grid<f64, M>)> {
     let g = small_grid::<M>();
-    vec![("box", g.clone()), ("disc", disc(&g)), ("L-shape", l_shape(&g))]
+    vec![
+        ("box", g.clone()),
+        ("disc", disc(&g)),
+        ("L-shape", l_shape(&g)),
+    ]
 }
 
 /// A smooth rest shape and a random state near a stretched copy of it; nodes outside Q hold
