@@ -20,6 +20,33 @@
 //!
 //! The kernel is called through the concrete potential type inside the hot loops; dynamic
 //! dispatch happens once per potential per evaluation.
+//!
+//! # Performance design
+//!
+//! Everything that depends only on the grid, the potential and the rest shape is decided at
+//! set-up: site kinds, runs of existing sites, stencils as linear offsets, the transposed
+//! stencils as a flat list of gather entries, and the rest slots at every site. An
+//! evaluation allocates nothing.
+//!
+//! - Sites are processed in blocks of 64 along a run, stage by stage, so every stage
+//!   is a straight loop whose slot (and so jet field) is chosen once per block: each body
+//!   slot's stencil is applied to contiguous node rows into a small buffer (a vectorisable
+//!   stream), then written into the block's jets; only the flux slots the kind reads are
+//!   cleared, and only they are copied into the ring.
+//! - The kernel loop runs evaluation by evaluation over the block's sites, so the term number
+//!   and its index slice are invariant in the loop: the inlined kernel's `match term` and
+//!   index loads leave the loop, which then holds the kernel's straight-line arithmetic.
+//! - The gather of node row `i` fuses up to four transposed-stencil entries per pass over the
+//!   force row, `f += Σ_k c_k s_k`, each source a contiguous ring row, and the first pass of
+//!   an overwriting evaluation stores instead of adding, so the force is read and written a
+//!   few times per row rather than once per entry.
+//! - Chunks have at least 16 rows: the halo rows a chunk computes twice cost about
+//!   `1 / chunk_rows` of the work, while up to 64 chunks keep every thread busy.
+//!
+//! What is still paid per site and per kind: the jet and flux are full structs in memory (the
+//! kernel reads its slots through the runtime axis of the term's index), and each potential
+//! walks the whole grid on its own, so position and force rows go through the cache once per
+//! potential.
 
 use std::ops::Range;
 use std::sync::Mutex;

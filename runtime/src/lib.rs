@@ -16,6 +16,7 @@ pub mod integrate;
 pub mod io;
 pub mod jet;
 pub mod kernel;
+pub mod measure;
 pub mod model;
 pub mod potential;
 pub mod real;
@@ -30,6 +31,7 @@ pub use grid::Grid;
 pub use integrate::{Integrator, Rk4, SymplecticEuler, VelocityVerlet};
 pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
+pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPrecision};
 pub use model::{Model, ModelBuilder, State};
 pub use potential::{
     Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,

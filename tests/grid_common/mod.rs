@@ -90,8 +90,8 @@ pub fn disc<const M: usize>(grid: &Grid<f64, M>) -> Grid<f64, M> {
     masked
 }
 
-/// The grid cut to an L-shape (one quadrant of axes 0 and 1 removed) with a hole of one node
-/// at a reentrant spot; for `M = 1`, the interval with one interior node removed.
+/// The grid cut to an L-shape (one quadrant of axes 0 and 1 removed) with a one-node hole
+/// near a corner; for `M = 1`, the interval with one interior node removed.
 pub fn l_shape<const M: usize>(grid: &Grid<f64, M>) -> Grid<f64, M> {
     let c = centre(grid);
     let h = grid.spacing();

@@ -1,0 +1,129 @@
+//! Work–precision measurement on a tiny problem: errors shrink at each integrator's order,
+//! f32 stops short of f64, and force evaluations are what the integrators do.
+
+mod common;
+
+use common::Stretch;
+use frechet_runtime::measure::{IntegratorKind, ModelFactory, Precision, Sweep, WorkPrecision};
+use frechet_runtime::{Error, Grid, Model, ModelBuilder, Real, Result};
+
+/// A chain of six nodes in the plane, held at one end, falling from the horizontal: smooth,
+/// nonlinear, and cheap enough for a reference at a tiny step.
+struct Chain;
+
+impl ModelFactory<1, 2> for Chain {
+    fn builder<T: Real>(&self) -> Result<ModelBuilder<T, 1, 2>> {
+        let grid = Grid::from_box([T::ZERO], [T::ONE], [5])?;
+        Ok(Model::builder(grid)
+            .rest_shape(|q: &[T; 1]| [q[0], T::ZERO])
+            .potential(Stretch {
+                c: [T::from_f64(20.0)],
+            })
+            .gravity([T::ZERO, T::from_f64(-9.81)])
+            .pin_nodes([0]))
+    }
+}
+
+const DTS: [f64; 4] = [4e-3, 2e-3, 1e-3, 5e-4];
+
+fn sweep() -> WorkPrecision {
+    let table = Sweep::new(0.5, DTS).run(&Chain).unwrap();
+    println!("{table}");
+    table
+}
+
+/// The convergence order between successive steps: log2 of the error ratio when dt halves.
+fn orders(table: &WorkPrecision, kind: IntegratorKind, precision: Precision) -> Vec<f64> {
+    let errors: Vec<f64> = table.series(kind, precision).map(|r| r.max_error).collect();
+    errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect()
+}
+
+#[test]
+fn errors_shrink_at_each_integrators_order() {
+    let table = sweep();
+    assert!(table.reference_error < 1e-12, "{}", table.reference_error);
+    for kind in IntegratorKind::ALL {
+        let orders = orders(&table, kind, Precision::F64);
+        println!("{kind}: orders {orders:.2?}");
+        let nominal = kind.order() as f64;
+        for p in orders {
+            assert!(p > 0.8 * nominal, "{kind}: order {p:.2} < 0.8 × {nominal}");
+        }
+    }
+}
+
+#[test]
+fn f32_error_floors_above_f64() {
+    let table = sweep();
+    let last = |kind, precision| {
+        table
+            .series(kind, precision)
+            .last()
+            .map(|r| r.max_error)
+            .unwrap()
+    };
+    let f64_error = last(IntegratorKind::Rk4, Precision::F64);
+    let f32_error = last(IntegratorKind::Rk4, Precision::F32);
+    println!("RK4 at dt = {}: f64 {f64_error:.2e}, f32 {f32_error:.2e}", DTS[3]);
+    // Rounding to 24 bits over a thousand steps leaves errors near 1e-6 of positions of size
+    // 1, far above what f64 RK4 reaches at the same step.
+    assert!(f32_error > 1e-7 && f32_error > 100.0 * f64_error);
+    // And halving the step no longer buys RK4's factor 16 in f32.
+    let orders = orders(&table, IntegratorKind::Rk4, Precision::F32);
+    assert!(*orders.last().unwrap() < 2.0, "{orders:?}");
+}
+
+#[test]
+fn force_evaluations_follow_the_integrator() {
+    let table = sweep();
+    for r in &table.runs {
+        let expected = match r.integrator {
+            IntegratorKind::SymplecticEuler => r.steps,
+            // One per step, plus the evaluation at the start that every later step reuses.
+            IntegratorKind::VelocityVerlet => r.steps + 1,
+            IntegratorKind::Rk4 => 4 * r.steps,
+        };
+        assert_eq!(r.force_evaluations, expected, "{r:?}");
+        assert_eq!(r.steps, (0.5 / r.dt).round() as usize);
+    }
+}
+
+#[test]
+fn csv_has_a_line_per_run() {
+    let table = Sweep::new(0.1, [1e-2, 5e-3])
+        .precisions([Precision::F64])
+        .run(&Chain)
+        .unwrap();
+    let mut csv = Vec::new();
+    table.write_csv(&mut csv).unwrap();
+    let csv = String::from_utf8(csv).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 3 * 2);
+    assert!(lines[0].starts_with("integrator,precision,dt,steps,force_evaluations,wall_s"));
+    assert!(lines[1].starts_with("symplectic Euler,f64,1e-2,10,10,"));
+}
+
+#[test]
+fn bad_sweeps_are_refused() {
+    let bad = |sweep: Sweep| sweep.run(&Chain).unwrap_err();
+    assert!(matches!(
+        bad(Sweep::new(0.1, [])),
+        Error::BadParameter { what: "number of time steps to try", .. }
+    ));
+    assert!(matches!(
+        bad(Sweep::new(0.1, [1e-2, 0.0])),
+        Error::BadTimeStep { dt } if dt == 0.0
+    ));
+    assert!(matches!(bad(Sweep::new(0.1, [-1e-3])), Error::BadTimeStep { .. }));
+    assert!(matches!(bad(Sweep::new(0.1, [f64::NAN])), Error::BadTimeStep { .. }));
+    for t in [0.0, -1.0, f64::INFINITY] {
+        assert!(matches!(
+            bad(Sweep::new(t, [1e-2])),
+            Error::BadParameter { what: "final time", .. }
+        ));
+    }
+    assert!(matches!(
+        bad(Sweep::new(0.1, [1e-2]).integrators([])),
+        Error::BadParameter { .. }
+    ));
+}
