@@ -9,6 +9,8 @@
 //! Prints the table and writes `work_precision.csv` and `work_precision.svg` (error against
 //! wall time, log-log) into `OUTPUT_DIR` (default `out/work_precision`).
 
+// Only the output folder is needed: this example writes no frames.
+#[allow(dead_code)]
 mod common;
 
 use std::fs::File;
@@ -98,7 +100,7 @@ fn plot(table: &WorkPrecision, path: &Path) -> Result<(), Box<dyn std::error::Er
         // A margin so that end points do not sit on the frame.
         lo / 1.5..hi * 1.5
     };
-    let wall = range(|r| r.wall.as_secs_f64());
+    let wall = range(|r| r.wall.as_secs_f64() * 1e3);
     let error = range(|r| r.max_error);
 
     let root = SVGBackend::new(path, (800, 600)).into_drawing_area();
@@ -114,9 +116,9 @@ fn plot(table: &WorkPrecision, path: &Path) -> Result<(), Box<dyn std::error::Er
         .build_cartesian_2d(wall.log_scale(), error.log_scale())?;
     chart
         .configure_mesh()
-        .x_desc("wall time (s)")
+        .x_desc("wall time (ms)")
         .y_desc("max position error vs reference (m)")
-        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
 
@@ -126,7 +128,7 @@ fn plot(table: &WorkPrecision, path: &Path) -> Result<(), Box<dyn std::error::Er
             let points: Vec<(f64, f64)> = table
                 .series(kind, precision)
                 .filter(|r| r.max_error.is_finite() && r.max_error > 0.0)
-                .map(|r| (r.wall.as_secs_f64(), r.max_error))
+                .map(|r| (r.wall.as_secs_f64() * 1e3, r.max_error))
                 .collect();
             if points.is_empty() {
                 continue;
@@ -147,6 +149,7 @@ fn plot(table: &WorkPrecision, path: &Path) -> Result<(), Box<dyn std::error::Er
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()?;

@@ -192,7 +192,10 @@ impl Sweep {
             x: reference.x,
             v: reference.v,
         };
-        let energy_scale = reference.energy_start.abs().max(model.kinetic_energy(&at_end));
+        let energy_scale = reference
+            .energy_start
+            .abs()
+            .max(model.kinetic_energy(&at_end));
         let reference = Reference {
             model,
             x: at_end.x,
@@ -202,8 +205,12 @@ impl Sweep {
         let mut runs = Vec::new();
         for &precision in &self.precisions {
             match precision {
-                Precision::F64 => self.runs_in::<f64, M, N>(factory, &reference, precision, &mut runs)?,
-                Precision::F32 => self.runs_in::<f32, M, N>(factory, &reference, precision, &mut runs)?,
+                Precision::F64 => {
+                    self.runs_in::<f64, M, N>(factory, &reference, precision, &mut runs)?
+                }
+                Precision::F32 => {
+                    self.runs_in::<f32, M, N>(factory, &reference, precision, &mut runs)?
+                }
             }
         }
         Ok(WorkPrecision {

@@ -64,7 +64,10 @@ fn f32_error_floors_above_f64() {
     };
     let f64_error = last(IntegratorKind::Rk4, Precision::F64);
     let f32_error = last(IntegratorKind::Rk4, Precision::F32);
-    println!("RK4 at dt = {}: f64 {f64_error:.2e}, f32 {f32_error:.2e}", DTS[3]);
+    println!(
+        "RK4 at dt = {}: f64 {f64_error:.2e}, f32 {f32_error:.2e}",
+        DTS[3]
+    );
     // Rounding to 24 bits over a thousand steps leaves errors near 1e-6 of positions of size
     // 1, far above what f64 RK4 reaches at the same step.
     assert!(f32_error > 1e-7 && f32_error > 100.0 * f64_error);
@@ -108,18 +111,30 @@ fn bad_sweeps_are_refused() {
     let bad = |sweep: Sweep| sweep.run(&Chain).unwrap_err();
     assert!(matches!(
         bad(Sweep::new(0.1, [])),
-        Error::BadParameter { what: "number of time steps to try", .. }
+        Error::BadParameter {
+            what: "number of time steps to try",
+            ..
+        }
     ));
     assert!(matches!(
         bad(Sweep::new(0.1, [1e-2, 0.0])),
         Error::BadTimeStep { dt } if dt == 0.0
     ));
-    assert!(matches!(bad(Sweep::new(0.1, [-1e-3])), Error::BadTimeStep { .. }));
-    assert!(matches!(bad(Sweep::new(0.1, [f64::NAN])), Error::BadTimeStep { .. }));
+    assert!(matches!(
+        bad(Sweep::new(0.1, [-1e-3])),
+        Error::BadTimeStep { .. }
+    ));
+    assert!(matches!(
+        bad(Sweep::new(0.1, [f64::NAN])),
+        Error::BadTimeStep { .. }
+    ));
     for t in [0.0, -1.0, f64::INFINITY] {
         assert!(matches!(
             bad(Sweep::new(t, [1e-2])),
-            Error::BadParameter { what: "final time", .. }
+            Error::BadParameter {
+                what: "final time",
+                ..
+            }
         ));
     }
     assert!(matches!(
