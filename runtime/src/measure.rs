@@ -184,7 +184,11 @@ impl Sweep {
         // |x(h) - x(2h)| / (2⁴ - 1).
         let model = factory.builder::<f64>()?.build()?;
         let rk4 = IntegratorKind::Rk4;
-        let reference = Trajectory::run(&model, factory, rk4, self, reference_dt)?;
+        let mut reference = Trajectory::run(&model, factory, rk4, self, reference_dt)?;
+        if let Some(e) = reference.failure.take() {
+            // Nothing can be measured against a reference that blew up.
+            return Err(e);
+        }
         let coarse = Trajectory::run(&model, factory, rk4, self, 2.0 * reference_dt)?;
         let reference_error = max_distance(&model, &coarse.x, &reference.x) / 15.0;
         let at_end = State {
@@ -270,6 +274,8 @@ struct Reference<const M: usize, const N: usize> {
 
 /// What one run left: its final positions (in f64) and energies; `x` is empty if it blew up.
 struct Trajectory<const N: usize> {
+    /// Why the run stopped early, if it blew up.
+    failure: Option<Error>,
     dt: f64,
     steps: usize,
     wall: Duration,
@@ -300,27 +306,29 @@ impl<const N: usize> Trajectory<N> {
         let energy_start = model.total_energy(&state)?.to_f64();
         let mut integrator = kind.build(model);
         let start = Instant::now();
-        let mut blew_up = false;
+        let mut failure = None;
         for _ in 0..steps {
             match integrator.step(model, &mut state, h) {
                 Ok(()) => {}
                 // The previous step left a non-finite state: the run is unstable at this dt,
                 // which is a result, not a failure of the sweep.
-                Err(Error::NonFiniteState { .. }) => {
-                    blew_up = true;
+                Err(e @ Error::NonFiniteState { .. }) => {
+                    failure = Some(e);
                     break;
                 }
                 Err(e) => return Err(e),
             }
         }
         let wall = start.elapsed();
-        blew_up |= model.check_state(&state).is_err();
+        if failure.is_none() {
+            failure = model.check_state(&state).err();
+        }
         let widen = |a: &[[T; N]]| -> Vec<[f64; N]> {
             a.iter()
                 .map(|p| core::array::from_fn(|d| p[d].to_f64()))
                 .collect()
         };
-        let (x, v, energy_end) = if blew_up {
+        let (x, v, energy_end) = if failure.is_some() {
             (Vec::new(), Vec::new(), f64::INFINITY)
         } else {
             (
@@ -330,6 +338,7 @@ impl<const N: usize> Trajectory<N> {
             )
         };
         Ok(Self {
+            failure,
             dt,
             steps,
             wall,

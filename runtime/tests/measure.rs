@@ -1,6 +1,9 @@
 //! Work–precision measurement on a tiny problem: errors shrink at each integrator's order,
 //! f32 stops short of f64, and force evaluations are what the integrators do.
 
+// The shared hand-written potentials index small const dimensions like the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::Stretch;
@@ -141,4 +144,20 @@ fn bad_sweeps_are_refused() {
         bad(Sweep::new(0.1, [1e-2]).integrators([])),
         Error::BadParameter { .. }
     ));
+}
+
+#[test]
+fn a_run_that_blows_up_is_a_result() {
+    // Far past the stability limit (about 0.03 here), f32 overflows within the run.
+    let table = Sweep::new(5.0, [0.1])
+        .integrators([IntegratorKind::SymplecticEuler])
+        .precisions([Precision::F32])
+        .run(&Chain)
+        .unwrap();
+    let run = &table.runs[0];
+    assert!(
+        run.max_error.is_infinite() && run.rms_error.is_infinite(),
+        "{run:?}"
+    );
+    assert!(!run.energy_drift.is_finite());
 }
