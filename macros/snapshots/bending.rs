@@ -143,6 +143,56 @@ for Bending<T, M> {
         }
     }
     #[inline]
+    fn term_flux_block(
+        &self,
+        term: usize,
+        index: &[usize],
+        reads: &[&[[T; N]]],
+        rest: &[&[[T; N]]],
+        flux: &mut [&mut [[T; N]]],
+        sites: usize,
+    ) -> ::core::option::Option<T> {
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                let [r0] = reads else {
+                    ::core::panic!("term {} reads {} body slots", 0, 1usize)
+                };
+                let [s0] = rest else {
+                    ::core::panic!("term {} reads {} rest slots", 0, 1usize)
+                };
+                let [f0] = flux else {
+                    ::core::panic!("term {} has {} flux rows", 0, 1usize)
+                };
+                let r0: &[[T; N]] = &r0[..sites];
+                let s0: &[[T; N]] = &s0[..sites];
+                let f0: &mut [[T; N]] = &mut f0[..sites];
+                let mut density: T = T::ZERO;
+                for i in 0..sites {
+                    let x0: T = self.c[ix_j_0];
+                    let x1: [T; N] = r0[i];
+                    let x2: T = ::frechet::kernel::norm(x1);
+                    let x3: [T; N] = s0[i];
+                    let x4: T = ::frechet::kernel::norm(x3);
+                    let x5: T = x2 - x4;
+                    let x6: T = x5 * x5;
+                    let x7: T = x0 * x6;
+                    let x8: T = x0 * x5;
+                    let x9: T = T::TWO * x8;
+                    ::frechet::kernel::axpy_unit(&mut f0[i], x9, x1, x2);
+                    density += x7;
+                }
+                ::core::option::Option::Some(density)
+            }
+            _ => {
+                ::core::panic!(
+                    "potential `{}` has {} terms, but term {} was asked for", "Bending",
+                    1usize, term
+                )
+            }
+        }
+    }
+    #[inline]
     fn euler_lagrange(&self) -> &'static str {
         Self::EULER_LAGRANGE
     }

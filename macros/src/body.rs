@@ -38,12 +38,20 @@ pub struct Gen<'a> {
     index_names: &'a [String],
     frames: Vec<Frame>,
     next: usize,
+    /// In a block kernel, the term's body and rest slots in `TermInfo` order: slot `k` of the
+    /// body is `r{k}[i]`, its flux `f{k}[i]`, slot `k` of the rest shape `s{k}[i]`.
+    block: Option<(Vec<SlotKey>, Vec<SlotKey>)>,
 }
 
 /// The identifier of sum index `var`.
 pub fn index_ident(names: &[String], var: u8) -> Ident {
     let name = names.get(var as usize).map_or("i", String::as_str);
     format_ident!("ix_{}_{}", name, var)
+}
+
+/// The identifier of row `k` of a block kernel: `r` body values, `s` rest values, `f` fluxes.
+pub fn block_row(kind: char, k: usize) -> Ident {
+    format_ident!("{}{}", kind, k)
 }
 
 impl<'a> Gen<'a> {
@@ -54,7 +62,16 @@ impl<'a> Gen<'a> {
             index_names: &term.index_names,
             frames: vec![Frame::new(None)],
             next: 0,
+            block: None,
         }
+    }
+
+    /// A generator for the per-site body of a block kernel: slots are read from rows of
+    /// values at site `i` (see [`block_row`]) instead of from jets.
+    pub fn new_block(dag: &'a Dag, coeffs: &'a [(Ident, CoefKind)], term: &'a Term) -> Self {
+        let mut g = Self::new(dag, coeffs, term);
+        g.block = Some((term.reads(Body::R), term.reads(Body::S)));
+        g
     }
 
     /// The statements emitted so far into the function body.
@@ -124,6 +141,34 @@ impl<'a> Gen<'a> {
         tokens
     }
 
+    /// Slot `slot` of the body (`R`) or rest shape (`S`), or its flux (`flux`).
+    fn slot_of(&self, body: Body, slot: SlotKey, flux: bool) -> TokenStream {
+        if let Some((r, s)) = &self.block {
+            let list = if body == Body::R { r } else { s };
+            let k = list
+                .iter()
+                .position(|x| *x == slot)
+                .expect("a block kernel reads only the term's slots");
+            let row = block_row(
+                if flux {
+                    'f'
+                } else if body == Body::R {
+                    'r'
+                } else {
+                    's'
+                },
+                k,
+            );
+            return quote!(#row[i]);
+        }
+        let jet = match (body, flux) {
+            (_, true) => quote!(flux),
+            (Body::R, false) => quote!(jet),
+            (Body::S, false) => quote!(rest),
+        };
+        self.slot(jet, slot)
+    }
+
     fn slot(&self, jet: TokenStream, slot: SlotKey) -> TokenStream {
         match slot {
             SlotKey::Value => quote!(#jet.r),
@@ -158,8 +203,7 @@ impl<'a> Gen<'a> {
                     quote!(T::from_f64(#lit))
                 }
             }
-            Op::Jet(Body::R, slot) => self.slot(quote!(jet), slot),
-            Op::Jet(Body::S, slot) => self.slot(quote!(rest), slot),
+            Op::Jet(body, slot) => self.slot_of(body, slot, false),
             Op::Point => quote!(jet.q),
             Op::Time => quote!(jet.t),
             Op::Coef(i, axes) => {
@@ -329,7 +373,7 @@ impl<'a> Gen<'a> {
         for a in plan {
             match a {
                 Accum::Slot { slot, adj } => {
-                    let target = self.slot(quote!(flux), *slot);
+                    let target = self.slot_of(Body::R, *slot, true);
                     self.add_into(&target, *adj);
                 }
                 Accum::Loop { sum, body } => {

@@ -4,7 +4,7 @@
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::body::{index_ident, Gen};
+use crate::body::{block_row, index_ident, Gen};
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
 use crate::typed::{Ax, Body, CoefKind, DimUse, Potential, Rel, SlotKey, Term};
@@ -231,6 +231,64 @@ fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> Token
     }
 }
 
+/// The `match term { ... }` of `term_flux_block`: for a term without inner sums that reads
+/// neither `q` nor `t`, a loop over the sites whose body is `term_flux`'s straight-line code on
+/// rows of slot values; `None` for every other term.
+fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
+    let p = c.potential;
+    let arms = c.terms.iter().enumerate().map(|(i, ct)| {
+        let t = ct.term;
+        let i = Literal::usize_unsuffixed(i);
+        if t.inner != 0 || t.uses_q(&p.coeffs) || t.uses_t() {
+            return quote!(#i => ::core::option::Option::None,);
+        }
+        let bind = (0..t.outer).map(|v| {
+            let ix = index_ident(&t.index_names, v);
+            let at = Literal::usize_unsuffixed(v as usize);
+            quote!(let #ix: usize = index[#at];)
+        });
+        let rows =
+            |kind: char, n: usize| -> Vec<Ident> { (0..n).map(|k| block_row(kind, k)).collect() };
+        let (nr, ns) = (t.reads(Body::R).len(), t.reads(Body::S).len());
+        let (r, s, f) = (rows('r', nr), rows('s', ns), rows('f', nr));
+        let mut g = Gen::new_block(&ct.dag, coeffs, t);
+        let value = g.value(ct.density);
+        g.accumulate(&ct.plan);
+        let stmts = g.finish();
+        quote! {
+            #i => {
+                #(#bind)*
+                let [#(#r),*] = reads else {
+                    ::core::panic!("term {} reads {} body slots", #i, #nr)
+                };
+                let [#(#s),*] = rest else {
+                    ::core::panic!("term {} reads {} rest slots", #i, #ns)
+                };
+                let [#(#f),*] = flux else {
+                    ::core::panic!("term {} has {} flux rows", #i, #nr)
+                };
+                #(let #r: &[[T; N]] = &#r[..sites];)*
+                #(let #s: &[[T; N]] = &#s[..sites];)*
+                #(let #f: &mut [[T; N]] = &mut #f[..sites];)*
+                let mut density: T = T::ZERO;
+                for i in 0..sites {
+                    #(#stmts)*
+                    density += #value;
+                }
+                ::core::option::Option::Some(density)
+            }
+        }
+    });
+    let name = p.name.to_string();
+    let n = c.terms.len();
+    quote! {
+        match term {
+            #(#arms)*
+            _ => ::core::panic!("potential `{}` has {} terms, but term {} was asked for", #name, #n, term),
+        }
+    }
+}
+
 pub fn potential(c: &Compiled) -> TokenStream {
     let p = c.potential;
     let (attrs, vis, name) = (&p.attrs, &p.vis, &p.name);
@@ -272,6 +330,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let name_str = name.to_string();
     let density = kernel_match(c, &coeffs, false);
     let flux = kernel_match(c, &coeffs, true);
+    let block = block_match(c, &coeffs);
     let check = check_coefficients(p);
     let dimensions = check_dimensions(p);
     let struct_doc = if attrs.iter().any(|a| a.path().is_ident("doc")) {
@@ -343,6 +402,19 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut ::frechet::Flux<T, M, N>,
             ) -> T {
                 #flux
+            }
+
+            #[inline]
+            fn term_flux_block(
+                &self,
+                term: usize,
+                index: &[usize],
+                reads: &[&[[T; N]]],
+                rest: &[&[[T; N]]],
+                flux: &mut [&mut [[T; N]]],
+                sites: usize,
+            ) -> ::core::option::Option<T> {
+                #block
             }
 
             #[inline]

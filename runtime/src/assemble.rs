@@ -28,7 +28,12 @@
 //! stencils as a flat list of gather entries, and the rest slots at every site. An
 //! evaluation allocates nothing.
 //!
-//! - Sites are processed in blocks of 64 along a run, stage by stage, so every stage
+//! - Where the potential offers block kernels ([`Potential::term_flux_block`]) for every
+//!   evaluation of a kind (decided at set-up), a block of sites never builds a jet: each body
+//!   slot's stencil fills a row of slot values, the rest slots are read as rows of the
+//!   slot-major rest data, the flux rows are the block's rows of the ring itself (zeroed, then
+//!   accumulated into), and each evaluation is one kernel call over the block.
+//! - Otherwise sites are processed in blocks of 64 along a run, stage by stage, so every stage
 //!   is a straight loop whose slot (and so jet field) is chosen once per block: each body
 //!   slot's stencil is applied to contiguous node rows into a small buffer (a vectorisable
 //!   stream), then written into the block's jets; only the flux slots the kind reads are
@@ -43,8 +48,9 @@
 //! - Chunks have at least 16 rows: the halo rows a chunk computes twice cost about
 //!   `1 / chunk_rows` of the work, while up to 64 chunks keep every thread busy.
 //!
-//! What is still paid per site and per kind: the jet and flux are full structs in memory (the
-//! kernel reads its slots through the runtime axis of the term's index), and each potential
+//! What is still paid: on the per-site path, the jet and flux are full structs in memory; on
+//! both, the kernels recompute rest-only subexpressions at every evaluation, slot rows are
+//! arrays of `[T; N]` (so the kernels do not vectorise across sites), and each potential
 //! walks the whole grid on its own, so position and force rows go through the cache once per
 //! potential.
 
@@ -56,9 +62,9 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
-use crate::potential::Potential;
+use crate::potential::{Potential, Slot};
 use crate::real::Real;
-use crate::stencil::{place, site_shift, slot_stencil, SlotAt};
+use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
 /// A slot with its stencil as linear node offsets.
 struct SlotPlan<T> {
@@ -83,6 +89,19 @@ struct GatherEntry<T> {
     coef: T,
 }
 
+/// Where the rows of one evaluation's block kernel come from: for each of the term's body
+/// reads (in `TermInfo` order) the kind's body slot, the same for the rest reads, and the body
+/// reads ordered by slot, so the flux rows can be split off the ring in address order.
+struct BatchEval {
+    body: Vec<usize>,
+    rest: Vec<usize>,
+    /// `(slot, k)` for every body read `k`, sorted by slot (the slots are distinct).
+    order: Vec<(usize, usize)>,
+}
+
+/// The most body (or rest) slots one evaluation may read and still run as a block kernel.
+const MAX_ROWS: usize = 8;
+
 struct Kind<T, const M: usize, const N: usize> {
     shift: [T; M],
     /// Smallest and largest stencil offset along the row axis.
@@ -93,10 +112,14 @@ struct Kind<T, const M: usize, const N: usize> {
     /// (term, range into `indices`) of every evaluation at this kind's sites.
     evals: Vec<(usize, Range<usize>)>,
     indices: Vec<usize>,
+    /// One entry per evaluation where every evaluation runs as a block kernel
+    /// ([`Potential::term_flux_block`]); empty where the kind runs site by site.
+    batch: Vec<BatchEval>,
     uses_q: bool,
     runs: Vec<Run>,
     /// CSR over all lines of the grid: runs of line `l` are `runs[line_runs[l]..line_runs[l+1]]`.
     line_runs: Vec<usize>,
+    /// The rest slots at every site, slot-major: slot `s` of site `i` is `[s * sites + i]`.
     rest_data: Vec<[T; N]>,
     first_slot: usize,
     sites: usize,
@@ -139,7 +162,7 @@ impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
         }
     }
 
-    fn ensure(&mut self, ring_len: usize) {
+    fn ensure(&mut self, ring_len: usize, values_len: usize) {
         if self.ring.len() != ring_len {
             self.ring.clear();
             self.ring.resize(ring_len, [T::ZERO; N]);
@@ -148,7 +171,9 @@ impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
             self.jets = vec![Jet::zero(); BLOCK];
             self.rests = vec![Jet::zero(); BLOCK];
             self.fluxes = vec![Flux::zero(); BLOCK];
-            self.values = vec![[T::ZERO; N]; BLOCK];
+        }
+        if self.values.len() != values_len {
+            self.values = vec![[T::ZERO; N]; values_len];
         }
     }
 }
@@ -239,6 +264,62 @@ fn add_taps<T: Real, const K: usize>(f: &mut [T], src: [&[T]; K], coef: [T; K], 
     }
 }
 
+/// The block-kernel plans of a kind's evaluations, or nothing (the kind runs site by site)
+/// unless every evaluation qualifies: its term reads neither `q` nor `t`, each of its slots
+/// resolves to one slot (no inner sums), its body slots are distinct and at most
+/// [`MAX_ROWS`], and the potential offers [`Potential::term_flux_block`] for the term.
+fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
+    potential: &P,
+    body: &[SlotAt],
+    rest: &[SlotAt],
+    evals: &[(usize, Vec<usize>)],
+) -> Vec<BatchEval> {
+    let mut out = Vec::new();
+    for (term, index) in evals {
+        let info = &potential.terms()[*term];
+        if info.uses_q || info.uses_t {
+            return Vec::new();
+        }
+        let outer = info.outer as usize;
+        let find = |reads: &[Slot], slots: &[SlotAt]| -> Option<Vec<usize>> {
+            if reads.len() > MAX_ROWS {
+                return None;
+            }
+            reads
+                .iter()
+                .map(|&r| match resolve_slot(r, outer, index, M)[..] {
+                    [one] => slots.iter().position(|&s| s == one),
+                    _ => None,
+                })
+                .collect()
+        };
+        let (Some(b), Some(r)) = (find(info.reads, body), find(info.rest_reads, rest)) else {
+            return Vec::new();
+        };
+        let mut order: Vec<(usize, usize)> = b.iter().enumerate().map(|(k, &s)| (s, k)).collect();
+        order.sort();
+        if order.windows(2).any(|w| w[0].0 == w[1].0) {
+            return Vec::new();
+        }
+        let empty: &[[T; N]] = &[];
+        let reads = vec![empty; b.len()];
+        let rests = vec![empty; r.len()];
+        let mut fluxes: Vec<&mut [[T; N]]> = (0..b.len()).map(|_| Default::default()).collect();
+        if potential
+            .term_flux_block(*term, index, &reads, &rests, &mut fluxes, 0)
+            .is_none()
+        {
+            return Vec::new();
+        }
+        out.push(BatchEval {
+            body: b,
+            rest: r,
+            order,
+        });
+    }
+    out
+}
+
 /// Everything about a potential's discretisation that does not depend on the kernel type.
 struct Plan<T, const M: usize, const N: usize> {
     grid: Grid<T, M>,
@@ -246,6 +327,9 @@ struct Plan<T, const M: usize, const N: usize> {
     kinds: Vec<Kind<T, M, N>>,
     gather: Vec<GatherEntry<T>>,
     ring_slots: usize,
+    /// Length of a worker's block of body slot values: the most body slots of a kind, times
+    /// [`BLOCK`].
+    values_len: usize,
     volume: T,
     scratch: Vec<Mutex<Scratch<T, M, N>>>,
     chunk_energy: Vec<Mutex<T>>,
@@ -457,6 +541,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
             let mut indices = Vec::new();
+            let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
             let evals = proto
                 .evals
                 .into_iter()
@@ -512,6 +597,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 rest,
                 evals,
                 indices,
+                batch,
                 uses_q: proto.uses_q,
                 runs,
                 line_runs,
@@ -523,12 +609,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         }
 
         let ring_len = ring_slots * 3 * layout.padded_row;
+        let values_len = kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * BLOCK;
         let warm = rayon::current_num_threads().min(layout.chunks);
         let scratch = (0..layout.chunks)
             .map(|i| {
                 let mut s = Scratch::empty();
                 if i < warm {
-                    s.ensure(ring_len);
+                    s.ensure(ring_len, values_len);
                 }
                 Mutex::new(s)
             })
@@ -540,6 +627,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             kinds,
             gather,
             ring_slots,
+            values_len,
             volume,
             scratch,
             chunk_energy,
@@ -554,7 +642,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             for run in &kind.runs {
                 for j in 0..run.len {
                     for (s, sp) in kind.rest.iter().enumerate() {
-                        kind.rest_data[(run.rest_at + j) * nr + s] =
+                        kind.rest_data[s * kind.sites + run.rest_at + j] =
                             gather_slot(&sp.points, rest, run.start + j);
                     }
                 }
@@ -581,7 +669,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let mut jet = Jet::<T, M, N>::zero();
             let mut rest = Jet::<T, M, N>::zero();
             jet.t = t;
-            let nr = kind.rest.len();
             let lines = rows.start * lay.lines_per_row..rows.end * lay.lines_per_row;
             let runs = &kind.runs[kind.line_runs[lines.start]..kind.line_runs[lines.end]];
             for run in runs {
@@ -590,9 +677,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     for sp in &kind.body {
                         put(&mut jet, sp.key, gather_slot(&sp.points, x, g));
                     }
-                    let rd = &kind.rest_data[(run.rest_at + j) * nr..][..nr];
-                    for (sp, &v) in kind.rest.iter().zip(rd) {
-                        put(&mut rest, sp.key, v);
+                    for (s, sp) in kind.rest.iter().enumerate() {
+                        put(
+                            &mut rest,
+                            sp.key,
+                            kind.rest_data[s * kind.sites + run.rest_at + j],
+                        );
                     }
                     if kind.uses_q {
                         jet.q = self.site_q(kind, g);
@@ -666,6 +756,26 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     while b0 < run.len {
                         let len = BLOCK.min(run.len - b0);
                         let g = run.start + b0;
+                        let at = pad + c0 + b0;
+                        if !kind.batch.is_empty() {
+                            let dens = self.block_batched(
+                                p,
+                                kind,
+                                rr,
+                                at,
+                                g,
+                                run.rest_at + b0,
+                                len,
+                                x,
+                                ring,
+                                values,
+                            );
+                            if counted {
+                                total += dens;
+                            }
+                            b0 += len;
+                            continue;
+                        }
                         let (jets, rests, fluxes) =
                             (&mut jets[..len], &mut rests[..len], &mut fluxes[..len]);
                         let values = &mut values[..len];
@@ -675,9 +785,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             clear_block(fluxes, sp.key);
                         }
                         if nr > 0 {
-                            let rd = &kind.rest_data[(run.rest_at + b0) * nr..][..len * nr];
                             for (s, sp) in kind.rest.iter().enumerate() {
-                                put_rest_block(rests, sp.key, rd.chunks_exact(nr).map(|c| c[s]));
+                                let rd = &kind.rest_data[s * kind.sites + run.rest_at + b0..];
+                                put_rest_block(rests, sp.key, rd[..len].iter().copied());
                             }
                         }
                         if kind.uses_q {
@@ -712,6 +822,70 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
         }
         total
+    }
+
+    /// One block of `len` sites of a batched kind: body slot rows into `values`, their flux
+    /// rows in the ring (at in-row position `at`) zeroed, then one block kernel call per
+    /// evaluation; returns the block's density.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn block_batched<P: Potential<T, M, N>>(
+        &self,
+        p: &P,
+        kind: &Kind<T, M, N>,
+        rr: usize,
+        at: usize,
+        g: usize,
+        site: usize,
+        len: usize,
+        x: &[[T; N]],
+        ring: &mut [[T; N]],
+        values: &mut [[T; N]],
+    ) -> T {
+        let pr = self.layout.padded_row;
+        let row_base = |s: usize| ((kind.first_slot + s) * 3 + rr) * pr + at;
+        for (s, sp) in kind.body.iter().enumerate() {
+            gather_block(&sp.points, x, g, &mut values[s * BLOCK..s * BLOCK + len]);
+            let base = row_base(s);
+            ring[base..base + len].fill([T::ZERO; N]);
+        }
+        let values = &*values;
+        let mut dens = T::ZERO;
+        for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
+            let index = &kind.indices[range.clone()];
+            let mut reads: [&[[T; N]]; MAX_ROWS] = Default::default();
+            for (r, &s) in reads.iter_mut().zip(&be.body) {
+                *r = &values[s * BLOCK..s * BLOCK + len];
+            }
+            let mut rest: [&[[T; N]]; MAX_ROWS] = Default::default();
+            for (r, &s) in rest.iter_mut().zip(&be.rest) {
+                *r = &kind.rest_data[s * kind.sites + site..][..len];
+            }
+            // The flux rows, split off the ring in address order (distinct slots, so disjoint).
+            let mut flux: [&mut [[T; N]]; MAX_ROWS] = Default::default();
+            let mut tail: &mut [[T; N]] = ring;
+            let mut done = 0;
+            for &(s, k) in &be.order {
+                let base = row_base(s);
+                let (_, t) = std::mem::take(&mut tail).split_at_mut(base - done);
+                let (row, t) = t.split_at_mut(len);
+                flux[k] = row;
+                tail = t;
+                done = base + len;
+            }
+            let nb = be.body.len();
+            dens += p
+                .term_flux_block(
+                    *term,
+                    index,
+                    &reads[..nb],
+                    &rest[..be.rest.len()],
+                    &mut flux[..nb],
+                    len,
+                )
+                .expect("a block kernel offered at set-up");
+        }
+        dens
     }
 
     fn gather_row(&self, i: usize, ring: &[[T; N]], force: &mut [[T; N]], overwrite: bool) {
@@ -769,7 +943,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
         let mut guard = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
         let scratch = &mut *guard;
-        scratch.ensure(self.ring_slots * 3 * lay.padded_row);
+        scratch.ensure(self.ring_slots * 3 * lay.padded_row, self.values_len);
         let mut total = T::ZERO;
         let start = own.start as isize;
         total += self.site_row(p, x, t, start - 1, &own, scratch);

@@ -232,6 +232,38 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         flux: &mut Flux<T, M, N>,
     ) -> T;
 
+    /// [`Potential::term_flux`] for one term and one assignment of its outer indices at
+    /// `sites` sites at once, on rows of slot values (structure of arrays), or `None` where the
+    /// potential does not offer it for this term.
+    ///
+    /// - `reads[k]` holds the values of the body slot `terms()[term].reads[k]` (resolved with
+    ///   `index`) at the sites `0..sites`; `rest[k]` those of `rest_reads[k]` of the rest
+    ///   shape.
+    /// - `flux[k]` receives the partial derivatives with respect to `reads[k]`, **added**
+    ///   (`+=`) to what it holds, as [`Potential::term_flux`] adds into a [`Flux`].
+    /// - The returned density is the sum over the sites, in site order.
+    ///
+    /// Every row is at least `sites` long; the slots of one call resolve to distinct jet
+    /// entries (`d(r, j, k)` and `d(r, k, j)` count as one), so the flux rows are disjoint.
+    /// Whether the answer is `Some` depends only on `term` (never on the data or `sites`), so a
+    /// caller may ask once with `sites = 0`. Terms that read `q` or `t` are never asked: they
+    /// go through [`Potential::term_flux`].
+    ///
+    /// The provided method answers `None` for every term.
+    #[allow(clippy::too_many_arguments)]
+    fn term_flux_block(
+        &self,
+        term: usize,
+        index: &[usize],
+        reads: &[&[[T; N]]],
+        rest: &[&[[T; N]]],
+        flux: &mut [&mut [[T; N]]],
+        sites: usize,
+    ) -> Option<T> {
+        let _ = (term, index, reads, rest, flux, sites);
+        None
+    }
+
     /// The Euler–Lagrange operator `δE/δr` derived from the density, as plain text.
     fn euler_lagrange(&self) -> &'static str;
 
