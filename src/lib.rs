@@ -11,3 +11,8 @@ pub use frechet_macros::potential;
 pub use frechet_runtime::*;
 
 pub mod potentials;
+
+// The README's Rust examples compile as doctests, so they cannot drift from the API.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeExamples;
