@@ -9,27 +9,10 @@ mod grid_common;
 
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Assembly, Grid, Model, Potential};
+use grid_common::hand::{
+    assert_balanced, assert_same_bits, internal_in_pool, near_rest, rigid_motion,
+};
 use grid_common::*;
-
-/// A random rotation of R^N: a product of Givens rotations in every plane.
-fn rotation<const N: usize>(rng: &mut Rng) -> [[f64; N]; N] {
-    let mut r = [[0.0; N]; N];
-    for (i, row) in r.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for a in 0..N {
-        for b in a + 1..N {
-            let th = rng.range(-3.0, 3.0);
-            let (c, s) = (th.cos(), th.sin());
-            for row in r.iter_mut() {
-                let (x, y) = (row[a], row[b]);
-                row[a] = c * x - s * y;
-                row[b] = s * x + c * y;
-            }
-        }
-    }
-    r
-}
 
 fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     label: &str,
@@ -49,40 +32,9 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     let mut f = vec![[0.0; N]; grid.len()];
     let e = asm.force(&x, 0.0, &mut f).unwrap();
     assert!(e.is_finite() && e > 0.0, "{name}: energy {e}");
-    let fscale: f64 = grid
-        .nodes()
-        .map(|i| f[i].iter().map(|v| v.abs()).sum::<f64>())
-        .sum();
-    let xscale = grid
-        .nodes()
-        .flat_map(|i| x[i])
-        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let fscale = assert_balanced(&name, grid, &x, &f);
     assert!(fscale > 0.0, "{name}: zero force");
-    for d in 0..N {
-        let net: f64 = grid.nodes().map(|i| f[i][d]).sum();
-        assert!(
-            net.abs() <= 1e-12 * fscale,
-            "{name}: net force {net} along {d} (scale {fscale:.3e})"
-        );
-    }
-    for a in 0..N {
-        for b in a + 1..N {
-            let torque: f64 = grid
-                .nodes()
-                .map(|i| x[i][a] * f[i][b] - x[i][b] * f[i][a])
-                .sum();
-            assert!(
-                torque.abs() <= 1e-12 * fscale * xscale,
-                "{name}: torque {torque} in plane ({a}, {b})"
-            );
-        }
-    }
-    let rot = rotation::<N>(&mut rng);
-    let shift: [f64; N] = rng.vector(5.0);
-    let moved: Vec<[f64; N]> = x
-        .iter()
-        .map(|p| core::array::from_fn(|i| (0..N).map(|k| rot[i][k] * p[k]).sum::<f64>() + shift[i]))
-        .collect();
+    let (rot, moved) = rigid_motion(&mut rng, &x);
     let e2 = asm.energy(&moved, 0.0).unwrap();
     assert!(
         (e2 - e).abs() <= 1e-10 * e,
@@ -214,46 +166,11 @@ fn zig_zag_raises_stretch_energy() {
     }
 }
 
-fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
 fn thread_independent<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
-    let mut rng = Rng::new(seed);
-    let x: Vec<[f64; N]> = model
-        .rest_shape()
-        .iter()
-        .map(|s| {
-            let n: [f64; N] = rng.vector(0.02);
-            core::array::from_fn(|d| s[d] + n[d])
-        })
-        .collect();
-    let run = |threads| {
-        in_pool(threads, || {
-            let mut f = vec![[0.0; N]; model.grid().len()];
-            let e = model.internal_force(&x, 0.0, &mut f).unwrap();
-            let e2 = model.internal_energy(&x, 0.0).unwrap();
-            (f, e, e2)
-        })
-    };
-    let (f1, e1, g1) = run(1);
-    assert!(e1 > 0.0);
-    let (f2, e2, g2) = run(2);
-    assert_eq!(e1.to_bits(), e2.to_bits(), "energy from force, 2 threads");
-    assert_eq!(g1.to_bits(), g2.to_bits(), "energy, 2 threads");
-    for (i, (a, b)) in f1.iter().zip(&f2).enumerate() {
-        for d in 0..N {
-            assert_eq!(
-                a[d].to_bits(),
-                b[d].to_bits(),
-                "node {i} comp {d}, 2 threads"
-            );
-        }
-    }
+    let x = near_rest(model, seed);
+    let one = internal_in_pool(model, &x, 1);
+    assert!(one.1 > 0.0);
+    assert_same_bits(&one, &internal_in_pool(model, &x, 2), 2);
 }
 
 #[test]

@@ -249,53 +249,44 @@ fn rounded<const M: usize, const N: usize>(jet: &Jet<f64, M, N>) -> Jet<f64, M, 
     }
 }
 
-fn bending_all<const M: usize, const N: usize>(
-    jet: &Jet<f64, M, N>,
-    rest: &Jet<f64, M, N>,
-    c: [f64; M],
-) -> Result<(), TestCaseError> {
-    let p = Bending::<f64, M>::new(c);
-    let got = computed("generated", TOL, |f| p.flux(jet, rest, f));
-    bending_closed_form(&got, jet, rest, c)?;
-    let got = computed("hand-written", TOL, |f| {
-        handwritten::bending_flux(&c, jet, rest, f)
-    });
-    bending_closed_form(&got, jet, rest, c)?;
+/// `$name(jet, rest, c)`: the generated and hand-written kernels of a potential with
+/// per-axis coefficients, in f64 and f32, against its closed form.
+macro_rules! per_axis_all {
+    ($name:ident, $potential:ident, $handwritten:path, $closed_form:ident) => {
+        fn $name<const M: usize, const N: usize>(
+            jet: &Jet<f64, M, N>,
+            rest: &Jet<f64, M, N>,
+            c: [f64; M],
+        ) -> Result<(), TestCaseError> {
+            let p = $potential::<f64, M>::new(c);
+            let got = computed("generated", TOL, |f| p.flux(jet, rest, f));
+            $closed_form(&got, jet, rest, c)?;
+            let got = computed("hand-written", TOL, |f| $handwritten(&c, jet, rest, f));
+            $closed_form(&got, jet, rest, c)?;
 
-    let (j32, r32, c32) = (to_f32(jet), to_f32(rest), c.map(|x| x as f32));
-    let (jet, rest, c) = (rounded(jet), rounded(rest), c32.map(|x| x as f64));
-    let p = Bending::<f32, M>::new(c32);
-    let got = computed_f32("generated f32", |f| p.flux(&j32, &r32, f));
-    bending_closed_form(&got, &jet, &rest, c)?;
-    let got = computed_f32("hand-written f32", |f| {
-        handwritten::bending_flux(&c32, &j32, &r32, f)
-    });
-    bending_closed_form(&got, &jet, &rest, c)
+            let (j32, r32, c32) = (to_f32(jet), to_f32(rest), c.map(|x| x as f32));
+            let (jet, rest, c) = (rounded(jet), rounded(rest), c32.map(|x| x as f64));
+            let p = $potential::<f32, M>::new(c32);
+            let got = computed_f32("generated f32", |f| p.flux(&j32, &r32, f));
+            $closed_form(&got, &jet, &rest, c)?;
+            let got = computed_f32("hand-written f32", |f| $handwritten(&c32, &j32, &r32, f));
+            $closed_form(&got, &jet, &rest, c)
+        }
+    };
 }
 
-fn stretch_all<const M: usize, const N: usize>(
-    jet: &Jet<f64, M, N>,
-    rest: &Jet<f64, M, N>,
-    c: [f64; M],
-) -> Result<(), TestCaseError> {
-    let p = Stretch::<f64, M>::new(c);
-    let got = computed("generated", TOL, |f| p.flux(jet, rest, f));
-    stretch_closed_form(&got, jet, rest, c)?;
-    let got = computed("hand-written", TOL, |f| {
-        handwritten::stretch_flux(&c, jet, rest, f)
-    });
-    stretch_closed_form(&got, jet, rest, c)?;
-
-    let (j32, r32, c32) = (to_f32(jet), to_f32(rest), c.map(|x| x as f32));
-    let (jet, rest, c) = (rounded(jet), rounded(rest), c32.map(|x| x as f64));
-    let p = Stretch::<f32, M>::new(c32);
-    let got = computed_f32("generated f32", |f| p.flux(&j32, &r32, f));
-    stretch_closed_form(&got, &jet, &rest, c)?;
-    let got = computed_f32("hand-written f32", |f| {
-        handwritten::stretch_flux(&c32, &j32, &r32, f)
-    });
-    stretch_closed_form(&got, &jet, &rest, c)
-}
+per_axis_all!(
+    bending_all,
+    Bending,
+    handwritten::bending_flux,
+    bending_closed_form
+);
+per_axis_all!(
+    stretch_all,
+    Stretch,
+    handwritten::stretch_flux,
+    stretch_closed_form
+);
 
 fn shear_all<const M: usize, const N: usize>(
     jet: &Jet<f64, M, N>,

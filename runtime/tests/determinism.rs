@@ -7,50 +7,11 @@ mod common;
 use common::*;
 use frechet_runtime::{Field, Grid, Model};
 
-fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
 fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
-    let mut rng = Rng::new(seed);
-    let x: Vec<[f64; N]> = model
-        .rest_shape()
-        .iter()
-        .map(|s| {
-            let n: [f64; N] = rng.vector(0.02);
-            core::array::from_fn(|d| s[d] + n[d])
-        })
-        .collect();
-    let run = |threads| {
-        in_pool(threads, || {
-            let mut f = vec![[0.0; N]; model.grid().len()];
-            let e = model.internal_force(&x, 0.0, &mut f).unwrap();
-            let e2 = model.internal_energy(&x, 0.0).unwrap();
-            (f, e, e2)
-        })
-    };
-    let (f1, e1, g1) = run(1);
+    let x = near_rest(model, seed);
+    let one = internal_in_pool(model, &x, 1);
     for threads in [2, 3] {
-        let (f2, e2, g2) = run(threads);
-        assert_eq!(
-            e1.to_bits(),
-            e2.to_bits(),
-            "energy from force, {threads} threads"
-        );
-        assert_eq!(g1.to_bits(), g2.to_bits(), "energy, {threads} threads");
-        for (i, (a, b)) in f1.iter().zip(&f2).enumerate() {
-            for d in 0..N {
-                assert_eq!(
-                    a[d].to_bits(),
-                    b[d].to_bits(),
-                    "node {i} comp {d}, {threads} threads"
-                );
-            }
-        }
+        assert_same_bits(&one, &internal_in_pool(model, &x, threads), threads);
     }
 }
 

@@ -8,26 +8,6 @@ mod common;
 use common::*;
 use frechet_runtime::{Assembly, Grid, Potential};
 
-/// A random rotation of R^N: a product of Givens rotations in every plane.
-fn rotation<const N: usize>(rng: &mut Rng) -> [[f64; N]; N] {
-    let mut r = [[0.0; N]; N];
-    for (i, row) in r.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for a in 0..N {
-        for b in a + 1..N {
-            let th = rng.range(-3.0, 3.0);
-            let (c, s) = (th.cos(), th.sin());
-            for row in r.iter_mut() {
-                let (x, y) = (row[a], row[b]);
-                row[a] = c * x - s * y;
-                row[b] = s * x + c * y;
-            }
-        }
-    }
-    r
-}
-
 fn random_state<const M: usize, const N: usize>(
     grid: &Grid<f64, M>,
     rng: &mut Rng,
@@ -62,39 +42,8 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     let mut f = vec![[0.0; N]; grid.len()];
     let e = asm.force(&x, 0.0, &mut f).unwrap();
     assert!(e > 0.0);
-    let fscale: f64 = grid
-        .nodes()
-        .map(|i| f[i].iter().map(|v| v.abs()).sum::<f64>())
-        .sum();
-    let xscale: f64 = grid
-        .nodes()
-        .map(|i| x[i].iter().map(|v| v.abs()).fold(0.0, f64::max))
-        .fold(0.0, f64::max);
-    for d in 0..N {
-        let net: f64 = grid.nodes().map(|i| f[i][d]).sum();
-        assert!(
-            net.abs() <= 1e-12 * fscale,
-            "{name}: net force {net} along {d}"
-        );
-    }
-    for a in 0..N {
-        for b in a + 1..N {
-            let torque: f64 = grid
-                .nodes()
-                .map(|i| x[i][a] * f[i][b] - x[i][b] * f[i][a])
-                .sum();
-            assert!(
-                torque.abs() <= 1e-12 * fscale * xscale,
-                "{name}: torque {torque} in plane ({a}, {b})"
-            );
-        }
-    }
-    let rot = rotation::<N>(&mut rng);
-    let shift: [f64; N] = rng.vector(5.0);
-    let moved: Vec<[f64; N]> = x
-        .iter()
-        .map(|p| core::array::from_fn(|i| (0..N).map(|k| rot[i][k] * p[k]).sum::<f64>() + shift[i]))
-        .collect();
+    assert_balanced(name, grid, &x, &f);
+    let (_, moved) = rigid_motion(&mut rng, &x);
     let e2 = asm.energy(&moved, 0.0).unwrap();
     assert!(
         (e2 - e).abs() <= 1e-10 * e,

@@ -4,7 +4,8 @@
 
 use frechet_runtime::kernel::{add, dot, norm, scale, sub, unit};
 use frechet_runtime::{
-    Axis, CoefficientError, Constraint, Field, Flux, Jet, Potential, Real, Relation, Slot, TermInfo,
+    Axis, CoefficientError, Constraint, Field, Flux, Grid, Jet, Model, Potential, Real, Relation,
+    Slot, TermInfo,
 };
 
 const J: Axis = Axis::Index(0);
@@ -544,4 +545,143 @@ pub fn smooth_map<const M: usize, const N: usize>(q: &[f64; M], phase: f64) -> [
         }
         v
     })
+}
+
+/// A random rotation of R^N: a product of Givens rotations in every plane.
+pub fn rotation<const N: usize>(rng: &mut Rng) -> [[f64; N]; N] {
+    let mut r = [[0.0; N]; N];
+    for (i, row) in r.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for a in 0..N {
+        for b in a + 1..N {
+            let th = rng.range(-3.0, 3.0);
+            let (c, s) = (th.cos(), th.sin());
+            for row in r.iter_mut() {
+                let (x, y) = (row[a], row[b]);
+                row[a] = c * x - s * y;
+                row[b] = s * x + c * y;
+            }
+        }
+    }
+    r
+}
+
+/// A random rigid motion `p -> R p + b` applied to `x`: the rotation `R` and the moved points.
+pub fn rigid_motion<const N: usize>(
+    rng: &mut Rng,
+    x: &[[f64; N]],
+) -> ([[f64; N]; N], Vec<[f64; N]>) {
+    let rot = rotation::<N>(rng);
+    let shift: [f64; N] = rng.vector(5.0);
+    let moved = x
+        .iter()
+        .map(|p| core::array::from_fn(|i| (0..N).map(|k| rot[i][k] * p[k]).sum::<f64>() + shift[i]))
+        .collect();
+    (rot, moved)
+}
+
+/// Asserts that the forces `f` at the points `x` have no net component along any axis and
+/// no net torque in any plane, relative to their scale; returns that scale (the sum of the
+/// absolute force components).
+pub fn assert_balanced<const M: usize, const N: usize>(
+    name: &str,
+    grid: &Grid<f64, M>,
+    x: &[[f64; N]],
+    f: &[[f64; N]],
+) -> f64 {
+    let fscale: f64 = grid
+        .nodes()
+        .map(|i| f[i].iter().map(|v| v.abs()).sum::<f64>())
+        .sum();
+    let xscale = grid
+        .nodes()
+        .flat_map(|i| x[i])
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    for d in 0..N {
+        let net: f64 = grid.nodes().map(|i| f[i][d]).sum();
+        assert!(
+            net.abs() <= 1e-12 * fscale,
+            "{name}: net force {net} along {d} (scale {fscale:.3e})"
+        );
+    }
+    for a in 0..N {
+        for b in a + 1..N {
+            let torque: f64 = grid
+                .nodes()
+                .map(|i| x[i][a] * f[i][b] - x[i][b] * f[i][a])
+                .sum();
+            assert!(
+                torque.abs() <= 1e-12 * fscale * xscale,
+                "{name}: torque {torque} in plane ({a}, {b})"
+            );
+        }
+    }
+    fscale
+}
+
+/// Runs `f` on a fresh pool of `threads` threads.
+pub fn in_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+/// The model's rest shape with small random noise drawn from `seed`.
+pub fn near_rest<const M: usize, const N: usize>(
+    model: &Model<f64, M, N>,
+    seed: u64,
+) -> Vec<[f64; N]> {
+    let mut rng = Rng::new(seed);
+    model
+        .rest_shape()
+        .iter()
+        .map(|s| {
+            let n: [f64; N] = rng.vector(0.02);
+            core::array::from_fn(|d| s[d] + n[d])
+        })
+        .collect()
+}
+
+/// The internal force and energy at `x` (the energy returned by the force pass, then the
+/// energy on its own), computed on a pool of `threads` threads.
+pub fn internal_in_pool<const M: usize, const N: usize>(
+    model: &Model<f64, M, N>,
+    x: &[[f64; N]],
+    threads: usize,
+) -> (Vec<[f64; N]>, f64, f64) {
+    in_pool(threads, || {
+        let mut f = vec![[0.0; N]; model.grid().len()];
+        let e = model.internal_force(x, 0.0, &mut f).unwrap();
+        let e2 = model.internal_energy(x, 0.0).unwrap();
+        (f, e, e2)
+    })
+}
+
+/// Asserts that two results of [`internal_in_pool`] agree bit for bit; `threads` names the
+/// second one's pool in the messages.
+pub fn assert_same_bits<const N: usize>(
+    one: &(Vec<[f64; N]>, f64, f64),
+    other: &(Vec<[f64; N]>, f64, f64),
+    threads: usize,
+) {
+    let (f1, e1, g1) = one;
+    let (f2, e2, g2) = other;
+    assert_eq!(
+        e1.to_bits(),
+        e2.to_bits(),
+        "energy from force, {threads} threads"
+    );
+    assert_eq!(g1.to_bits(), g2.to_bits(), "energy, {threads} threads");
+    for (i, (a, b)) in f1.iter().zip(f2).enumerate() {
+        for d in 0..N {
+            assert_eq!(
+                a[d].to_bits(),
+                b[d].to_bits(),
+                "node {i} comp {d}, {threads} threads"
+            );
+        }
+    }
 }

@@ -8,6 +8,8 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
+use frechet_runtime::{Assembly, Grid, Potential};
+
 /// A scalar that supports what the test bodies use.
 pub trait Num:
     Copy
@@ -261,4 +263,73 @@ pub fn bending_el<const N: usize>(q: [f64; 2], c: [f64; 2], phase: f64) -> [f64;
         }
     }
     out
+}
+
+/// Max over the interior nodes in `[0.3, 0.7]^2` of `|F / V + δE/δr|`, on an `n × n`-cell
+/// grid over `[0, 1]^2`.
+pub fn error<const N: usize, P: Potential<f64, 2, N> + 'static>(
+    n: usize,
+    potential: P,
+    el: &dyn Fn([f64; 2]) -> [f64; N],
+    phase: f64,
+) -> f64 {
+    let grid = Grid::from_box([0.0; 2], [1.0; 2], [n, n]).unwrap();
+    let s: Vec<[f64; N]> = (0..grid.len()).map(|i| rest(grid.q(i))).collect();
+    let x: Vec<[f64; N]> = (0..grid.len()).map(|i| body(grid.q(i), phase)).collect();
+    let asm = Assembly::new(&grid, potential, &s).unwrap();
+    let mut f = vec![[0.0; N]; grid.len()];
+    asm.force(&x, 0.0, &mut f).unwrap();
+    let vol = grid.node_volumes();
+    let mut worst = 0.0f64;
+    for i in grid.nodes() {
+        let q = grid.q(i);
+        if q.iter().any(|&c| !(0.3 - 1e-9..=0.7 + 1e-9).contains(&c)) {
+            continue;
+        }
+        let e = el(q);
+        for d in 0..N {
+            worst = worst.max((f[i][d] / vol[i] + e[d]).abs());
+        }
+    }
+    worst
+}
+
+/// Asserts that [`error`] falls below 1% of `|δE/δr|` at the centre on the finest grid and
+/// converges at order 1.9 or better over `h = 1/20, 1/40, 1/80`, and prints the table (its
+/// title is `name` in `R^N`, followed by `tag`).
+pub fn convergence<const N: usize, P: Potential<f64, 2, N> + Clone + 'static>(
+    name: &str,
+    tag: &str,
+    potential: P,
+    el: &dyn Fn([f64; 2]) -> [f64; N],
+    phase: f64,
+) {
+    let scale = el([0.5, 0.5]).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        scale > 0.1,
+        "{name}: the test body must be far from equilibrium"
+    );
+    // One `print!` per table, so tables of tests running in parallel do not interleave.
+    let mut table = format!("{name} in R^{N}{tag} (|δE/δr| at centre = {scale:.3}):\n");
+    table += &format!("  {:>8} {:>12} {:>7}\n", "h", "max error", "order");
+    let mut last: Option<(f64, f64)> = None;
+    let mut orders = Vec::new();
+    for n in [20, 40, 80] {
+        let h = 1.0 / n as f64;
+        let e = error(n, potential.clone(), el, phase);
+        match last {
+            Some((h0, e0)) => {
+                let order = (e0 / e).ln() / (h0 / h).ln();
+                table += &format!("  {h:>8.4} {e:>12.4e} {order:>7.3}\n");
+                orders.push(order);
+            }
+            None => table += &format!("  {h:>8.4} {e:>12.4e} {:>7}\n", "-"),
+        }
+        last = Some((h, e));
+    }
+    print!("{table}");
+    assert!(last.unwrap().1 < 0.01 * scale, "{name}: error too large");
+    for o in orders {
+        assert!(o >= 1.9, "{name}: observed order {o} < 1.9");
+    }
 }
