@@ -50,14 +50,7 @@ const DURATION: f64 = 2.0;
 const FPS: f64 = 30.0;
 
 fn main() -> ExitCode {
-    let dir = common::output_dir("custom_potential");
-    match run(&dir) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("custom_potential: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    common::main("custom_potential", run)
 }
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
@@ -103,9 +96,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         omega2 += 16.0 * 2.0 * BENDING * v / hj.powi(4);
     }
     let dt = 0.5 * 2.0 / (omega2 / (DENSITY * v)).sqrt();
-    let frame_every = ((1.0 / FPS) / dt).ceil() as usize;
-    let dt = 1.0 / FPS / frame_every as f64;
-    let steps = (DURATION * FPS).round() as usize * frame_every;
+    let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;
     let state = model.rest_state();

@@ -38,14 +38,7 @@ const DURATION: f64 = 3.0;
 const FPS: f64 = 30.0;
 
 fn main() -> ExitCode {
-    let dir = common::output_dir("hanging_cloth");
-    match run(&dir) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("hanging_cloth: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    common::main("hanging_cloth", run)
 }
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
@@ -68,9 +61,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .build()?;
 
     let dt = stable_step(h, DENSITY);
-    let frame_every = ((1.0 / FPS) / dt).ceil() as usize;
-    let dt = 1.0 / FPS / frame_every as f64;
-    let steps = (DURATION * FPS).round() as usize * frame_every;
+    let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;
     let state = model.rest_state();

@@ -36,14 +36,7 @@ const DURATION: f64 = 6.0;
 const FPS: f64 = 30.0;
 
 fn main() -> ExitCode {
-    let dir = common::output_dir("sheet_in_r4");
-    match run(&dir) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("sheet_in_r4: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    common::main("sheet_in_r4", run)
 }
 
 fn torus(q: &[f64; 2]) -> [f64; 4] {
@@ -83,9 +76,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
 
     let start = state.x.clone();
     let dt = stable_step(h);
-    let frame_every = ((1.0 / FPS) / dt).ceil() as usize;
-    let dt = 1.0 / FPS / frame_every as f64;
-    let steps = (DURATION * FPS).round() as usize * frame_every;
+    let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;
     let integrator = VelocityVerlet::new(&model);

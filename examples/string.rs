@@ -33,14 +33,7 @@ const DURATION: f64 = 3.0;
 const FPS: f64 = 30.0;
 
 fn main() -> ExitCode {
-    let dir = common::output_dir("string");
-    match run(&dir) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("string: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    common::main("string", run)
 }
 
 /// The helix of the curl, its axis along x, through the root at the origin; `q` is arc
@@ -73,9 +66,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let mass = DENSITY * h;
     let omega2 = (4.0 * 2.0 * STRETCH / h + 16.0 * 2.0 * BENDING / h.powi(3)) / mass;
     let dt = 0.5 * 2.0 / omega2.sqrt();
-    let frame_every = ((1.0 / FPS) / dt).ceil() as usize;
-    let dt = 1.0 / FPS / frame_every as f64;
-    let steps = (DURATION * FPS).round() as usize * frame_every;
+    let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;
     let state = model.rest_state();

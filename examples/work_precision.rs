@@ -61,14 +61,7 @@ impl ModelFactory<2, 3> for Cloth {
 }
 
 fn main() -> ExitCode {
-    let dir = common::output_dir("work_precision");
-    match run(&dir) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("work_precision: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    common::main("work_precision", run)
 }
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {

@@ -1,9 +1,34 @@
-//! What every example shares: where its frames go, and a check that they were written.
+//! What every example shares: its entry point, its time steps, where its frames go, and a
+//! check that they were written.
 
+use std::error::Error;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Runs an example in its output folder, reporting its error (if any) on stderr and in the
+/// exit code.
+pub fn main(name: &str, run: impl FnOnce(&Path) -> Result<(), Box<dyn Error>>) -> ExitCode {
+    match run(&output_dir(name)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `(dt, frame_every, steps)`: the largest step not above `stable_dt` that divides the frame
+/// interval `1 / fps` evenly, the steps per frame, and the steps of `duration` seconds, so
+/// frames fall exactly on the frame times.
+pub fn frame_timing(stable_dt: f64, fps: f64, duration: f64) -> (f64, usize, usize) {
+    let frame_every = ((1.0 / fps) / stable_dt).ceil() as usize;
+    let dt = 1.0 / fps / frame_every as f64;
+    let steps = (duration * fps).round() as usize * frame_every;
+    (dt, frame_every, steps)
+}
 
 /// The output folder: the first command-line argument, or `out/<name>`.
-pub fn output_dir(name: &str) -> PathBuf {
+fn output_dir(name: &str) -> PathBuf {
     std::env::args_os()
         .nth(1)
         .map_or_else(|| Path::new("out").join(name), PathBuf::from)
