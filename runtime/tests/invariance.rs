@@ -107,10 +107,7 @@ fn invariance_3_3() {
 
 #[test]
 fn zig_zag_raises_stretch_energy() {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [12, 12]).unwrap();
-    let flat: Vec<[f64; 3]> = (0..grid.len())
-        .map(|i| [grid.q(i)[0], grid.q(i)[1], 0.0])
-        .collect();
+    let (grid, flat) = flat_sheet(12);
     let asm = Assembly::new(&grid, Stretch { c: [1.0; 2] }, &flat).unwrap();
     let shear = Assembly::new(
         &grid,
@@ -121,39 +118,10 @@ fn zig_zag_raises_stretch_energy() {
     )
     .unwrap();
     assert_eq!(asm.energy(&flat, 0.0).unwrap(), 0.0);
-    let patterns: [(&str, fn([usize; 2]) -> f64); 3] = [
-        ("checkerboard", |p| {
-            if (p[0] + p[1]) % 2 == 0 {
-                1.0
-            } else {
-                -1.0
-            }
-        }),
-        (
-            "stripes along 0",
-            |p| if p[0] % 2 == 0 { 1.0 } else { -1.0 },
-        ),
-        (
-            "stripes along 1",
-            |p| if p[1] % 2 == 0 { 1.0 } else { -1.0 },
-        ),
-    ];
     let eps = 1e-3;
-    for (name, sign) in patterns {
-        for dir in [
-            [1.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0],
-        ] {
-            let perturbed = |amp: f64| -> Vec<[f64; 3]> {
-                (0..grid.len())
-                    .map(|i| {
-                        let s = sign(grid.multi_index(i)) * amp;
-                        core::array::from_fn(|d| flat[i][d] + s * dir[d])
-                    })
-                    .collect()
-            };
+    for (name, sign) in ZIGZAG_PATTERNS {
+        for dir in ZIGZAG_DIRECTIONS {
+            let perturbed = |amp: f64| zigzag(&grid, &flat, sign, dir, amp);
             let e1 = asm.energy(&perturbed(eps), 0.0).unwrap();
             let e2 = asm.energy(&perturbed(2.0 * eps), 0.0).unwrap();
             assert!(e1 > 0.0, "{name} {dir:?}: stretch energy {e1}");

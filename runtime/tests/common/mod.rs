@@ -685,3 +685,56 @@ pub fn assert_same_bits<const N: usize>(
         }
     }
 }
+
+/// The flat unit sheet in the plane `z = 0` on a `cells × cells` grid, the stage of the
+/// zig-zag tests.
+pub fn flat_sheet(cells: usize) -> (Grid<f64, 2>, Vec<[f64; 3]>) {
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [cells, cells]).unwrap();
+    let flat = (0..grid.len())
+        .map(|i| [grid.q(i)[0], grid.q(i)[1], 0.0])
+        .collect();
+    (grid, flat)
+}
+
+/// The sign a zig-zag gives the node with this multi-index.
+pub type SignPattern = fn([usize; 2]) -> f64;
+
+/// The finest oscillations a grid can carry, as the sign each node takes: the modes a scheme
+/// with a blind spot would let through at no cost.
+pub const ZIGZAG_PATTERNS: [(&str, SignPattern); 3] = [
+    ("checkerboard", |p| alternate(p[0] + p[1])),
+    ("stripes along 0", |p| alternate(p[0])),
+    ("stripes along 1", |p| alternate(p[1])),
+];
+
+/// The directions a zig-zag moves nodes along: in the plane of the sheet and out of it.
+pub const ZIGZAG_DIRECTIONS: [[f64; 3]; 4] = [
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+];
+
+fn alternate(k: usize) -> f64 {
+    if k % 2 == 0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+/// `flat` with every node moved by `amp` along `dir`, signed by `pattern`.
+pub fn zigzag(
+    grid: &Grid<f64, 2>,
+    flat: &[[f64; 3]],
+    pattern: SignPattern,
+    dir: [f64; 3],
+    amp: f64,
+) -> Vec<[f64; 3]> {
+    (0..grid.len())
+        .map(|i| {
+            let s = pattern(grid.multi_index(i)) * amp;
+            core::array::from_fn(|d| flat[i][d] + s * dir[d])
+        })
+        .collect()
+}
