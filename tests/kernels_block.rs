@@ -1,7 +1,9 @@
 //! Block kernels against the per-site kernels: for every term and assignment of its outer
-//! indices that a generated potential offers `term_flux_block` for, a block of random sites
-//! gives bitwise the same fluxes as `term_flux` site by site and the same density as their
-//! sum in site order; terms with inner sums or reading `q` or `t` are not offered.
+//! indices that a generated potential offers block kernels for, `term_rest_block` on
+//! coordinate-major rest rows fills exactly the cache rows `TermInfo` promises, and
+//! `term_flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
+//! as `term_flux` site by site and returns the same density as their sum in site order; terms
+//! with inner sums or reading `q` or `t` are not offered and have no rest cache.
 
 mod common;
 
@@ -29,6 +31,18 @@ fn slot_of<const M: usize, const N: usize>(
     }
 }
 
+fn flux_of_mut<'a, const M: usize, const N: usize>(
+    flux: &'a mut Flux<f64, M, N>,
+    s: Slot,
+    index: &[usize],
+) -> &'a mut [f64; N] {
+    match s {
+        Slot::Value => &mut flux.r,
+        Slot::D1(a) => &mut flux.d1[axis(a, index)],
+        Slot::D2(a, b) => &mut flux.d2[axis(a, index)][axis(b, index)],
+    }
+}
+
 fn flux_of<const M: usize, const N: usize>(
     flux: &Flux<f64, M, N>,
     s: Slot,
@@ -41,20 +55,71 @@ fn flux_of<const M: usize, const N: usize>(
     }
 }
 
-/// Checks every term of `p` on `sites` random sites; returns how many (term, assignment)
+/// Coordinate-major rows of `slots` over `jets`: row `k * N + c` is component `c` of slot `k`.
+fn soa_rows<const M: usize, const N: usize>(
+    jets: &[&Jet<f64, M, N>],
+    slots: &[Slot],
+    index: &[usize],
+) -> Vec<Vec<f64>> {
+    slots
+        .iter()
+        .flat_map(|&s| (0..N).map(move |c| jets.iter().map(|j| slot_of(j, s, index)[c]).collect()))
+        .collect()
+}
+
+/// What the cache rows hold before `term_rest_block`: a NaN no arithmetic produces, so a row
+/// the kernel leaves unwritten is told apart from a computed NaN.
+const UNWRITTEN: u64 = 0x7ff4_dead_beef_0001;
+
+/// Checks every term of `p` on `SITES` random sites; returns how many (term, assignment)
 /// pairs ran as blocks.
 fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u64) -> usize {
     const SITES: usize = 37;
-    let pairs: Vec<(Jet<f64, M, N>, Jet<f64, M, N>)> = (0..SITES)
+    let mut pairs: Vec<(Jet<f64, M, N>, Jet<f64, M, N>)> = (0..SITES)
         .map(|i| jet_pair::<M, N>(SHAPES[i % SHAPES.len()], seed * 1000 + i as u64))
         .collect();
+    // The singular points of the norms: a body, and a rest shape, that are zero.
+    pairs[0].0 = Jet::zero();
+    pairs[1].1 = Jet::zero();
+    let jets: Vec<&Jet<f64, M, N>> = pairs.iter().map(|(j, _)| j).collect();
+    let rests: Vec<&Jet<f64, M, N>> = pairs.iter().map(|(_, r)| r).collect();
+    let mut rng = Rng::new(seed ^ 0x5eed);
     let mut blocks = 0;
     for (term, info) in p.terms().iter().enumerate() {
+        let offered = info.inner == 0 && !info.uses_q && !info.uses_t;
+        if !offered {
+            assert_eq!(
+                (info.cache_scalars, info.cache_vectors),
+                (0, 0),
+                "{}: term {term} has no block kernels, so no rest cache",
+                p.name()
+            );
+        }
+        let cache_rows = info.cache_rows(N);
         for index in info.assignments(M) {
-            if info.inner > 0 {
+            let rest_rows = soa_rows(&rests, info.rest_reads, &index);
+            let rest_refs: Vec<&[f64]> = rest_rows.iter().map(Vec::as_slice).collect();
+            // Exactly the rows `TermInfo` promises: the kernels insist on the count.
+            let mut cache = vec![vec![f64::from_bits(UNWRITTEN); SITES]; cache_rows];
+            let mut cache_out: Vec<&mut [f64]> = cache.iter_mut().map(Vec::as_mut_slice).collect();
+            let rest_block = p.term_rest_block(term, &index, &rest_refs, &mut cache_out, SITES);
+            assert_eq!(
+                rest_block.is_some(),
+                offered,
+                "{}: term {term}: rest block offered iff the term qualifies",
+                p.name()
+            );
+            if !offered {
                 let none = p.term_flux_block(term, &index, &[], &[], &mut [], 0);
-                assert!(none.is_none(), "{}: term {term} has inner sums", p.name());
+                assert!(none.is_none(), "{}: term {term} offers a block", p.name());
                 continue;
+            }
+            for (k, row) in cache.iter().enumerate() {
+                assert!(
+                    row.iter().all(|x| x.to_bits() != UNWRITTEN),
+                    "{}: term {term} {index:?}: cache row {k} of {cache_rows} not written",
+                    p.name()
+                );
             }
             // Distinct slots only: the contract's flux rows are disjoint.
             let mut resolved: Vec<(usize, usize)> = Vec::new();
@@ -74,43 +139,38 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             if !distinct {
                 continue;
             }
-            let reads: Vec<Vec<[f64; N]>> = info
-                .reads
-                .iter()
-                .map(|&s| pairs.iter().map(|(j, _)| slot_of(j, s, &index)).collect())
+            let reads = soa_rows(&jets, info.reads, &index);
+            let read_refs: Vec<&[f64]> = reads.iter().map(Vec::as_slice).collect();
+            let cache_refs: Vec<&[f64]> = cache.iter().map(Vec::as_slice).collect();
+            // Fluxes are added into what the rows hold, as into a `Flux`.
+            // A negative zero at the singular site: both kernels may turn it into `+0.0`, but
+            // alike.
+            let prior: Vec<Vec<f64>> = (0..info.reads.len() * N)
+                .map(|_| {
+                    (0..SITES)
+                        .map(|i| if i == 0 { -0.0 } else { rng.signed() })
+                        .collect()
+                })
                 .collect();
-            let rests: Vec<Vec<[f64; N]>> = info
-                .rest_reads
-                .iter()
-                .map(|&s| pairs.iter().map(|(_, r)| slot_of(r, s, &index)).collect())
-                .collect();
-            let mut fluxes: Vec<Vec<[f64; N]>> = vec![vec![[0.0; N]; SITES]; info.reads.len()];
-            let read_rows: Vec<&[[f64; N]]> = reads.iter().map(Vec::as_slice).collect();
-            let rest_rows: Vec<&[[f64; N]]> = rests.iter().map(Vec::as_slice).collect();
-            let mut flux_rows: Vec<&mut [[f64; N]]> =
-                fluxes.iter_mut().map(Vec::as_mut_slice).collect();
-            let got =
-                p.term_flux_block(term, &index, &read_rows, &rest_rows, &mut flux_rows, SITES);
-            let Some(density) = got else {
-                assert!(
-                    info.uses_q || info.uses_t,
-                    "{}: term {term} offers no block kernel",
-                    p.name()
-                );
-                continue;
-            };
-            assert!(
-                !info.uses_q && !info.uses_t,
-                "{}: term {term} reads q or t",
-                p.name()
-            );
+            let mut fluxes = prior.clone();
+            let mut flux_out: Vec<&mut [f64]> = fluxes.iter_mut().map(Vec::as_mut_slice).collect();
+            let density = p
+                .term_flux_block(term, &index, &read_refs, &cache_refs, &mut flux_out, SITES)
+                .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
             blocks += 1;
             let mut want = 0.0;
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
+                for (k, &s) in info.reads.iter().enumerate() {
+                    let at = flux_of_mut(&mut flux, s, &index);
+                    for c in 0..N {
+                        at[c] = prior[k * N + c][i];
+                    }
+                }
                 want += p.term_flux(term, &index, jet, rest, &mut flux);
                 for (k, &s) in info.reads.iter().enumerate() {
-                    let (a, b) = (fluxes[k][i], flux_of(&flux, s, &index));
+                    let a: [f64; N] = std::array::from_fn(|c| fluxes[k * N + c][i]);
+                    let b = flux_of(&flux, s, &index);
                     assert!(
                         a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
                         "{}: term {term} {index:?}, site {i}, slot {s:?}: {a:?} != {b:?}",

@@ -52,6 +52,8 @@ impl<T, const M: usize> Bending<T, M> {
             ],
             uses_q: false,
             uses_t: false,
+            cache_scalars: 1u8,
+            cache_vectors: 0u8,
         },
     ];
     /// The potential with these coefficients, in declared order.
@@ -143,44 +145,113 @@ for Bending<T, M> {
         }
     }
     #[inline]
+    fn term_rest_block(
+        &self,
+        term: usize,
+        index: &[usize],
+        rest: &[&[T]],
+        cache: &mut [&mut [T]],
+        sites: usize,
+    ) -> ::core::option::Option<()> {
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                if rest.len() != 1 * N {
+                    ::core::panic!(
+                        "term {} takes {} `rest` rows, but {} were given", 0, 1 * N, rest
+                        .len()
+                    );
+                }
+                if cache.len() != 1 + 0 * N {
+                    ::core::panic!(
+                        "term {} takes {} `cache` rows, but {} were given", 0, 1 + 0 * N,
+                        cache.len()
+                    );
+                }
+                let s0: [&[T]; N] = ::frechet::kernel::rows(rest, 0 * N, sites);
+                let mut cache_rows = cache.iter_mut();
+                let cs0: &mut [T] = ::frechet::kernel::take_row(&mut cache_rows, sites);
+                for i in 0..sites {
+                    let x0: [T; N] = ::core::array::from_fn(|c| s0[c][i]);
+                    let x1: T = ::frechet::kernel::norm(x0);
+                    cs0[i] = x1;
+                }
+                ::core::option::Option::Some(())
+            }
+            _ => {
+                ::core::panic!(
+                    "potential `{}` has {} terms, but term {} was asked for", "Bending",
+                    1usize, term
+                )
+            }
+        }
+    }
+    #[inline]
     fn term_flux_block(
         &self,
         term: usize,
         index: &[usize],
-        reads: &[&[[T; N]]],
-        rest: &[&[[T; N]]],
-        flux: &mut [&mut [[T; N]]],
+        reads: &[&[T]],
+        cache: &[&[T]],
+        flux: &mut [&mut [T]],
         sites: usize,
     ) -> ::core::option::Option<T> {
         match term {
             0 => {
                 let ix_j_0: usize = index[0];
-                let [r0] = reads else {
-                    ::core::panic!("term {} reads {} body slots", 0, 1usize)
-                };
-                let [s0] = rest else {
-                    ::core::panic!("term {} reads {} rest slots", 0, 1usize)
-                };
-                let [f0] = flux else {
-                    ::core::panic!("term {} has {} flux rows", 0, 1usize)
-                };
-                let r0: &[[T; N]] = &r0[..sites];
-                let s0: &[[T; N]] = &s0[..sites];
-                let f0: &mut [[T; N]] = &mut f0[..sites];
+                if reads.len() != 1 * N {
+                    ::core::panic!(
+                        "term {} takes {} `reads` rows, but {} were given", 0, 1 * N,
+                        reads.len()
+                    );
+                }
+                if flux.len() != 1 * N {
+                    ::core::panic!(
+                        "term {} takes {} `flux` rows, but {} were given", 0, 1 * N, flux
+                        .len()
+                    );
+                }
+                if cache.len() != 1 + 0 * N {
+                    ::core::panic!(
+                        "term {} takes {} `cache` rows, but {} were given", 0, 1 + 0 * N,
+                        cache.len()
+                    );
+                }
+                let r0: [&[T]; N] = ::frechet::kernel::rows(reads, 0 * N, sites);
+                let cs0: &[T] = &cache[0][..sites];
+                let mut flux_rows = flux.iter_mut();
+                let f0: [&mut [T]; N] = ::frechet::kernel::take_rows(
+                    &mut flux_rows,
+                    sites,
+                );
                 let mut density: T = T::ZERO;
-                for i in 0..sites {
-                    let x0: T = self.c[ix_j_0];
-                    let x1: [T; N] = r0[i];
-                    let x2: T = ::frechet::kernel::norm(x1);
-                    let x3: [T; N] = s0[i];
-                    let x4: T = ::frechet::kernel::norm(x3);
-                    let x5: T = x2 - x4;
-                    let x6: T = x5 * x5;
-                    let x7: T = x0 * x6;
-                    let x8: T = x0 * x5;
-                    let x9: T = T::TWO * x8;
-                    ::frechet::kernel::axpy_unit(&mut f0[i], x9, x1, x2);
-                    density += x7;
+                let mut densities: [T; 64] = [T::ZERO; 64];
+                let mut start: usize = 0;
+                while start < sites {
+                    let len: usize = if sites - start < 64 { sites - start } else { 64 };
+                    let chunk: &mut [T] = &mut densities[..len];
+                    for at in 0..len {
+                        let i: usize = start + at;
+                        let x0: T = self.c[ix_j_0];
+                        let x1: [T; N] = ::core::array::from_fn(|c| r0[c][i]);
+                        let x2: T = ::frechet::kernel::norm(x1);
+                        let x3: T = cs0[i];
+                        let x4: T = x2 - x3;
+                        let x5: T = x4 * x4;
+                        let x6: T = x0 * x5;
+                        let mut a0: [T; N] = ::core::array::from_fn(|c| f0[c][i]);
+                        let x7: T = x0 * x4;
+                        let x8: T = T::TWO * x7;
+                        ::frechet::kernel::axpy_unit(&mut a0, x8, x1, x2);
+                        for c in 0..N {
+                            f0[c][i] = a0[c];
+                        }
+                        chunk[at] = x6;
+                    }
+                    for d in chunk.iter() {
+                        density += *d;
+                    }
+                    start += len;
                 }
                 ::core::option::Option::Some(density)
             }

@@ -13,6 +13,7 @@ use quote::{format_ident, quote, ToTokens};
 
 use crate::diff::Accum;
 use crate::ir::{Ax, Body, Dag, Fn1, Id, Op, Rel, Shape, SlotKey, Space};
+use crate::rest_cache::RestCache;
 use crate::typed::{CoefKind, Term};
 
 struct Frame {
@@ -38,9 +39,64 @@ pub struct Gen<'a> {
     index_names: &'a [String],
     frames: Vec<Frame>,
     next: usize,
-    /// In a block kernel, the term's body and rest slots in `TermInfo` order: slot `k` of the
-    /// body is `r{k}[i]`, its flux `f{k}[i]`, slot `k` of the rest shape `s{k}[i]`.
-    block: Option<(Vec<SlotKey>, Vec<SlotKey>)>,
+    /// Where slots are read from in a block kernel; `None` for the per-site kernels.
+    block: Option<Block>,
+}
+
+/// The per-site body of a block kernel, at site `i`: component `c` of body slot `k` is
+/// `r{k}[c][i]`, of rest slot `k` `s{k}[c][i]`; the flux of body slot `k` is added into the
+/// local `a{k}`, which the kernel loads from and stores to the flux rows `f{k}`.
+struct Block {
+    reads: Vec<SlotKey>,
+    rest: Vec<SlotKey>,
+    /// Nodes read from the rest cache instead of computed, with the expression that reads
+    /// them at site `i`.
+    cached: HashMap<Id, TokenStream>,
+}
+
+/// How `flux += adj` is spelled (see [`Gen::accumulate`]): the pieces of a sum of
+/// adjoints, each read with the kernel helper that avoids building a vector only to add it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// `axpy(flux, s, v)`.
+    Axpy(Id, Id),
+    /// `axpy_unit(flux, s, v, n)`.
+    AxpyUnit(Id, Id, Id),
+    /// `flux[ax] += s`.
+    Component(Ax, Id),
+    /// `accumulate(flux, v)`.
+    Whole(Id),
+}
+
+impl Part {
+    /// The nodes whose values the piece reads.
+    pub fn operands(self) -> Vec<Id> {
+        match self {
+            Part::Axpy(s, v) => vec![s, v],
+            Part::AxpyUnit(s, v, n) => vec![s, v, n],
+            Part::Component(_, s) | Part::Whole(s) => vec![s],
+        }
+    }
+}
+
+/// The pieces of `flux += adj`, in emission order.
+pub fn flux_parts(dag: &Dag, adj: Id) -> Vec<Part> {
+    let mut out = Vec::new();
+    let mut stack = vec![adj];
+    while let Some(id) = stack.pop() {
+        match *dag.op(id) {
+            Op::Add(a, b) => {
+                // Depth first, left before right.
+                stack.push(b);
+                stack.push(a);
+            }
+            Op::Scale(s, v) => out.push(Part::Axpy(s, v)),
+            Op::NormGrad(s, v, n) => out.push(Part::AxpyUnit(s, v, n)),
+            Op::Basis(ax, s) => out.push(Part::Component(ax, s)),
+            _ => out.push(Part::Whole(id)),
+        }
+    }
+    out
 }
 
 /// The identifier of sum index `var`.
@@ -49,8 +105,9 @@ pub fn index_ident(names: &[String], var: u8) -> Ident {
     format_ident!("ix_{}_{}", name, var)
 }
 
-/// The identifier of row `k` of a block kernel: `r` body values, `s` rest values, `f` fluxes.
-pub fn block_row(kind: char, k: usize) -> Ident {
+/// The identifier of slot `k`'s rows in a block kernel: `r` body values, `s` rest values, `f`
+/// fluxes, `a` the flux accumulator at one site, `cs` cached scalars, `cv` cached vectors.
+pub fn block_row(kind: &str, k: usize) -> Ident {
     format_ident!("{}{}", kind, k)
 }
 
@@ -67,10 +124,31 @@ impl<'a> Gen<'a> {
     }
 
     /// A generator for the per-site body of a block kernel: slots are read from rows of
-    /// values at site `i` (see [`block_row`]) instead of from jets.
-    pub fn new_block(dag: &'a Dag, coeffs: &'a [(Ident, CoefKind)], term: &'a Term) -> Self {
+    /// values at site `i` (see [`Block`]) instead of from jets, and the nodes of `cache` from
+    /// its rows, so nothing below them is computed.
+    pub fn new_block(
+        dag: &'a Dag,
+        coeffs: &'a [(Ident, CoefKind)],
+        term: &'a Term,
+        cache: Option<&RestCache>,
+    ) -> Self {
+        let mut cached = HashMap::new();
+        if let Some(cache) = cache {
+            for (k, &id) in cache.scalars.iter().enumerate() {
+                let row = block_row("cs", k);
+                cached.insert(id, quote!(#row[i]));
+            }
+            for (k, &id) in cache.vectors.iter().enumerate() {
+                let row = block_row("cv", k);
+                cached.insert(id, quote!(::core::array::from_fn(|c| #row[c][i])));
+            }
+        }
         let mut g = Self::new(dag, coeffs, term);
-        g.block = Some((term.reads(Body::R), term.reads(Body::S)));
+        g.block = Some(Block {
+            reads: term.reads(Body::R),
+            rest: term.reads(Body::S),
+            cached,
+        });
         g
     }
 
@@ -143,23 +221,26 @@ impl<'a> Gen<'a> {
 
     /// Slot `slot` of the body (`R`) or rest shape (`S`), or its flux (`flux`).
     fn slot_of(&self, body: Body, slot: SlotKey, flux: bool) -> TokenStream {
-        if let Some((r, s)) = &self.block {
-            let list = if body == Body::R { r } else { s };
-            let k = list
-                .iter()
-                .position(|x| *x == slot)
-                .expect("a block kernel reads only the term's slots");
-            let row = block_row(
-                if flux {
-                    'f'
-                } else if body == Body::R {
-                    'r'
-                } else {
-                    's'
-                },
-                k,
-            );
-            return quote!(#row[i]);
+        if let Some(b) = &self.block {
+            let list = if body == Body::R { &b.reads } else { &b.rest };
+            // The lists are the term's own slots, so every slot is found; an unknown one
+            // would be a defect of the generator, reported rather than panicked on.
+            let Some(k) = list.iter().position(|x| *x == slot) else {
+                return quote!(::core::compile_error!(
+                    "frechet: a block kernel reads a slot its term does not list"
+                ));
+            };
+            return match (body, flux) {
+                (_, true) => block_row("a", k).into_token_stream(),
+                (Body::R, false) => {
+                    let row = block_row("r", k);
+                    quote!(::core::array::from_fn(|c| #row[c][i]))
+                }
+                (Body::S, false) => {
+                    let row = block_row("s", k);
+                    quote!(::core::array::from_fn(|c| #row[c][i]))
+                }
+            };
         }
         let jet = match (body, flux) {
             (_, true) => quote!(flux),
@@ -184,6 +265,9 @@ impl<'a> Gen<'a> {
     }
 
     fn expr(&mut self, id: Id) -> TokenStream {
+        if let Some(read) = self.block.as_ref().and_then(|b| b.cached.get(&id)) {
+            return read.clone();
+        }
         let shape = self.dag.shape(id);
         let k = quote!(::frechet::kernel);
         let real = quote!(<T as ::frechet::Real>);
@@ -388,7 +472,8 @@ impl<'a> Gen<'a> {
         }
     }
 
-    fn push(&mut self, stmt: TokenStream) {
+    /// Appends a statement to the innermost frame.
+    pub fn push(&mut self, stmt: TokenStream) {
         if let Some(f) = self.frames.last_mut() {
             f.stmts.push(stmt);
         }
@@ -397,30 +482,27 @@ impl<'a> Gen<'a> {
     /// `target += value of adj`, spelled to avoid building vectors that are only added.
     fn add_into(&mut self, target: &TokenStream, adj: Id) {
         let k = quote!(::frechet::kernel);
-        let stmt = match self.dag.op(adj).clone() {
-            Op::Add(a, b) => {
-                self.add_into(target, a);
-                self.add_into(target, b);
-                return;
-            }
-            Op::Scale(s, v) => {
-                let (s, v) = (self.value(s), self.value(v));
-                quote!(#k::axpy(&mut #target, #s, #v);)
-            }
-            Op::NormGrad(s, v, n) => {
-                let (s, v, n) = (self.value(s), self.value(v), self.value(n));
-                quote!(#k::axpy_unit(&mut #target, #s, #v, #n);)
-            }
-            Op::Basis(ax, s) => {
-                let s = self.value(s);
-                let ax = self.index(ax);
-                quote!(#target[#ax] += #s;)
-            }
-            _ => {
-                let v = self.value(adj);
-                quote!(#k::accumulate(&mut #target, #v);)
-            }
-        };
-        self.push(stmt);
+        for part in flux_parts(self.dag, adj) {
+            let stmt = match part {
+                Part::Axpy(s, v) => {
+                    let (s, v) = (self.value(s), self.value(v));
+                    quote!(#k::axpy(&mut #target, #s, #v);)
+                }
+                Part::AxpyUnit(s, v, n) => {
+                    let (s, v, n) = (self.value(s), self.value(v), self.value(n));
+                    quote!(#k::axpy_unit(&mut #target, #s, #v, #n);)
+                }
+                Part::Component(ax, s) => {
+                    let s = self.value(s);
+                    let ax = self.index(ax);
+                    quote!(#target[#ax] += #s;)
+                }
+                Part::Whole(v) => {
+                    let v = self.value(v);
+                    quote!(#k::accumulate(&mut #target, #v);)
+                }
+            };
+            self.push(stmt);
+        }
     }
 }

@@ -7,6 +7,7 @@ use quote::{format_ident, quote};
 use crate::body::{block_row, index_ident, Gen};
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
+use crate::rest_cache::RestCache;
 use crate::typed::{Ax, Body, CoefKind, DimUse, Potential, Rel, SlotKey, Term};
 
 /// One term after lowering, differentiation and simplification.
@@ -15,6 +16,8 @@ pub struct CompiledTerm<'a> {
     pub dag: Dag,
     pub density: Id,
     pub plan: Vec<Accum>,
+    /// The rest cache of the term's block kernels; `None` where it has none.
+    pub cache: Option<RestCache>,
 }
 
 pub struct Compiled<'a> {
@@ -80,7 +83,8 @@ fn relation(r: Rel) -> TokenStream {
     }
 }
 
-fn term_info(p: &Potential, t: &Term) -> TokenStream {
+fn term_info(p: &Potential, ct: &CompiledTerm) -> TokenStream {
+    let t = ct.term;
     let source = &t.source;
     let (outer, inner) = (t.outer, t.inner);
     let constraints = t.constraints.iter().map(|(index, rel, other)| {
@@ -91,6 +95,7 @@ fn term_info(p: &Potential, t: &Term) -> TokenStream {
     let rest_reads = t.reads(Body::S).into_iter().map(slot);
     let uses_q = t.uses_q(&p.coeffs);
     let uses_t = t.uses_t();
+    let (cache_scalars, cache_vectors) = ct.cache.as_ref().map_or((0, 0), RestCache::counts);
     quote! {
         ::frechet::TermInfo {
             source: #source,
@@ -101,6 +106,8 @@ fn term_info(p: &Potential, t: &Term) -> TokenStream {
             rest_reads: &[#(#rest_reads),*],
             uses_q: #uses_q,
             uses_t: #uses_t,
+            cache_scalars: #cache_scalars,
+            cache_vectors: #cache_vectors,
         }
     }
 }
@@ -231,55 +238,44 @@ fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> Token
     }
 }
 
-/// The `match term { ... }` of `term_flux_block`: for a term without inner sums that reads
-/// neither `q` nor `t`, a loop over the sites whose body is `term_flux`'s straight-line code on
-/// rows of slot values; `None` for every other term.
-fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
-    let p = c.potential;
-    let arms = c.terms.iter().enumerate().map(|(i, ct)| {
-        let t = ct.term;
-        let i = Literal::usize_unsuffixed(i);
-        if t.inner != 0 || t.uses_q(&p.coeffs) || t.uses_t() {
-            return quote!(#i => ::core::option::Option::None,);
+/// `if rows.len() != count { panic }`: a block kernel takes exactly the rows its term's
+/// `TermInfo` implies.
+fn row_count(term: &Literal, rows: &str, count: TokenStream) -> TokenStream {
+    let ident = format_ident!("{}", rows);
+    let message = format!("term {{}} takes {{}} `{rows}` rows, but {{}} were given");
+    quote! {
+        if #ident.len() != #count {
+            ::core::panic!(#message, #term, #count, #ident.len());
         }
+    }
+}
+
+/// The `match term { ... }` of a block kernel: an arm from `arm` for every term with a rest
+/// cache (see [`RestCache`]), `None` for every other term.
+fn block_arms(
+    c: &Compiled,
+    mut arm: impl FnMut(&Literal, &CompiledTerm, &RestCache) -> TokenStream,
+) -> TokenStream {
+    let arms = c.terms.iter().enumerate().map(|(i, ct)| {
+        let i = Literal::usize_unsuffixed(i);
+        let Some(cache) = &ct.cache else {
+            return quote!(#i => ::core::option::Option::None,);
+        };
+        let t = ct.term;
         let bind = (0..t.outer).map(|v| {
             let ix = index_ident(&t.index_names, v);
             let at = Literal::usize_unsuffixed(v as usize);
             quote!(let #ix: usize = index[#at];)
         });
-        let rows =
-            |kind: char, n: usize| -> Vec<Ident> { (0..n).map(|k| block_row(kind, k)).collect() };
-        let (nr, ns) = (t.reads(Body::R).len(), t.reads(Body::S).len());
-        let (r, s, f) = (rows('r', nr), rows('s', ns), rows('f', nr));
-        let mut g = Gen::new_block(&ct.dag, coeffs, t);
-        let value = g.value(ct.density);
-        g.accumulate(&ct.plan);
-        let stmts = g.finish();
+        let body = arm(&i, ct, cache);
         quote! {
             #i => {
                 #(#bind)*
-                let [#(#r),*] = reads else {
-                    ::core::panic!("term {} reads {} body slots", #i, #nr)
-                };
-                let [#(#s),*] = rest else {
-                    ::core::panic!("term {} reads {} rest slots", #i, #ns)
-                };
-                let [#(#f),*] = flux else {
-                    ::core::panic!("term {} has {} flux rows", #i, #nr)
-                };
-                #(let #r: &[[T; N]] = &#r[..sites];)*
-                #(let #s: &[[T; N]] = &#s[..sites];)*
-                #(let #f: &mut [[T; N]] = &mut #f[..sites];)*
-                let mut density: T = T::ZERO;
-                for i in 0..sites {
-                    #(#stmts)*
-                    density += #value;
-                }
-                ::core::option::Option::Some(density)
+                #body
             }
         }
     });
-    let name = p.name.to_string();
+    let name = c.potential.name.to_string();
     let n = c.terms.len();
     quote! {
         match term {
@@ -287,6 +283,146 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             _ => ::core::panic!("potential `{}` has {} terms, but term {} was asked for", #name, #n, term),
         }
     }
+}
+
+/// Row identifiers `kind0, kind1, ...`.
+fn rows(kind: &str, n: usize) -> Vec<Ident> {
+    (0..n).map(|k| block_row(kind, k)).collect()
+}
+
+/// Literals `0, 1, ...`.
+fn literals(n: usize) -> Vec<Literal> {
+    (0..n).map(Literal::usize_unsuffixed).collect()
+}
+
+/// The number of cache rows, `scalars + vectors * N`.
+fn cache_rows(cache: &RestCache) -> TokenStream {
+    let ns = Literal::usize_unsuffixed(cache.scalars.len());
+    let nv = Literal::usize_unsuffixed(cache.vectors.len());
+    quote!(#ns + #nv * N)
+}
+
+/// The arms of `term_rest_block`: a loop over the sites that computes the term's rest cache
+/// from coordinate-major rows of rest slot values and overwrites the cache rows with it.
+fn rest_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
+    block_arms(c, |i, ct, cache| {
+        let t = ct.term;
+        let ns = t.reads(Body::S).len();
+        let (s, s_at) = (rows("s", ns), literals(ns));
+        let (cs, cv) = (
+            rows("cs", cache.scalars.len()),
+            rows("cv", cache.vectors.len()),
+        );
+        let mut g = Gen::new_block(&ct.dag, coeffs, t, None);
+        let scalars: Vec<TokenStream> = cache.scalars.iter().map(|&id| g.value(id)).collect();
+        let vectors: Vec<TokenStream> = cache.vectors.iter().map(|&id| g.value(id)).collect();
+        let stmts = g.finish();
+        let nsl = Literal::usize_unsuffixed(ns);
+        let check_rest = row_count(i, "rest", quote!(#nsl * N));
+        let check_cache = row_count(i, "cache", cache_rows(cache));
+        quote! {
+            #check_rest
+            #check_cache
+            #(let #s: [&[T]; N] = ::frechet::kernel::rows(rest, #s_at * N, sites);)*
+            let mut cache_rows = cache.iter_mut();
+            #(let #cs: &mut [T] = ::frechet::kernel::take_row(&mut cache_rows, sites);)*
+            #(let #cv: [&mut [T]; N] = ::frechet::kernel::take_rows(&mut cache_rows, sites);)*
+            for i in 0..sites {
+                #(#stmts)*
+                #(#cs[i] = #scalars;)*
+                #(for c in 0..N { #cv[c][i] = #vectors[c]; })*
+            }
+            ::core::option::Option::Some(())
+        }
+    })
+}
+
+/// Sites per chunk of a flux block kernel: its densities wait in a stack array of this many.
+const DENSITY_CHUNK: usize = 64;
+
+/// The arms of `term_flux_block`: a loop over the sites whose body is `term_flux`'s
+/// straight-line code on coordinate-major rows of body slot values, with the rest cache read
+/// from its rows; the fluxes of a site are added in a local vector per slot, as `term_flux`
+/// adds them into a `Flux`, and stored back component by component. Nothing in the site loop
+/// carries from one site to the next, so after monomorphisation it is straight-line code that
+/// the optimiser can vectorise across sites.
+fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
+    block_arms(c, |i, ct, cache| {
+        let t = ct.term;
+        let reads = t.reads(Body::R);
+        let nr = reads.len();
+        let (r, f, r_at) = (rows("r", nr), rows("f", nr), literals(nr));
+        let (cs, cs_at) = (
+            rows("cs", cache.scalars.len()),
+            literals(cache.scalars.len()),
+        );
+        let (cv, cv_at) = (
+            rows("cv", cache.vectors.len()),
+            literals(cache.vectors.len()),
+        );
+        let first_vector = Literal::usize_unsuffixed(cache.scalars.len());
+        // The slots the plan adds into, in order, each once.
+        let mut written: Vec<usize> = Vec::new();
+        for a in &ct.plan {
+            if let Accum::Slot { slot, .. } = a {
+                if let Some(k) = reads.iter().position(|x| x == slot) {
+                    if !written.contains(&k) {
+                        written.push(k);
+                    }
+                }
+            }
+        }
+        let (a, fw) = (
+            written
+                .iter()
+                .map(|&k| block_row("a", k))
+                .collect::<Vec<_>>(),
+            written
+                .iter()
+                .map(|&k| block_row("f", k))
+                .collect::<Vec<_>>(),
+        );
+        let mut g = Gen::new_block(&ct.dag, coeffs, t, Some(cache));
+        let value = g.value(ct.density);
+        g.push(quote!(#(let mut #a: [T; N] = ::core::array::from_fn(|c| #fw[c][i]);)*));
+        g.accumulate(&ct.plan);
+        g.push(quote!(#(for c in 0..N { #fw[c][i] = #a[c]; })*));
+        let stmts = g.finish();
+        let nrl = Literal::usize_unsuffixed(nr);
+        let check_reads = row_count(i, "reads", quote!(#nrl * N));
+        let check_flux = row_count(i, "flux", quote!(#nrl * N));
+        let check_cache = row_count(i, "cache", cache_rows(cache));
+        let chunk = Literal::usize_unsuffixed(DENSITY_CHUNK);
+        quote! {
+            #check_reads
+            #check_flux
+            #check_cache
+            #(let #r: [&[T]; N] = ::frechet::kernel::rows(reads, #r_at * N, sites);)*
+            #(let #cs: &[T] = &cache[#cs_at][..sites];)*
+            #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
+            let mut flux_rows = flux.iter_mut();
+            #(let #f: [&mut [T]; N] = ::frechet::kernel::take_rows(&mut flux_rows, sites);)*
+            // The sites' densities are summed in site order after each chunk rather than in
+            // the site loop, which an in-order sum would keep from being vectorised.
+            let mut density: T = T::ZERO;
+            let mut densities: [T; #chunk] = [T::ZERO; #chunk];
+            let mut start: usize = 0;
+            while start < sites {
+                let len: usize = if sites - start < #chunk { sites - start } else { #chunk };
+                let chunk: &mut [T] = &mut densities[..len];
+                for at in 0..len {
+                    let i: usize = start + at;
+                    #(#stmts)*
+                    chunk[at] = #value;
+                }
+                for d in chunk.iter() {
+                    density += *d;
+                }
+                start += len;
+            }
+            ::core::option::Option::Some(density)
+        }
+    })
 }
 
 pub fn potential(c: &Compiled) -> TokenStream {
@@ -326,10 +462,11 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let source = &p.source;
     let el = &c.euler_lagrange;
     let el_latex = &c.euler_lagrange_latex;
-    let infos = p.terms.iter().map(|t| term_info(p, t));
+    let infos = c.terms.iter().map(|ct| term_info(p, ct));
     let name_str = name.to_string();
     let density = kernel_match(c, &coeffs, false);
     let flux = kernel_match(c, &coeffs, true);
+    let rest_block = rest_match(c, &coeffs);
     let block = block_match(c, &coeffs);
     let check = check_coefficients(p);
     let dimensions = check_dimensions(p);
@@ -405,13 +542,25 @@ pub fn potential(c: &Compiled) -> TokenStream {
             }
 
             #[inline]
+            fn term_rest_block(
+                &self,
+                term: usize,
+                index: &[usize],
+                rest: &[&[T]],
+                cache: &mut [&mut [T]],
+                sites: usize,
+            ) -> ::core::option::Option<()> {
+                #rest_block
+            }
+
+            #[inline]
             fn term_flux_block(
                 &self,
                 term: usize,
                 index: &[usize],
-                reads: &[&[[T; N]]],
-                rest: &[&[[T; N]]],
-                flux: &mut [&mut [[T; N]]],
+                reads: &[&[T]],
+                cache: &[&[T]],
+                flux: &mut [&mut [T]],
                 sites: usize,
             ) -> ::core::option::Option<T> {
                 #block
@@ -541,6 +690,32 @@ mod tests {
         assert!(check.contains("::frechet::DimensionUse::PointComponent"));
         assert!(check.contains("::frechet::DimensionUse::CoefficientIndex"));
         assert!(!expand(BENDING).contains("fn check_dimensions"));
+    }
+
+    /// The flux block reads the rest shape only through the cache, which the rest block
+    /// writes: scalars one row each, then vectors `N` rows each.
+    #[test]
+    fn block_kernels_pass_the_rest_through_the_cache() {
+        let out = expand(
+            "struct P { c: per_pair } density = sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2 + <r, d(s, 0)>;",
+        );
+        let rest =
+            &out[out.find("fn term_rest_block").unwrap()..out.find("fn term_flux_block").unwrap()];
+        let flux =
+            &out[out.find("fn term_flux_block").unwrap()..out.find("fn euler_lagrange").unwrap()];
+        assert!(!flux.contains("rest"), "{flux}");
+        assert!(
+            flux.contains("let cs0: &[T] = &cache[0][..sites];"),
+            "{flux}"
+        );
+        assert!(
+            flux.contains("::frechet::kernel::rows(cache, 0 + 0 * N, sites)"),
+            "{flux}"
+        );
+        assert!(rest.contains("cs0[i] = "), "{rest}");
+        assert!(rest.contains("cv0[c][i] = "), "{rest}");
+        assert!(out.contains("cache_scalars: 1u8"), "{out}");
+        assert!(out.contains("cache_vectors: 1u8"), "{out}");
     }
 
     /// The code emitted for Bending, against the checked-in snapshot; run with

@@ -7,8 +7,8 @@ use proc_macro2::TokenStream;
 use crate::el_text::{self, Style, TermFlux};
 use crate::emit::{self, Compiled, CompiledTerm};
 use crate::ir::Dag;
-use crate::typed::Potential;
-use crate::{check, diff, lower, parse, simplify, stub};
+use crate::typed::{CoefKind, Potential};
+use crate::{check, diff, lower, parse, rest_cache, simplify, stub};
 
 pub fn expand(input: TokenStream) -> TokenStream {
     match expand_checked(input.clone()) {
@@ -40,11 +40,24 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
             let root = lower::term(&mut dag, term);
             let plan = diff::flux(&mut dag, root);
             let (density, plan) = simplify::kernel(&mut dag, root, &plan);
+            // Block kernels only for straight-line terms over the jet; the rest cache says
+            // what of the rest shape they pass through.
+            let block = term.inner == 0 && !term.uses_q(&p.coeffs) && !term.uses_t();
+            let cache = block
+                .then(|| {
+                    rest_cache::rest_cache(&dag, density, &plan, |i| {
+                        p.coeffs
+                            .get(i as usize)
+                            .is_some_and(|c| c.kind == CoefKind::Field)
+                    })
+                })
+                .flatten();
             CompiledTerm {
                 term,
                 dag,
                 density,
                 plan,
+                cache,
             }
         })
         .collect();

@@ -15,6 +15,7 @@ mod expand;
 mod ir;
 mod lower;
 mod parse;
+mod rest_cache;
 mod simplify;
 mod stub;
 mod typed;

@@ -10,52 +10,57 @@
 //! evaluation.
 //!
 //! The grid is cut into chunks of *rows* (slabs of constant first coordinate; the whole grid
-//! is one row when `M = 1`). A chunk walks its rows in order with a ring of three site rows
-//! per body slot: it computes the jets and fluxes of site row `i + 1` (every kind), then
-//! gathers node row `i` from the rows `i - 1 ..= i + 1` with the transposed stencils. Only the
-//! two halo rows at a chunk's ends are computed twice, by both neighbouring chunks, with the
-//! same inputs and the same code, so every node's force is the same sum in the same order
-//! whatever thread runs which chunk. Chunks write disjoint slices of the force; the energy is
-//! summed per chunk and then over chunks in order.
+//! is one row when `M = 1`). A chunk walks its rows in order: it transposes the node rows it
+//! is about to read into a small ring of coordinate-major rows, computes the fluxes of site
+//! row `i + 1` (every kind) into a ring of three site rows per body slot, then gathers node
+//! row `i` from the site rows `i - 1 ..= i + 1` with the transposed stencils. Only the two
+//! halo rows at a chunk's ends are computed twice, by both neighbouring chunks, with the same
+//! inputs and the same code, so every node's force is the same sum in the same order whatever
+//! thread runs which chunk, and however the rows are cut into chunks. Chunks write disjoint
+//! slices of the force; the energy is summed per row and then over rows in order. So the cut
+//! may follow the thread pool: one chunk on one thread, about four per thread otherwise.
+//!
+//! A model with several potentials runs them in one such pass ([`Fused`]): each node row is
+//! transposed once, every potential's site rows are computed, and all their fluxes are
+//! gathered into one row before the force row is written, once.
 //!
 //! The kernel is called through the concrete potential type inside the hot loops; dynamic
-//! dispatch happens once per potential per evaluation.
+//! dispatch happens once per potential per site row.
 //!
 //! # Performance design
 //!
 //! Everything that depends only on the grid, the potential and the rest shape is decided at
-//! set-up: site kinds, runs of existing sites, stencils as linear offsets, the transposed
-//! stencils as a flat list of gather entries, and the rest slots at every site. An
-//! evaluation allocates nothing.
+//! set-up: site kinds, runs of existing sites, stencils as taps on the node-row ring, the
+//! transposed stencils as a flat list of gather entries, the rest slots at every site, and
+//! the *rest caches* of the block kernels ([`Potential::term_rest_block`]: rest lengths, rest
+//! curvatures, rest inner products). An evaluation allocates nothing.
 //!
-//! - Where the potential offers block kernels ([`Potential::term_flux_block`]) for every
-//!   evaluation of a kind (decided at set-up), a block of sites never builds a jet: each body
-//!   slot's stencil fills a row of slot values, the rest slots are read as rows of the
-//!   slot-major rest data, the flux rows are the block's rows of the ring itself (zeroed, then
-//!   accumulated into), and each evaluation is one kernel call over the block.
-//! - Otherwise sites are processed in blocks of 64 along a run, stage by stage, so every stage
-//!   is a straight loop whose slot (and so jet field) is chosen once per block: each body
-//!   slot's stencil is applied to contiguous node rows into a small buffer (a vectorisable
-//!   stream), then written into the block's jets; only the flux slots the kind reads are
-//!   cleared, and only they are copied into the ring.
-//! - The kernel loop runs evaluation by evaluation over the block's sites, so the term number
-//!   and its index slice are invariant in the loop: the inlined kernel's `match term` and
-//!   index loads leave the loop, which then holds the kernel's straight-line arithmetic.
-//! - The gather of node row `i` fuses up to four transposed-stencil entries per pass over the
-//!   force row, `f += Σ_k c_k s_k`, each source a contiguous ring row, and the first pass of
-//!   an overwriting evaluation stores instead of adding, so the force is read and written a
-//!   few times per row rather than once per entry.
-//! - Chunks have at least 16 rows: the halo rows a chunk computes twice cost about
-//!   `1 / chunk_rows` of the work, while up to 64 chunks keep every thread busy.
+//! Every buffer of the hot loops is structure-of-arrays (one contiguous run per component),
+//! so every stage is a straight loop over sites that the compiler vectorises:
 //!
-//! What is still paid: on the per-site path, the jet and flux are full structs in memory; on
-//! both, the kernels recompute rest-only subexpressions at every evaluation, slot rows are
-//! arrays of `[T; N]` (so the kernels do not vectorise across sites), and each potential
-//! walks the whole grid on its own, so position and force rows go through the cache once per
-//! potential.
+//! - Where the potential offers block kernels for every evaluation of a kind (decided at
+//!   set-up), a block of up to [`BATCH`] sites never builds a jet: each body slot's stencil
+//!   fills `N` rows of slot values from the node-row ring, the flux rows are the block's rows
+//!   of the site ring itself (zeroed, then accumulated into), the rest shape enters only
+//!   through the cached rows, and each evaluation is one kernel call over the block.
+//! - Otherwise sites are processed in blocks of [`BLOCK`] along a run, stage by stage: slot
+//!   values fill rows as above and are written into the block's jets; only the flux slots the
+//!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
+//!   evaluation by evaluation, so the term number and its index slice are invariant in it and
+//!   the inlined kernel's `match term` and index loads leave the loop.
+//! - The gather of node row `i` sums up to four transposed-stencil entries per pass over a
+//!   coordinate row, `f += Σ_k c_k s_k`, each source a contiguous ring row, into one
+//!   coordinate-major row that is interleaved into the force once.
+//! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
+//!   about `2 / chunk_rows` of the work.
+//!
+//! What is still paid: on the per-site path, the jet and flux are full structs in memory;
+//! slot values are stored in a block buffer between the stencil and the kernel instead of
+//! being formed inside the kernel's loop; and a term spelled over ordered pairs (`sum(j,
+//! k != j)`) evaluates both orders, as written.
 
 use std::ops::Range;
-use std::sync::Mutex;
+use std::sync::{Mutex, MutexGuard};
 
 use rayon::prelude::*;
 
@@ -66,10 +71,20 @@ use crate::potential::{Potential, Slot};
 use crate::real::Real;
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
-/// A slot with its stencil as linear node offsets.
+/// One point of a slot's stencil as read from the ring of transposed node rows: the node
+/// `row_delta` rows and `in_row` places (within a row) from the site's base node.
+struct Tap<T> {
+    row_delta: isize,
+    in_row: isize,
+    weight: T,
+}
+
+/// A slot with its stencil as linear node offsets (for node arrays) and as taps (for the
+/// ring of transposed node rows).
 struct SlotPlan<T> {
     key: SlotAt,
     points: Vec<(isize, T)>,
+    taps: Vec<Tap<T>>,
 }
 
 /// Consecutive sites along the last axis.
@@ -90,17 +105,23 @@ struct GatherEntry<T> {
 }
 
 /// Where the rows of one evaluation's block kernel come from: for each of the term's body
-/// reads (in `TermInfo` order) the kind's body slot, the same for the rest reads, and the body
-/// reads ordered by slot, so the flux rows can be split off the ring in address order.
+/// reads (in `TermInfo` order) the kind's body slot, the same for the rest reads, the body
+/// reads ordered by slot (so the flux rows can be split off the ring in address order), and
+/// the evaluation's rows of the kind's rest cache.
 struct BatchEval {
     body: Vec<usize>,
     rest: Vec<usize>,
     /// `(slot, k)` for every body read `k`, sorted by slot (the slots are distinct).
     order: Vec<(usize, usize)>,
+    /// First row of this evaluation's rest cache in the kind's `cache_data` (in rows of
+    /// `sites`), and the number of rows.
+    cache_at: usize,
+    cache_rows: usize,
 }
 
-/// The most body (or rest) slots one evaluation may read and still run as a block kernel.
-const MAX_ROWS: usize = 8;
+/// The most rows (body slots times `N`, or rest-cache rows) one evaluation may pass to a
+/// block kernel; evaluations with more run site by site.
+const MAX_ROWS: usize = 24;
 
 struct Kind<T, const M: usize, const N: usize> {
     shift: [T; M],
@@ -121,6 +142,9 @@ struct Kind<T, const M: usize, const N: usize> {
     line_runs: Vec<usize>,
     /// The rest slots at every site, slot-major: slot `s` of site `i` is `[s * sites + i]`.
     rest_data: Vec<[T; N]>,
+    /// The rest caches of the batched evaluations ([`Potential::term_rest_block`]), row-major:
+    /// row `k` of site `i` is `[k * sites + i]`.
+    cache_data: Vec<T>,
     first_slot: usize,
     sites: usize,
 }
@@ -134,66 +158,136 @@ struct Layout {
     padded_row: usize,
     /// Padded in-row index of the node at last coordinate 0 of each line of a row.
     line_pad_base: Vec<usize>,
-    chunk_rows: usize,
-    chunks: usize,
+    /// How many node rows below (`lo`) and above (`hi`) its own row any site reads; the ring
+    /// of transposed node rows holds `lo + hi + 1` rows.
+    node_lo: usize,
+    node_hi: usize,
 }
 
-/// Sites are processed in blocks of this many, slot by slot, so the per-slot work runs as
-/// straight loops over sites and the kernel loop holds nothing else.
+impl Layout {
+    fn node_ring_rows(&self) -> usize {
+        self.node_lo + self.node_hi + 1
+    }
+
+    /// Rows per chunk in the current thread pool: one chunk on one thread (no halo rows at
+    /// all), otherwise about four chunks per thread, so that a busy core's share is stolen
+    /// while halos stay a small part. Results do not depend on it (see the module docs).
+    fn chunk_rows(&self) -> usize {
+        let threads = rayon::current_num_threads();
+        if threads == 1 {
+            self.rows.max(1)
+        } else {
+            self.rows.div_ceil(4 * threads).max(8).min(self.rows.max(1))
+        }
+    }
+}
+
+/// Sites of a kind that runs site by site are processed in blocks of this many, slot by
+/// slot, so the per-slot work runs as straight loops over sites and the kernel loop holds
+/// nothing else.
 const BLOCK: usize = 64;
 
-/// One worker's buffers: the ring of site-row fluxes and a block of jets and fluxes.
+/// Where one block of a batched kind lies: its flux rows' in-row position in the ring, its
+/// node row and the in-row position of its first base node, its first site in the kind's
+/// rest data, and its length.
+struct Block {
+    ring_at: usize,
+    row: usize,
+    in_row: usize,
+    site: usize,
+    len: usize,
+}
+
+/// Worker buffers per plan, indexed by rayon thread index modulo this: more than any pool
+/// here has threads, so no two workers share one (buffers are allocated on first use).
+const SCRATCH_SLOTS: usize = 64;
+
+/// Sites per block-kernel call: long enough that the call's set-up (slicing rows) is a small
+/// share, short enough that a block's slot and flux rows stay in the first-level cache.
+const BATCH: usize = 256;
+
+/// One worker's buffers, all structure-of-arrays (component `c` of a row is a contiguous run):
+/// the ring of transposed node rows, the ring of site-row fluxes, a block of slot values,
+/// the gather accumulator, and a block of jets and fluxes for kinds that run site by site.
 struct Scratch<T, const M: usize, const N: usize> {
-    ring: Vec<[T; N]>,
+    /// Node row `q` is at ring row `q % node_ring_rows`; component `c` of ring row `k` starts
+    /// at `(k * N + c) * row_len`.
+    nodes: Vec<T>,
+    /// Ring row `rr` of ring slot `s`, component `c`: `((s * 3 + rr) * N + c) * padded_row`.
+    ring: Vec<T>,
+    /// Slot `s` of a block, component `c`: `(s * N + c) * BATCH`.
+    values: Vec<T>,
+    /// One row of force, component `c` of the row's node `j` at `c * row_len + j`.
+    acc: Vec<T>,
     jets: Vec<Jet<T, M, N>>,
     rests: Vec<Jet<T, M, N>>,
     fluxes: Vec<Flux<T, M, N>>,
-    values: Vec<[T; N]>,
+}
+
+/// The lengths of a worker's buffers.
+#[derive(Clone, Copy)]
+struct ScratchLen {
+    nodes: usize,
+    ring: usize,
+    values: usize,
+    acc: usize,
 }
 
 impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
     fn empty() -> Self {
         Self {
+            nodes: Vec::new(),
             ring: Vec::new(),
+            values: Vec::new(),
+            acc: Vec::new(),
             jets: Vec::new(),
             rests: Vec::new(),
             fluxes: Vec::new(),
-            values: Vec::new(),
         }
     }
 
-    fn ensure(&mut self, ring_len: usize, values_len: usize) {
-        if self.ring.len() != ring_len {
-            self.ring.clear();
-            self.ring.resize(ring_len, [T::ZERO; N]);
-        }
+    fn ensure(&mut self, len: ScratchLen) {
+        let fit = |v: &mut Vec<T>, n: usize| {
+            if v.len() != n {
+                v.clear();
+                v.resize(n, T::ZERO);
+            }
+        };
+        fit(&mut self.nodes, len.nodes);
+        fit(&mut self.ring, len.ring);
+        fit(&mut self.values, len.values);
+        fit(&mut self.acc, len.acc);
         if self.jets.len() != BLOCK {
             self.jets = vec![Jet::zero(); BLOCK];
             self.rests = vec![Jet::zero(); BLOCK];
             self.fluxes = vec![Flux::zero(); BLOCK];
         }
-        if self.values.len() != values_len {
-            self.values = vec![[T::ZERO; N]; values_len];
-        }
     }
 }
 
-/// Writes `values[j]` into slot `key` of `jets[j]`, the slot chosen once for the block.
+/// Writes component rows `values[c * stride ..]` into slot `key` of `jets[j]`, the slot
+/// chosen once for the block.
 #[inline(always)]
 fn put_block<T: Real, const M: usize, const N: usize>(
     jets: &mut [Jet<T, M, N>],
     key: SlotAt,
-    values: &[[T; N]],
+    values: &[T],
+    stride: usize,
 ) {
+    let at = |j: usize| -> [T; N] { core::array::from_fn(|c| values[c * stride + j]) };
     match key {
-        SlotAt::Value => jets.iter_mut().zip(values).for_each(|(j, v)| j.r = *v),
-        SlotAt::D1(a) => jets.iter_mut().zip(values).for_each(|(j, v)| j.d1[a] = *v),
-        SlotAt::D2(a, b) if a == b => jets.iter_mut().zip(values).for_each(|(j, v)| {
-            j.d2[a][a] = *v;
+        SlotAt::Value => jets.iter_mut().enumerate().for_each(|(j, t)| t.r = at(j)),
+        SlotAt::D1(a) => jets
+            .iter_mut()
+            .enumerate()
+            .for_each(|(j, t)| t.d1[a] = at(j)),
+        SlotAt::D2(a, b) if a == b => jets.iter_mut().enumerate().for_each(|(j, t)| {
+            t.d2[a][a] = at(j);
         }),
-        SlotAt::D2(a, b) => jets.iter_mut().zip(values).for_each(|(j, v)| {
-            j.d2[a][b] = *v;
-            j.d2[b][a] = *v;
+        SlotAt::D2(a, b) => jets.iter_mut().enumerate().for_each(|(j, t)| {
+            let v = at(j);
+            t.d2[a][b] = v;
+            t.d2[b][a] = v;
         }),
     }
 }
@@ -218,23 +312,92 @@ fn put_rest_block<T: Real, const M: usize, const N: usize>(
     }
 }
 
-/// `values[j] = Σ_points w x[g + j + o]` for the sites `g .. g + values.len()`.
+/// The ring of transposed node rows as a site row reads it: node row `q` at ring row
+/// `q % ring_rows`, component `c` of ring row `k` at `(k * N + c) * row_len`.
+struct NodeRows<'a, T> {
+    data: &'a [T],
+    ring_rows: usize,
+    row_len: usize,
+}
+
+/// The values of one slot at `len` sites of node row `r` from in-row position `gi` on, from
+/// the ring of transposed node rows: component `c` into `out[c * stride ..][..len]`, each a
+/// straight stream `Σ_taps w · node row`.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn gather_block<T: Real, const N: usize>(
-    points: &[(isize, T)],
-    x: &[[T; N]],
-    g: usize,
-    values: &mut [[T; N]],
+fn fill_slot<T: Real, const N: usize>(
+    taps: &[Tap<T>],
+    nodes: &NodeRows<'_, T>,
+    r: usize,
+    gi: usize,
+    len: usize,
+    out: &mut [T],
+    stride: usize,
 ) {
-    let len = values.len();
-    let values = values.as_flattened_mut();
-    for (k, &(o, w)) in points.iter().enumerate() {
-        let start = g.wrapping_add_signed(o);
-        let src = x[start..start + len].as_flattened();
-        if k == 0 {
-            values.iter_mut().zip(src).for_each(|(v, &s)| *v = w * s);
-        } else {
-            values.iter_mut().zip(src).for_each(|(v, &s)| *v += w * s);
+    let (row_len, ring_rows) = (nodes.row_len, nodes.ring_rows);
+    let nodes = nodes.data;
+    for c in 0..N {
+        let o = &mut out[c * stride..c * stride + len];
+        let src = |tap: &Tap<T>| -> &[T] {
+            let q = r.wrapping_add_signed(tap.row_delta) % ring_rows;
+            let start = ((q * N + c) * row_len + gi).wrapping_add_signed(tap.in_row);
+            &nodes[start..start + len]
+        };
+        for (k, group) in taps.chunks(4).enumerate() {
+            taps_pass(o, group, |t| (src(t), t.weight), k == 0);
+        }
+    }
+}
+
+/// One pass of up to four stencil taps over a row: `out (=|+=) Σ_k w_k src_k`, summed in tap
+/// order, as [`gather_slot`] sums a group of points.
+#[inline(always)]
+fn taps_pass<'a, T: Real, E>(
+    out: &mut [T],
+    group: &[E],
+    tap: impl Fn(&E) -> (&'a [T], T),
+    overwrite: bool,
+) {
+    match group {
+        [a] => {
+            let a = tap(a);
+            add_taps(out, [a.0], [a.1], overwrite)
+        }
+        [a, b] => {
+            let (a, b) = (tap(a), tap(b));
+            add_taps(out, [a.0, b.0], [a.1, b.1], overwrite)
+        }
+        [a, b, c] => {
+            let (a, b, c) = (tap(a), tap(b), tap(c));
+            add_taps(out, [a.0, b.0, c.0], [a.1, b.1, c.1], overwrite)
+        }
+        [a, b, c, d] => {
+            let (a, b, c, d) = (tap(a), tap(b), tap(c), tap(d));
+            add_taps(out, [a.0, b.0, c.0, d.0], [a.1, b.1, c.1, d.1], overwrite)
+        }
+        _ => unreachable!("groups have one to four taps"),
+    }
+}
+
+/// Interleaves a coordinate-major row `acc` (component `c` of node `j` at `c * len + j`) into
+/// `force`.
+#[inline(always)]
+fn write_row<T: Real, const N: usize>(acc: &[T], force: &mut [[T; N]]) {
+    let len = force.len();
+    let acc = &acc[..N * len];
+    for (j, fj) in force.iter_mut().enumerate() {
+        *fj = core::array::from_fn(|c| acc[c * len + j]);
+    }
+}
+
+/// The inverse of [`write_row`]: `force` into the coordinate-major `acc`.
+#[inline(always)]
+fn read_row<T: Real, const N: usize>(force: &[[T; N]], acc: &mut [T]) {
+    let len = force.len();
+    let acc = &mut acc[..N * len];
+    for (j, fj) in force.iter().enumerate() {
+        for c in 0..N {
+            acc[c * len + j] = fj[c];
         }
     }
 }
@@ -266,8 +429,9 @@ fn add_taps<T: Real, const K: usize>(f: &mut [T], src: [&[T]; K], coef: [T; K], 
 
 /// The block-kernel plans of a kind's evaluations, or nothing (the kind runs site by site)
 /// unless every evaluation qualifies: its term reads neither `q` nor `t`, each of its slots
-/// resolves to one slot (no inner sums), its body slots are distinct and at most
-/// [`MAX_ROWS`], and the potential offers [`Potential::term_flux_block`] for the term.
+/// resolves to one slot (no inner sums), its body slots are distinct, its rows (body slots
+/// times `N`, and rest-cache rows) are at most [`MAX_ROWS`], and the potential offers both
+/// [`Potential::term_rest_block`] and [`Potential::term_flux_block`] for the term.
 fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
     potential: &P,
     body: &[SlotAt],
@@ -275,6 +439,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
     evals: &[(usize, Vec<usize>)],
 ) -> Vec<BatchEval> {
     let mut out = Vec::new();
+    let mut cache_at = 0;
     for (term, index) in evals {
         let info = &potential.terms()[*term];
         if info.uses_q || info.uses_t {
@@ -282,7 +447,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
         }
         let outer = info.outer as usize;
         let find = |reads: &[Slot], slots: &[SlotAt]| -> Option<Vec<usize>> {
-            if reads.len() > MAX_ROWS {
+            if reads.len() * N > MAX_ROWS {
                 return None;
             }
             reads
@@ -296,26 +461,38 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
         let (Some(b), Some(r)) = (find(info.reads, body), find(info.rest_reads, rest)) else {
             return Vec::new();
         };
+        let cache_rows = info.cache_rows(N);
+        if cache_rows > MAX_ROWS {
+            return Vec::new();
+        }
         let mut order: Vec<(usize, usize)> = b.iter().enumerate().map(|(k, &s)| (s, k)).collect();
         order.sort();
         if order.windows(2).any(|w| w[0].0 == w[1].0) {
             return Vec::new();
         }
-        let empty: &[[T; N]] = &[];
-        let reads = vec![empty; b.len()];
-        let rests = vec![empty; r.len()];
-        let mut fluxes: Vec<&mut [[T; N]]> = (0..b.len()).map(|_| Default::default()).collect();
-        if potential
-            .term_flux_block(*term, index, &reads, &rests, &mut fluxes, 0)
-            .is_none()
-        {
+        let empty: &[T] = &[];
+        let reads = vec![empty; b.len() * N];
+        let rests = vec![empty; r.len() * N];
+        let cache = vec![empty; cache_rows];
+        let mut fluxes: Vec<&mut [T]> = (0..b.len() * N).map(|_| Default::default()).collect();
+        let mut cache_out: Vec<&mut [T]> = (0..cache_rows).map(|_| Default::default()).collect();
+        let offered = potential
+            .term_rest_block(*term, index, &rests, &mut cache_out, 0)
+            .is_some()
+            && potential
+                .term_flux_block(*term, index, &reads, &cache, &mut fluxes, 0)
+                .is_some();
+        if !offered {
             return Vec::new();
         }
         out.push(BatchEval {
             body: b,
             rest: r,
             order,
+            cache_at,
+            cache_rows,
         });
+        cache_at += cache_rows;
     }
     out
 }
@@ -326,22 +503,28 @@ struct Plan<T, const M: usize, const N: usize> {
     layout: Layout,
     kinds: Vec<Kind<T, M, N>>,
     gather: Vec<GatherEntry<T>>,
-    ring_slots: usize,
-    /// Length of a worker's block of body slot values: the most body slots of a kind, times
-    /// [`BLOCK`].
-    values_len: usize,
+    scratch_len: ScratchLen,
     volume: T,
     scratch: Vec<Mutex<Scratch<T, M, N>>>,
-    chunk_energy: Vec<Mutex<T>>,
+    /// The density summed over each row's sites, written by the chunk that owns the row.
+    row_energy: Vec<Mutex<T>>,
 }
 
 #[inline(always)]
 fn gather_slot<T: Real, const N: usize>(points: &[(isize, T)], x: &[[T; N]], g: usize) -> [T; N] {
+    // Groups of four points, each summed in order, as `fill_slot` sums them: the rest shape's
+    // slots and the body's agree bit for bit, so `E_h(s) = 0` exactly.
     let mut v = [T::ZERO; N];
-    for &(o, w) in points {
-        let xi = &x[g.wrapping_add_signed(o)];
+    for (k, group) in points.chunks(4).enumerate() {
+        let mut a = [T::ZERO; N];
+        for (i, &(o, w)) in group.iter().enumerate() {
+            let xi = &x[g.wrapping_add_signed(o)];
+            for d in 0..N {
+                a[d] = if i == 0 { w * xi[d] } else { a[d] + w * xi[d] };
+            }
+        }
         for d in 0..N {
-            v[d] += w * xi[d];
+            v[d] = if k == 0 { a[d] } else { v[d] + a[d] };
         }
     }
     v
@@ -375,21 +558,23 @@ fn clear_block<T: Real, const M: usize, const N: usize>(fluxes: &mut [Flux<T, M,
 }
 
 /// The flux of the jet entry a slot's stencil produced, for every site of a block, the slot
-/// chosen once; `d2[a][b]` and `d2[b][a]` are the same stencil, so their fluxes add.
+/// chosen once, into component rows `out[c * stride ..]`; `d2[a][b]` and `d2[b][a]` are the
+/// same stencil, so their fluxes add.
 #[inline(always)]
 fn take_block<T: Real, const M: usize, const N: usize>(
     fluxes: &[Flux<T, M, N>],
     key: SlotAt,
-    out: &mut [[T; N]],
+    out: &mut [T],
+    stride: usize,
 ) {
-    let out = out.iter_mut().zip(fluxes);
-    match key {
-        SlotAt::Value => out.for_each(|(o, f)| *o = f.r),
-        SlotAt::D1(a) => out.for_each(|(o, f)| *o = f.d1[a]),
-        SlotAt::D2(a, b) if a == b => out.for_each(|(o, f)| *o = f.d2[a][a]),
-        SlotAt::D2(a, b) => out.for_each(|(o, f)| {
-            *o = core::array::from_fn(|d| f.d2[a][b][d] + f.d2[b][a][d]);
-        }),
+    for c in 0..N {
+        let out = out[c * stride..].iter_mut().zip(fluxes);
+        match key {
+            SlotAt::Value => out.for_each(|(o, f)| *o = f.r[c]),
+            SlotAt::D1(a) => out.for_each(|(o, f)| *o = f.d1[a][c]),
+            SlotAt::D2(a, b) if a == b => out.for_each(|(o, f)| *o = f.d2[a][a][c]),
+            SlotAt::D2(a, b) => out.for_each(|(o, f)| *o = f.d2[a][b][c] + f.d2[b][a][c]),
+        }
     }
 }
 
@@ -433,19 +618,15 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     .sum::<usize>()
             })
             .collect();
-        // At most 64 chunks for load balance, but at least 16 rows each where the grid has
-        // them: the halo rows a chunk recomputes cost about 1 / chunk_rows of the work.
-        let chunk_rows = rows.div_ceil(64).max(16).min(rows.max(1));
-        let chunks = rows.div_ceil(chunk_rows);
-        let layout = Layout {
+        let mut layout = Layout {
             rows,
             row_len,
             line_len,
             lines_per_row,
             padded_row,
             line_pad_base,
-            chunk_rows,
-            chunks,
+            node_lo: 0,
+            node_hi: 0,
         };
 
         // Group (term, assignment) pairs by staggered axes and stencil points.
@@ -525,6 +706,17 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             .iter()
                             .map(|p| (linear(&p.offset), p.weight))
                             .collect(),
+                        taps: slot_stencil(key, &staggered, &spacing)
+                            .iter()
+                            .map(|p| {
+                                let row_delta = row_of(&p.offset);
+                                Tap {
+                                    row_delta,
+                                    in_row: linear(&p.offset) - row_delta * row_len as isize,
+                                    weight: p.weight,
+                                }
+                            })
+                            .collect(),
                     })
                     .collect()
             };
@@ -602,48 +794,113 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 runs,
                 line_runs,
                 rest_data: Vec::new(),
+                cache_data: Vec::new(),
                 first_slot: ring_slots,
                 sites,
             });
             ring_slots += n_body;
         }
 
-        let ring_len = ring_slots * 3 * layout.padded_row;
-        let values_len = kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * BLOCK;
-        let warm = rayon::current_num_threads().min(layout.chunks);
-        let scratch = (0..layout.chunks)
+        layout.node_lo = kinds
+            .iter()
+            .map(|k| (-k.row_lo).max(0) as usize)
+            .max()
+            .unwrap_or(0);
+        layout.node_hi = kinds
+            .iter()
+            .map(|k| k.row_hi.max(0) as usize)
+            .max()
+            .unwrap_or(0);
+        let scratch_len = ScratchLen {
+            nodes: layout.node_ring_rows() * N * layout.row_len,
+            ring: ring_slots * 3 * N * layout.padded_row,
+            values: kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * N * BATCH,
+            acc: N * layout.row_len,
+        };
+        let warm = rayon::current_num_threads().min(SCRATCH_SLOTS);
+        let scratch = (0..SCRATCH_SLOTS)
             .map(|i| {
                 let mut s = Scratch::empty();
                 if i < warm {
-                    s.ensure(ring_len, values_len);
+                    s.ensure(scratch_len);
                 }
                 Mutex::new(s)
             })
             .collect();
-        let chunk_energy = (0..layout.chunks).map(|_| Mutex::new(T::ZERO)).collect();
+        let row_energy = (0..layout.rows).map(|_| Mutex::new(T::ZERO)).collect();
         Ok(Self {
             grid: grid.clone(),
             layout,
             kinds,
             gather,
-            ring_slots,
-            values_len,
+            scratch_len,
             volume,
             scratch,
-            chunk_energy,
+            row_energy,
         })
     }
 
-    fn set_rest(&mut self, rest: &[[T; N]]) {
+    /// Stores the rest shape's slots at every site and, for batched kinds, every
+    /// evaluation's rest cache ([`Potential::term_rest_block`]).
+    fn set_rest<P: Potential<T, M, N>>(&mut self, p: &P, rest: &[[T; N]]) {
         for kind in &mut self.kinds {
-            let nr = kind.rest.len();
-            kind.rest_data.clear();
-            kind.rest_data.resize(kind.sites * nr, [T::ZERO; N]);
-            for run in &kind.runs {
+            let Kind {
+                rest: rest_slots,
+                runs,
+                rest_data,
+                cache_data,
+                evals,
+                indices,
+                batch,
+                sites,
+                ..
+            } = kind;
+            let (sites, nr) = (*sites, rest_slots.len());
+            rest_data.clear();
+            rest_data.resize(sites * nr, [T::ZERO; N]);
+            for run in runs.iter() {
                 for j in 0..run.len {
-                    for (s, sp) in kind.rest.iter().enumerate() {
-                        kind.rest_data[s * kind.sites + run.rest_at + j] =
+                    for (s, sp) in rest_slots.iter().enumerate() {
+                        rest_data[s * sites + run.rest_at + j] =
                             gather_slot(&sp.points, rest, run.start + j);
+                    }
+                }
+            }
+            let rows: usize = batch.iter().map(|b| b.cache_rows).sum();
+            cache_data.clear();
+            cache_data.resize(rows * sites, T::ZERO);
+            if batch.is_empty() || sites == 0 {
+                continue;
+            }
+            // The rest slots of one batch of sites, coordinate-major.
+            let mut values = vec![T::ZERO; nr.max(1) * N * BATCH];
+            for run in runs.iter() {
+                for b0 in (0..run.len).step_by(BATCH) {
+                    let len = BATCH.min(run.len - b0);
+                    for s in 0..nr {
+                        for j in 0..len {
+                            let v = rest_data[s * sites + run.rest_at + b0 + j];
+                            for c in 0..N {
+                                values[(s * N + c) * BATCH + j] = v[c];
+                            }
+                        }
+                    }
+                    let site = run.rest_at + b0;
+                    for ((term, range), be) in evals.iter().zip(batch.iter()) {
+                        let reads: Vec<&[T]> = be
+                            .rest
+                            .iter()
+                            .flat_map(|&s| (0..N).map(move |c| (s * N + c) * BATCH))
+                            .map(|at| &values[at..at + len])
+                            .collect();
+                        let rows = &mut cache_data
+                            [be.cache_at * sites..(be.cache_at + be.cache_rows) * sites];
+                        let mut cache: Vec<&mut [T]> = rows
+                            .chunks_mut(sites)
+                            .map(|row| &mut row[site..site + len])
+                            .collect();
+                        p.term_rest_block(*term, &indices[range.clone()], &reads, &mut cache, len)
+                            .expect("a rest block kernel offered at set-up");
                     }
                 }
             }
@@ -696,16 +953,38 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         total
     }
 
+    /// Transposes node rows `*next ..= upto` of `x` into a ring of `ring_rows` node rows.
+    fn load_nodes(
+        &self,
+        x: &[[T; N]],
+        upto: usize,
+        next: &mut usize,
+        nodes: &mut [T],
+        ring_rows: usize,
+    ) {
+        let len = self.layout.row_len;
+        while *next <= upto {
+            let q = *next;
+            let src = &x[q * len..(q + 1) * len];
+            let base = (q % ring_rows) * N * len;
+            for c in 0..N {
+                let dst = &mut nodes[base + c * len..base + (c + 1) * len];
+                dst.iter_mut().zip(src).for_each(|(d, v)| *d = v[c]);
+            }
+            *next += 1;
+        }
+    }
+
     /// Jets and fluxes of every kind's site row `r` into the ring; returns the row's density
-    /// if `r` is one of the chunk's own rows.
-    #[allow(clippy::too_many_arguments)]
+    /// if `r` is one of the chunk's own rows. The node rows `r - node_lo ..= r + node_hi` are
+    /// in the ring of node rows.
     fn site_row<P: Potential<T, M, N>>(
         &self,
         p: &P,
-        x: &[[T; N]],
         t: T,
         r: isize,
         own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
     ) -> T {
         let lay = &self.layout;
@@ -714,29 +993,35 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let mut total = T::ZERO;
         let Scratch {
             ring,
+            values,
             jets,
             rests,
             fluxes,
-            values,
+            ..
         } = scratch;
+        let slot_row = |kind: &Kind<T, M, N>, s: usize, c: usize| {
+            (((kind.first_slot + s) * 3 + rr) * N + c) * pr
+        };
         for kind in &self.kinds {
             if r < own.start as isize - kind.row_hi || r > own.end as isize - 1 - kind.row_lo {
                 continue;
             }
             if r < 0 || r as usize >= lay.rows {
                 for s in 0..kind.body.len() {
-                    let base = ((kind.first_slot + s) * 3 + rr) * pr;
-                    ring[base..base + pr].fill([T::ZERO; N]);
+                    let base = slot_row(kind, s, 0);
+                    ring[base..base + N * pr].fill(T::ZERO);
                 }
                 continue;
             }
             let r = r as usize;
             let counted = own.contains(&r);
-            let zero = |ring: &mut [[T; N]], pad: usize, from: usize, to: usize| {
+            let zero = |ring: &mut [T], pad: usize, from: usize, to: usize| {
                 if from < to {
                     for s in 0..kind.body.len() {
-                        let base = ((kind.first_slot + s) * 3 + rr) * pr + pad;
-                        ring[base + from..base + to].fill([T::ZERO; N]);
+                        for c in 0..N {
+                            let base = slot_row(kind, s, c) + pad;
+                            ring[base + from..base + to].fill(T::ZERO);
+                        }
                     }
                 }
             };
@@ -752,36 +1037,37 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 for run in &kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]] {
                     let c0 = run.start - first;
                     zero(ring, pad, cursor, c0);
-                    let mut b0 = 0;
-                    while b0 < run.len {
-                        let len = BLOCK.min(run.len - b0);
-                        let g = run.start + b0;
-                        let at = pad + c0 + b0;
-                        if !kind.batch.is_empty() {
-                            let dens = self.block_batched(
-                                p,
-                                kind,
-                                rr,
-                                at,
-                                g,
-                                run.rest_at + b0,
+                    // In-row position of the run's first base node.
+                    let gi0 = run.start - r * lay.row_len;
+                    if !kind.batch.is_empty() {
+                        let mut b0 = 0;
+                        while b0 < run.len {
+                            let len = BATCH.min(run.len - b0);
+                            let at = Block {
+                                ring_at: pad + c0 + b0,
+                                row: r,
+                                in_row: gi0 + b0,
+                                site: run.rest_at + b0,
                                 len,
-                                x,
-                                ring,
-                                values,
-                            );
+                            };
+                            let dens = self.block_batched(p, kind, rr, &at, nodes, ring, values);
                             if counted {
                                 total += dens;
                             }
                             b0 += len;
-                            continue;
                         }
+                        cursor = c0 + run.len;
+                        continue;
+                    }
+                    let mut b0 = 0;
+                    while b0 < run.len {
+                        let len = BLOCK.min(run.len - b0);
+                        let g = run.start + b0;
                         let (jets, rests, fluxes) =
                             (&mut jets[..len], &mut rests[..len], &mut fluxes[..len]);
-                        let values = &mut values[..len];
                         for sp in &kind.body {
-                            gather_block(&sp.points, x, g, values);
-                            put_block(jets, sp.key, values);
+                            fill_slot::<T, N>(&sp.taps, nodes, r, gi0 + b0, len, values, BLOCK);
+                            put_block(jets, sp.key, values, BLOCK);
                             clear_block(fluxes, sp.key);
                         }
                         if nr > 0 {
@@ -811,8 +1097,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             total += dens;
                         }
                         for (s, sp) in kind.body.iter().enumerate() {
-                            let base = ((kind.first_slot + s) * 3 + rr) * pr + pad + c0 + b0;
-                            take_block(fluxes, sp.key, &mut ring[base..base + len]);
+                            let base = slot_row(kind, s, 0) + pad + c0 + b0;
+                            take_block(fluxes, sp.key, &mut ring[base..], pr);
                         }
                         b0 += len;
                     }
@@ -824,9 +1110,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         total
     }
 
-    /// One block of `len` sites of a batched kind: body slot rows into `values`, their flux
-    /// rows in the ring (at in-row position `at`) zeroed, then one block kernel call per
-    /// evaluation; returns the block's density.
+    /// One block of sites of a batched kind: body slot rows into `values`, their flux rows in
+    /// the ring zeroed, then one block kernel call per evaluation; returns the block's
+    /// density.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn block_batched<P: Potential<T, M, N>>(
@@ -834,52 +1120,60 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         p: &P,
         kind: &Kind<T, M, N>,
         rr: usize,
-        at: usize,
-        g: usize,
-        site: usize,
-        len: usize,
-        x: &[[T; N]],
-        ring: &mut [[T; N]],
-        values: &mut [[T; N]],
+        at: &Block,
+        nodes: &NodeRows<'_, T>,
+        ring: &mut [T],
+        values: &mut [T],
     ) -> T {
         let pr = self.layout.padded_row;
-        let row_base = |s: usize| ((kind.first_slot + s) * 3 + rr) * pr + at;
+        let len = at.len;
+        let row_base =
+            |s: usize, c: usize| (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
         for (s, sp) in kind.body.iter().enumerate() {
-            gather_block(&sp.points, x, g, &mut values[s * BLOCK..s * BLOCK + len]);
-            let base = row_base(s);
-            ring[base..base + len].fill([T::ZERO; N]);
+            let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
+            fill_slot::<T, N>(&sp.taps, nodes, at.row, at.in_row, len, out, BATCH);
+            for c in 0..N {
+                let base = row_base(s, c);
+                ring[base..base + len].fill(T::ZERO);
+            }
         }
         let values = &*values;
+        let empty: &[T] = &[];
         let mut dens = T::ZERO;
         for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
             let index = &kind.indices[range.clone()];
-            let mut reads: [&[[T; N]]; MAX_ROWS] = Default::default();
-            for (r, &s) in reads.iter_mut().zip(&be.body) {
-                *r = &values[s * BLOCK..s * BLOCK + len];
+            let nb = be.body.len() * N;
+            let mut reads = [empty; MAX_ROWS];
+            for (k, &s) in be.body.iter().enumerate() {
+                for c in 0..N {
+                    reads[k * N + c] = &values[(s * N + c) * BATCH..][..len];
+                }
             }
-            let mut rest: [&[[T; N]]; MAX_ROWS] = Default::default();
-            for (r, &s) in rest.iter_mut().zip(&be.rest) {
-                *r = &kind.rest_data[s * kind.sites + site..][..len];
+            let mut cache = [empty; MAX_ROWS];
+            for (k, row) in cache[..be.cache_rows].iter_mut().enumerate() {
+                *row = &kind.cache_data[(be.cache_at + k) * kind.sites + at.site..][..len];
             }
-            // The flux rows, split off the ring in address order (distinct slots, so disjoint).
-            let mut flux: [&mut [[T; N]]; MAX_ROWS] = Default::default();
-            let mut tail: &mut [[T; N]] = ring;
+            // The flux rows, split off the ring in address order (distinct slots, so disjoint,
+            // and a slot's components in order).
+            let mut flux: [&mut [T]; MAX_ROWS] = core::array::from_fn(|_| Default::default());
+            let mut tail: &mut [T] = ring;
             let mut done = 0;
             for &(s, k) in &be.order {
-                let base = row_base(s);
-                let (_, t) = std::mem::take(&mut tail).split_at_mut(base - done);
-                let (row, t) = t.split_at_mut(len);
-                flux[k] = row;
-                tail = t;
-                done = base + len;
+                for c in 0..N {
+                    let base = row_base(s, c);
+                    let (_, t) = std::mem::take(&mut tail).split_at_mut(base - done);
+                    let (row, t) = t.split_at_mut(len);
+                    flux[k * N + c] = row;
+                    tail = t;
+                    done = base + len;
+                }
             }
-            let nb = be.body.len();
             dens += p
                 .term_flux_block(
                     *term,
                     index,
                     &reads[..nb],
-                    &rest[..be.rest.len()],
+                    &cache[..be.cache_rows],
                     &mut flux[..nb],
                     len,
                 )
@@ -888,45 +1182,48 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         dens
     }
 
-    fn gather_row(&self, i: usize, ring: &[[T; N]], force: &mut [[T; N]], overwrite: bool) {
+    /// Node row `i`'s force from the ring rows `i - 1 ..= i + 1`, coordinate-major into `acc`
+    /// (component `c` of the row's node `j` at `c * row_len + j`), each component summed from
+    /// contiguous ring rows; `first` overwrites `acc`, otherwise this adds to it.
+    fn gather_row(&self, i: usize, ring: &[T], acc: &mut [T], first: bool) {
         let lay = &self.layout;
-        let pr = lay.padded_row;
-        let len = lay.line_len;
-        for l in 0..lay.lines_per_row {
-            let f = force[l * len..(l + 1) * len].as_flattened_mut();
-            if self.gather.is_empty() {
-                if overwrite {
-                    f.fill(T::ZERO);
-                }
-                continue;
+        let (pr, len, row_len) = (lay.padded_row, lay.line_len, lay.row_len);
+        if self.gather.is_empty() {
+            if first {
+                acc[..N * row_len].fill(T::ZERO);
             }
+            return;
+        }
+        for l in 0..lay.lines_per_row {
             let pad = lay.line_pad_base[l];
-            let src = |e: &GatherEntry<T>| -> &[T] {
-                let rr = (i as isize - e.row_delta + 3) as usize % 3;
-                let base = ((e.ring_slot * 3 + rr) * pr + pad).wrapping_add_signed(-e.pad_offset);
-                ring[base..base + len].as_flattened()
-            };
-            for (k, group) in self.gather.chunks(4).enumerate() {
-                let overwrite = overwrite && k == 0;
-                match group {
-                    [a] => add_taps(f, [src(a)], [a.coef], overwrite),
-                    [a, b] => add_taps(f, [src(a), src(b)], [a.coef, b.coef], overwrite),
-                    [a, b, c] => add_taps(
-                        f,
-                        [src(a), src(b), src(c)],
-                        [a.coef, b.coef, c.coef],
-                        overwrite,
-                    ),
-                    [a, b, c, d] => add_taps(
-                        f,
-                        [src(a), src(b), src(c), src(d)],
-                        [a.coef, b.coef, c.coef, d.coef],
-                        overwrite,
-                    ),
-                    _ => unreachable!("groups have one to four entries"),
+            for c in 0..N {
+                let src = |e: &GatherEntry<T>| -> &[T] {
+                    let rr = (i as isize - e.row_delta + 3) as usize % 3;
+                    let base = (((e.ring_slot * 3 + rr) * N + c) * pr + pad)
+                        .wrapping_add_signed(-e.pad_offset);
+                    &ring[base..base + len]
+                };
+                let a = &mut acc[c * row_len + l * len..][..len];
+                for (k, group) in self.gather.chunks(4).enumerate() {
+                    taps_pass(a, group, |e| (src(e), e.coef), first && k == 0);
                 }
             }
         }
+    }
+
+    fn own_rows(&self, c: usize, chunk_rows: usize) -> Range<usize> {
+        c * chunk_rows..((c + 1) * chunk_rows).min(self.layout.rows)
+    }
+
+    fn set_row_energy(&self, r: usize, e: T) {
+        *self.row_energy[r].lock().unwrap_or_else(|e| e.into_inner()) = e;
+    }
+
+    fn lock_scratch(&self) -> MutexGuard<'_, Scratch<T, M, N>> {
+        let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
+        let mut guard = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
+        guard.ensure(self.scratch_len);
+        guard
     }
 
     fn chunk_force<P: Potential<T, M, N>>(
@@ -934,33 +1231,53 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         p: &P,
         x: &[[T; N]],
         t: T,
-        c: usize,
+        own: Range<usize>,
         force: &mut [[T; N]],
         overwrite: bool,
     ) {
         let lay = &self.layout;
-        let own = c * lay.chunk_rows..((c + 1) * lay.chunk_rows).min(lay.rows);
-        let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
-        let mut guard = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = self.lock_scratch();
         let scratch = &mut *guard;
-        scratch.ensure(self.ring_slots * 3 * lay.padded_row, self.values_len);
-        let mut total = T::ZERO;
-        let start = own.start as isize;
-        total += self.site_row(p, x, t, start - 1, &own, scratch);
-        total += self.site_row(p, x, t, start, &own, scratch);
-        for i in own.clone() {
-            total += self.site_row(p, x, t, i as isize + 1, &own, scratch);
-            let f = &mut force[(i - own.start) * lay.row_len..(i - own.start + 1) * lay.row_len];
-            self.gather_row(i, &scratch.ring, f, overwrite);
+        let mut nodes = std::mem::take(&mut scratch.nodes);
+        let mut acc = std::mem::take(&mut scratch.acc);
+        let ring_rows = lay.node_ring_rows();
+        let mut next_node = (own.start as isize - 1 - lay.node_lo as isize).max(0) as usize;
+        for r in own.start as isize - 1..=own.end as isize {
+            if r >= 0 && (r as usize) < lay.rows {
+                let upto = (r as usize + lay.node_hi).min(lay.rows - 1);
+                self.load_nodes(x, upto, &mut next_node, &mut nodes, ring_rows);
+            }
+            let view = NodeRows {
+                data: &nodes,
+                ring_rows,
+                row_len: lay.row_len,
+            };
+            let e = self.site_row(p, t, r, &own, &view, scratch);
+            if own.contains(&(r as usize)) {
+                self.set_row_energy(r as usize, e);
+            }
+            // Site rows up to `i + 1` are in the ring: node row `i = r - 1` is complete.
+            if r > own.start as isize {
+                let i = r as usize - 1;
+                let f = &mut force[(i - own.start) * lay.row_len..][..lay.row_len];
+                // Adding starts from the force row itself, so that each entry of the sum is
+                // added to it in the order a fused pass ([`Fused`]) adds them.
+                if !overwrite {
+                    read_row(f, &mut acc);
+                }
+                self.gather_row(i, &scratch.ring, &mut acc, overwrite);
+                write_row(&acc, f);
+            }
         }
-        *self.chunk_energy[c]
-            .lock()
-            .unwrap_or_else(|e| e.into_inner()) = total;
+        scratch.nodes = nodes;
+        scratch.acc = acc;
     }
 
-    fn sum_chunks(&self) -> T {
+    /// `E_h`: the row energies summed in row order, times the cell volume, so that the
+    /// result does not depend on how rows were cut into chunks.
+    fn sum_rows(&self) -> T {
         let mut total = T::ZERO;
-        for e in &self.chunk_energy {
+        for e in &self.row_energy {
             total += *e.lock().unwrap_or_else(|e| e.into_inner());
         }
         total * self.volume
@@ -972,7 +1289,16 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
 trait AssembledPotential<T: Real, const M: usize, const N: usize>: Send + Sync {
     fn name(&self) -> &'static str;
     fn plan(&self) -> &Plan<T, M, N>;
-    fn plan_mut(&mut self) -> &mut Plan<T, M, N>;
+    fn set_rest(&mut self, rest: &[[T; N]]);
+    /// [`Plan::site_row`] with the concrete kernel, for a pass over several potentials.
+    fn site_row_dyn(
+        &self,
+        t: T,
+        r: isize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+        scratch: &mut Scratch<T, M, N>,
+    ) -> T;
     fn energy(&self, x: &[[T; N]], t: T) -> T;
     fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T;
 }
@@ -993,33 +1319,46 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPo
         &self.plan
     }
 
-    fn plan_mut(&mut self) -> &mut Plan<T, M, N> {
-        &mut self.plan
+    fn set_rest(&mut self, rest: &[[T; N]]) {
+        self.plan.set_rest(&self.potential, rest);
+    }
+
+    fn site_row_dyn(
+        &self,
+        t: T,
+        r: isize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+        scratch: &mut Scratch<T, M, N>,
+    ) -> T {
+        self.plan
+            .site_row(&self.potential, t, r, own, nodes, scratch)
     }
 
     fn energy(&self, x: &[[T; N]], t: T) -> T {
         let plan = &self.plan;
-        let lay = &plan.layout;
-        (0..lay.chunks).into_par_iter().for_each(|c| {
-            let rows = c * lay.chunk_rows..((c + 1) * lay.chunk_rows).min(lay.rows);
-            let e = plan.density_rows(&self.potential, x, t, rows);
-            *plan.chunk_energy[c]
-                .lock()
-                .unwrap_or_else(|e| e.into_inner()) = e;
-        });
-        plan.sum_chunks()
+        let chunk_rows = plan.layout.chunk_rows();
+        (0..plan.layout.rows)
+            .into_par_iter()
+            .with_min_len(chunk_rows)
+            .for_each(|r| {
+                let e = plan.density_rows(&self.potential, x, t, r..r + 1);
+                plan.set_row_energy(r, e);
+            });
+        plan.sum_rows()
     }
 
     fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T {
         let plan = &self.plan;
-        let lay = &plan.layout;
+        let chunk_rows = plan.layout.chunk_rows();
         force
-            .par_chunks_mut(lay.chunk_rows * lay.row_len)
+            .par_chunks_mut(chunk_rows * plan.layout.row_len)
             .enumerate()
             .for_each(|(c, f)| {
-                plan.chunk_force(&self.potential, x, t, c, f, overwrite);
+                let own = plan.own_rows(c, chunk_rows);
+                plan.chunk_force(&self.potential, x, t, own, f, overwrite);
             });
-        plan.sum_chunks()
+        plan.sum_rows()
     }
 }
 
@@ -1041,11 +1380,10 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         rest: &[[T; N]],
     ) -> Result<Self> {
         check_positions(grid, rest)?;
-        let mut plan = Plan::new(grid, &potential)?;
-        plan.set_rest(rest);
-        Ok(Self {
-            inner: Box::new(Assembled { potential, plan }),
-        })
+        let plan = Plan::new(grid, &potential)?;
+        let mut inner = Box::new(Assembled { potential, plan });
+        inner.set_rest(rest);
+        Ok(Self { inner })
     }
 
     /// The potential's name.
@@ -1056,7 +1394,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// Replaces the rest shape (recomputing the rest jets at every site).
     pub fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
         check_positions(&self.inner.plan().grid, rest)?;
-        self.inner.plan_mut().set_rest(rest);
+        self.inner.set_rest(rest);
         Ok(())
     }
 
@@ -1121,6 +1459,131 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
                 expected,
                 got,
             })
+        }
+    }
+}
+
+/// The most potentials one fused pass ([`Fused`]) takes.
+const MAX_FUSED: usize = 8;
+
+/// Several potentials on one grid in one pass: each chunk transposes every node row once,
+/// computes every potential's site rows, gathers all of their fluxes into one coordinate-major
+/// row and writes each force row once. Every node's force is the same sum in the same order
+/// as evaluating the potentials one after another (first overwriting, the others adding), so
+/// the result is bitwise that of [`Assembly::force`] followed by [`Assembly::add_force`].
+pub(crate) struct Fused<T: Real> {
+    node_lo: usize,
+    node_hi: usize,
+    /// Per worker: the ring of transposed node rows and the gather row.
+    scratch: Vec<Mutex<(Vec<T>, Vec<T>)>>,
+}
+
+impl<T: Real> Fused<T> {
+    /// A fused pass over `assemblies`, or `None` where fusing gains nothing (fewer than two)
+    /// or cannot be done (more than [`MAX_FUSED`], or different row layouts).
+    pub(crate) fn new<const M: usize, const N: usize>(
+        assemblies: &[Assembly<T, M, N>],
+    ) -> Option<Self> {
+        if assemblies.len() < 2 || assemblies.len() > MAX_FUSED {
+            return None;
+        }
+        let lay = |a: &Assembly<T, M, N>| {
+            let l = &a.inner.plan().layout;
+            (l.rows, l.row_len)
+        };
+        let first = lay(&assemblies[0]);
+        if assemblies.iter().any(|a| lay(a) != first) {
+            return None;
+        }
+        let layouts = assemblies.iter().map(|a| &a.inner.plan().layout);
+        let node_lo = layouts.clone().map(|l| l.node_lo).max().unwrap_or(0);
+        let node_hi = layouts.map(|l| l.node_hi).max().unwrap_or(0);
+        let scratch = (0..SCRATCH_SLOTS)
+            .map(|_| Mutex::new((Vec::new(), Vec::new())))
+            .collect();
+        Some(Self {
+            node_lo,
+            node_hi,
+            scratch,
+        })
+    }
+
+    /// Writes `-∇E_h(x)` of all `assemblies` (those this pass was made for) into `force` and
+    /// returns their summed energy, in the order of `assemblies`.
+    pub(crate) fn force<const M: usize, const N: usize>(
+        &self,
+        assemblies: &[Assembly<T, M, N>],
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> T {
+        let lay = &assemblies[0].inner.plan().layout;
+        let chunk_rows = lay.chunk_rows();
+        force
+            .par_chunks_mut(chunk_rows * lay.row_len)
+            .enumerate()
+            .for_each(|(c, f)| {
+                let own = assemblies[0].inner.plan().own_rows(c, chunk_rows);
+                self.chunk(assemblies, x, t, own, f);
+            });
+        let mut e = T::ZERO;
+        for a in assemblies {
+            e += a.inner.plan().sum_rows();
+        }
+        e
+    }
+
+    fn chunk<const M: usize, const N: usize>(
+        &self,
+        assemblies: &[Assembly<T, M, N>],
+        x: &[[T; N]],
+        t: T,
+        own: Range<usize>,
+        force: &mut [[T; N]],
+    ) {
+        let first = assemblies[0].inner.plan();
+        let lay = &first.layout;
+        let ring_rows = self.node_lo + self.node_hi + 1;
+        let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
+        let mut mine = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
+        let (nodes, acc) = &mut *mine;
+        if nodes.len() != ring_rows * N * lay.row_len {
+            *nodes = vec![T::ZERO; ring_rows * N * lay.row_len];
+        }
+        if acc.len() != N * lay.row_len {
+            *acc = vec![T::ZERO; N * lay.row_len];
+        }
+        let mut guards: [Option<MutexGuard<'_, Scratch<T, M, N>>>; MAX_FUSED] = Default::default();
+        for (g, a) in guards.iter_mut().zip(assemblies) {
+            *g = Some(a.inner.plan().lock_scratch());
+        }
+        let mut next_node = (own.start as isize - 1 - self.node_lo as isize).max(0) as usize;
+        for r in own.start as isize - 1..=own.end as isize {
+            if r >= 0 && (r as usize) < lay.rows {
+                let upto = (r as usize + self.node_hi).min(lay.rows - 1);
+                first.load_nodes(x, upto, &mut next_node, nodes, ring_rows);
+            }
+            let view = NodeRows {
+                data: nodes,
+                ring_rows,
+                row_len: lay.row_len,
+            };
+            for (a, g) in assemblies.iter().zip(&mut guards) {
+                let scratch = g.as_deref_mut().expect("locked above");
+                let e = a.inner.site_row_dyn(t, r, &own, &view, scratch);
+                if own.contains(&(r as usize)) {
+                    a.inner.plan().set_row_energy(r as usize, e);
+                }
+            }
+            if r > own.start as isize {
+                let i = r as usize - 1;
+                for (k, (a, g)) in assemblies.iter().zip(&guards).enumerate() {
+                    let ring = &g.as_deref().expect("locked above").ring;
+                    a.inner.plan().gather_row(i, ring, acc, k == 0);
+                }
+                let f = &mut force[(i - own.start) * lay.row_len..][..lay.row_len];
+                write_row(acc, f);
+            }
         }
     }
 }

@@ -4,10 +4,15 @@
 //! vectors in the parameter domain); every function is `#[inline(always)]` so that, for the
 //! small `D` of real bodies, the optimiser sees straight-line code.
 //!
+//! Block kernels also take their slots' values as coordinate-major rows (one row per
+//! component, one entry per site); [`rows`], [`take_row`] and [`take_rows`] cut them to the
+//! block's sites.
+//!
 //! Singular points have a fixed, finite convention: [`unit`] of the zero vector is the zero
 //! vector (the minimum-norm subgradient of `|v|` at 0), so the gradient of a norm is finite
 //! everywhere; [`scaled_unit`] and [`axpy_unit`] follow it, and [`recip_or_zero`] carries it
-//! to the derivatives of `sqrt` (0 at 0) and `atan2` (0 at the origin).
+//! to the derivatives of `sqrt` (0 at 0) and `atan2` (0 at the origin). They select rather
+//! than branch, so a kernel's loop over sites has no branch per site.
 
 use crate::real::Real;
 
@@ -71,11 +76,7 @@ pub fn norm<T: Real, const D: usize>(v: [T; D]) -> T {
 /// `v / |v|`, and the zero vector where `|v| = 0`.
 #[inline(always)]
 pub fn unit<T: Real, const D: usize>(v: [T; D], norm_of_v: T) -> [T; D] {
-    if norm_of_v > T::ZERO {
-        scale(T::ONE / norm_of_v, v)
-    } else {
-        [T::ZERO; D]
-    }
+    scale(inv_or_zero(T::ONE, norm_of_v), v)
 }
 
 /// The vector with `s` at component `i` and zero elsewhere.
@@ -96,10 +97,25 @@ pub fn component<T: Real, const D: usize>(v: [T; D], i: usize) -> T {
 /// the zero-vector convention through this.
 #[inline(always)]
 pub fn recip_or_zero<T: Real>(x: T) -> T {
+    // Both sides are computed and one is selected, so there is no branch per site.
+    let r = T::ONE / x;
     if x == T::ZERO {
         T::ZERO
     } else {
-        T::ONE / x
+        r
+    }
+}
+
+/// `s / n` where `n > 0`, and zero otherwise: the factor of the norm-gradient helpers. The
+/// quotient is computed either way and discarded at `n = 0`, so the helpers compile to a select
+/// rather than a branch, and a loop over sites stays straight-line.
+#[inline(always)]
+fn inv_or_zero<T: Real>(s: T, n: T) -> T {
+    let k = s / n;
+    if n > T::ZERO {
+        k
+    } else {
+        T::ZERO
     }
 }
 
@@ -107,17 +123,44 @@ pub fn recip_or_zero<T: Real>(x: T) -> T {
 /// of `s |v|` with respect to `v`.
 #[inline(always)]
 pub fn scaled_unit<T: Real, const D: usize>(s: T, v: [T; D], norm_of_v: T) -> [T; D] {
-    if norm_of_v > T::ZERO {
-        scale(s / norm_of_v, v)
-    } else {
-        [T::ZERO; D]
+    scale(inv_or_zero(s, norm_of_v), v)
+}
+
+/// `acc += s * v / |v|` given `norm_of_v = |v|`; adds zero where `|v| = 0`.
+///
+/// At `|v| = 0` this adds `0 * v` (a zero of either sign, since `v` is zero there), so a
+/// `-0.0` in `acc` may become `+0.0`; every kernel goes through this one helper, so per-site
+/// and block kernels agree bit for bit.
+#[inline(always)]
+pub fn axpy_unit<T: Real, const D: usize>(acc: &mut [T; D], s: T, v: [T; D], norm_of_v: T) {
+    axpy(acc, inv_or_zero(s, norm_of_v), v);
+}
+
+/// Rows `first..first + D` of `rows`, each cut to its first `sites` values: the `D` components
+/// of one slot in the coordinate-major rows of a block kernel.
+#[inline(always)]
+pub fn rows<'a, T, const D: usize>(rows: &[&'a [T]], first: usize, sites: usize) -> [&'a [T]; D] {
+    core::array::from_fn(|c| &rows[first + c][..sites])
+}
+
+/// The next row of `rows`, cut to its first `sites` values: a row a block kernel writes.
+#[inline(always)]
+pub fn take_row<'a, 'b: 'a, T>(
+    rows: &mut core::slice::IterMut<'a, &'b mut [T]>,
+    sites: usize,
+) -> &'a mut [T] {
+    match rows.next() {
+        Some(row) => &mut row[..sites],
+        None => panic!("a block kernel was given too few rows"),
     }
 }
 
-/// `acc += s * v / |v|` given `norm_of_v = |v|`; nothing where `|v| = 0`.
+/// The next `D` rows of `rows`, each cut to its first `sites` values: the components of one
+/// slot that a block kernel writes.
 #[inline(always)]
-pub fn axpy_unit<T: Real, const D: usize>(acc: &mut [T; D], s: T, v: [T; D], norm_of_v: T) {
-    if norm_of_v > T::ZERO {
-        axpy(acc, s / norm_of_v, v);
-    }
+pub fn take_rows<'a, 'b: 'a, T, const D: usize>(
+    rows: &mut core::slice::IterMut<'a, &'b mut [T]>,
+    sites: usize,
+) -> [&'a mut [T]; D] {
+    core::array::from_fn(|_| take_row(rows, sites))
 }

@@ -391,6 +391,8 @@ static PROBE_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &[],
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Probe {

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use crate::assemble::{check_positions, Assembly};
+use crate::assemble::{check_positions, Assembly, Fused};
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
 use crate::field::Field;
@@ -248,9 +248,11 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             inv_mass[i] = T::ONE / mass[i];
         }
 
+        let fused = Fused::new(&potentials);
         Ok(Model {
             grid,
             potentials,
+            fused,
             rest,
             mass,
             inv_mass,
@@ -266,6 +268,8 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
 pub struct Model<T: Real, const M: usize, const N: usize> {
     grid: Grid<T, M>,
     potentials: Vec<Assembly<T, M, N>>,
+    /// One pass over the grid for all potentials, where there are several.
+    fused: Option<Fused<T>>,
     rest: Vec<[T; N]>,
     mass: Vec<T>,
     /// `1 / m` at free nodes of Q, 0 at pinned nodes and outside Q.
@@ -433,6 +437,9 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         if self.potentials.is_empty() {
             force.fill([T::ZERO; N]);
             return T::ZERO;
+        }
+        if let Some(fused) = &self.fused {
+            return fused.force(&self.potentials, x, t, force);
         }
         let mut e = T::ZERO;
         for (k, p) in self.potentials.iter().enumerate() {

@@ -77,6 +77,14 @@ pub struct TermInfo {
     pub uses_q: bool,
     /// Whether the term reads the time `t`.
     pub uses_t: bool,
+    /// Number of scalars in the term's *rest cache*: the largest subexpressions of the term
+    /// that depend only on the rest shape and constant coefficients (`|d(s, j)|`,
+    /// `<d(s, j), d(s, k)>`), which [`Potential::term_rest_block`] computes once per rest
+    /// shape and [`Potential::term_flux_block`] reads. Zero where the term has no block
+    /// kernels.
+    pub cache_scalars: u8,
+    /// Number of vectors of `R^N` in the term's rest cache (`N` rows each).
+    pub cache_vectors: u8,
 }
 
 impl TermInfo {
@@ -113,6 +121,11 @@ impl TermInfo {
             rec(self, m, 0, &mut current, &mut out);
         }
         out
+    }
+
+    /// Rows of the term's rest cache in `R^N`: the scalars, then `N` per vector.
+    pub fn cache_rows(&self, n: usize) -> usize {
+        self.cache_scalars as usize + self.cache_vectors as usize * n
     }
 
     /// The largest fixed axis any slot of this term names, if any: a grid with fewer axes
@@ -232,22 +245,55 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         flux: &mut Flux<T, M, N>,
     ) -> T;
 
-    /// [`Potential::term_flux`] for one term and one assignment of its outer indices at
-    /// `sites` sites at once, on rows of slot values (structure of arrays), or `None` where the
-    /// potential does not offer it for this term.
+    /// The rest shape's part of one term, for one assignment of its outer indices, at `sites`
+    /// sites at once: the values of the term's *rest cache* (see [`TermInfo::cache_scalars`]),
+    /// or `None` where the potential has no block kernels for this term.
     ///
-    /// - `reads[k]` holds the values of the body slot `terms()[term].reads[k]` (resolved with
-    ///   `index`) at the sites `0..sites`; `rest[k]` those of `rest_reads[k]` of the rest
-    ///   shape.
-    /// - `flux[k]` receives the partial derivatives with respect to `reads[k]`, **added**
-    ///   (`+=`) to what it holds, as [`Potential::term_flux`] adds into a [`Flux`].
+    /// Rows are coordinate-major (structure of arrays): `rest[k * N + c]` holds component `c`
+    /// of the rest slot `terms()[term].rest_reads[k]` (resolved with `index`) at the sites
+    /// `0..sites`. `cache` has [`TermInfo::cache_rows`]`(N)` rows, each at least `sites` long,
+    /// and is **overwritten**: first the cached scalars, one row each, then the cached vectors,
+    /// `N` rows each.
+    ///
+    /// A discretisation calls this once per rest shape, so that what depends only on the rest
+    /// shape and the coefficients (rest lengths, rest curvatures, rest inner products) costs
+    /// nothing per evaluation. Whether the answer is `Some` depends only on `term`, exactly as
+    /// for [`Potential::term_flux_block`]; the two answer `Some` for the same terms.
+    ///
+    /// The provided method answers `None` for every term.
+    fn term_rest_block(
+        &self,
+        term: usize,
+        index: &[usize],
+        rest: &[&[T]],
+        cache: &mut [&mut [T]],
+        sites: usize,
+    ) -> Option<()> {
+        let _ = (term, index, rest, cache, sites);
+        None
+    }
+
+    /// [`Potential::term_flux`] for one term and one assignment of its outer indices at
+    /// `sites` sites at once, on coordinate-major rows of slot values (structure of arrays), or
+    /// `None` where the potential does not offer it for this term.
+    ///
+    /// - `reads[k * N + c]` holds component `c` of the body slot `terms()[term].reads[k]`
+    ///   (resolved with `index`) at the sites `0..sites`.
+    /// - `cache` holds the rows [`Potential::term_rest_block`] wrote for the same term, index
+    ///   and sites.
+    /// - `flux[k * N + c]` receives component `c` of the partial derivative with respect to
+    ///   `reads[k]`, **added** (`+=`) to what it holds, as [`Potential::term_flux`] adds into a
+    ///   [`Flux`].
     /// - The returned density is the sum over the sites, in site order.
     ///
     /// Every row is at least `sites` long; the slots of one call resolve to distinct jet
     /// entries (`d(r, j, k)` and `d(r, k, j)` count as one), so the flux rows are disjoint.
     /// Whether the answer is `Some` depends only on `term` (never on the data or `sites`), so a
-    /// caller may ask once with `sites = 0`. Terms that read `q` or `t` are never asked: they
-    /// go through [`Potential::term_flux`].
+    /// caller may ask once with `sites = 0`. Terms that read `q` or `t`, or hold sums inside
+    /// their body, are never offered: they go through [`Potential::term_flux`].
+    ///
+    /// Each site's result equals [`Potential::term_flux`]'s bit for bit, so a discretisation
+    /// may mix the two entries freely.
     ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
@@ -255,12 +301,12 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         &self,
         term: usize,
         index: &[usize],
-        reads: &[&[[T; N]]],
-        rest: &[&[[T; N]]],
-        flux: &mut [&mut [[T; N]]],
+        reads: &[&[T]],
+        cache: &[&[T]],
+        flux: &mut [&mut [T]],
         sites: usize,
     ) -> Option<T> {
-        let _ = (term, index, reads, rest, flux, sites);
+        let _ = (term, index, reads, cache, flux, sites);
         None
     }
 

@@ -219,6 +219,8 @@ mod tests {
             rest_reads: &[],
             uses_q: false,
             uses_t: false,
+            cache_scalars: 0,
+            cache_vectors: 0,
         }
     }
 

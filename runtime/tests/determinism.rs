@@ -90,3 +90,67 @@ fn f32_forces_are_thread_independent() {
         .zip(&f2)
         .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
 }
+
+/// A model with several potentials evaluates them in one fused pass over the grid; the
+/// result must be bitwise that of evaluating each potential on its own, the first overwriting
+/// and the others adding, in the order they were added.
+fn check_fused<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
+    let x = near_rest(model, seed);
+    let n = model.grid().len();
+    let (mut fused, mut apart) = (vec![[0.0; N]; n], vec![[0.0; N]; n]);
+    let e_fused = model.internal_force(&x, 0.0, &mut fused).unwrap();
+    let mut e_apart = 0.0;
+    for (k, p) in model.potentials().iter().enumerate() {
+        e_apart += if k == 0 {
+            p.force(&x, 0.0, &mut apart).unwrap()
+        } else {
+            p.add_force(&x, 0.0, &mut apart).unwrap()
+        };
+    }
+    assert_eq!(e_fused.to_bits(), e_apart.to_bits(), "energy");
+    for (i, (a, b)) in fused.iter().zip(&apart).enumerate() {
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "node {i}");
+    }
+}
+
+#[test]
+fn fused_pass_equals_potentials_one_by_one() {
+    let mut rng = Rng::new(8);
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [70, 45]).unwrap();
+    let grid = grid.with_mask(|q| !(q[0] > 0.6 && q[1] > 0.5)).unwrap();
+    let sheet = Model::<f64, 2, 4>::builder(grid)
+        .potential(Stretch {
+            c: per_axis::<2>(&mut rng),
+        })
+        .potential(Bending {
+            c: per_axis::<2>(&mut rng),
+        })
+        .potential(Shear {
+            c: per_pair::<2>(&mut rng),
+        })
+        .potential(Mixed {
+            c: Field::new(|q: &[f64; 2]| 1.0 + q[1]),
+        })
+        .rest_shape(|q| smooth_map(q, 0.1))
+        .build()
+        .unwrap();
+    check_fused(&sheet, 3);
+    let curve: Grid<f64, 1> = Grid::from_box([0.0], [1.0], [200]).unwrap();
+    let string = Model::<f64, 1, 3>::builder(curve)
+        .potential(Bending { c: [0.2] })
+        .potential(Stretch { c: [3.0] })
+        .rest_shape(|q| smooth_map(q, 0.3))
+        .build()
+        .unwrap();
+    check_fused(&string, 4);
+    let solid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [12, 10, 9]).unwrap();
+    let solid = Model::<f64, 3, 3>::builder(solid)
+        .potential(Laplace { c: 0.5 })
+        .potential(Shear {
+            c: per_pair::<3>(&mut rng),
+        })
+        .rest_shape(|q| smooth_map(q, 0.2))
+        .build()
+        .unwrap();
+    check_fused(&solid, 5);
+}

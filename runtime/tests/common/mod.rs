@@ -45,6 +45,8 @@ static STRETCH_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &STRETCH_READS,
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Stretch<T, M> {
@@ -108,6 +110,8 @@ static SHEAR_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &SHEAR_READS,
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Shear<T, M> {
@@ -177,6 +181,8 @@ static BENDING_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &BENDING_READS,
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Bending<T, M> {
@@ -235,6 +241,8 @@ static LAPLACE_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &LAPLACE_READS,
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 fn laplacian<T: Real, const M: usize, const N: usize>(jet: &Jet<T, M, N>) -> [T; N] {
@@ -300,6 +308,8 @@ static TWIST_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &TWIST_READS,
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Twist<T> {
@@ -364,6 +374,8 @@ static MIXED_TERMS: [TermInfo; 3] = [
         rest_reads: &MIXED_V,
         uses_q: true,
         uses_t: false,
+        cache_scalars: 0,
+        cache_vectors: 0,
     },
     TermInfo {
         source: "sum(j) (<r, d(r, j)> - <s, d(s, j)>)^2",
@@ -374,6 +386,8 @@ static MIXED_TERMS: [TermInfo; 3] = [
         rest_reads: &MIXED_VD,
         uses_q: false,
         uses_t: false,
+        cache_scalars: 0,
+        cache_vectors: 0,
     },
     TermInfo {
         source: "sum(j) <d(r, j), d(r, j, j)>^2",
@@ -384,6 +398,8 @@ static MIXED_TERMS: [TermInfo; 3] = [
         rest_reads: &[],
         uses_q: false,
         uses_t: false,
+        cache_scalars: 0,
+        cache_vectors: 0,
     },
 ];
 
@@ -453,6 +469,8 @@ static AXIS_TWO_TERMS: [TermInfo; 1] = [TermInfo {
     rest_reads: &[],
     uses_q: false,
     uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
 }];
 
 impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for AxisTwo {
