@@ -9,7 +9,7 @@
 mod grid_common;
 
 use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{Assembly, Field, Grid, Potential};
+use frechet::{Assembly, Field, Grid, Model, Potential};
 use grid_common::hand;
 use grid_common::*;
 
@@ -142,4 +142,41 @@ fn generated_matches_handwritten_m2_n4() {
 #[test]
 fn generated_matches_handwritten_m3_n3() {
     all::<3, 3>(40);
+}
+
+/// Replacing the rest shape recomputes the generated kernels' rest caches: the new rest shape
+/// has zero energy and exactly zero force, and any state gives bitwise the force of a model
+/// built with the new rest shape from the start.
+#[test]
+fn replaced_rest_shape_renews_the_rest_caches() {
+    let mut rng = Rng::new(77);
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0, 0.8], [23, 17]).unwrap();
+    let (old, _) = rest_and_state::<2, 3>(&grid, &mut rng);
+    let (new, x) = rest_and_state::<2, 3>(&grid, &mut rng);
+    let new: Vec<[f64; 3]> = new.iter().map(|s| [s[0], 1.3 * s[1], s[2] - 0.2]).collect();
+    let build = |rest: &[[f64; 3]]| {
+        Model::<f64, 2, 3>::builder(grid.clone())
+            .rest_positions(rest.to_vec())
+            .potential(Stretch::new([1.0, 2.0]))
+            .potential(Shear::new([[0.0, 0.7], [0.4, 0.0]]))
+            .potential(Bending::new([0.1, 0.3]))
+            .build()
+            .unwrap()
+    };
+    let mut replaced = build(&old);
+    replaced.set_rest_shape(new.clone()).unwrap();
+    let fresh = build(&new);
+    let n = grid.len();
+    let mut f = vec![[f64::NAN; 3]; n];
+    assert_eq!(replaced.internal_force(&new, 0.0, &mut f).unwrap(), 0.0);
+    assert!(f.iter().flatten().all(|&v| v == 0.0), "force at the new rest shape");
+    let (mut fr, mut ff) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    let er = replaced.internal_force(&x, 0.0, &mut fr).unwrap();
+    let ef = fresh.internal_force(&x, 0.0, &mut ff).unwrap();
+    assert!(er > 0.0);
+    assert_eq!(er.to_bits(), ef.to_bits());
+    assert!(fr
+        .iter()
+        .zip(&ff)
+        .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)));
 }
