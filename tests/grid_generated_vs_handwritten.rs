@@ -169,7 +169,10 @@ fn replaced_rest_shape_renews_the_rest_caches() {
     let n = grid.len();
     let mut f = vec![[f64::NAN; 3]; n];
     assert_eq!(replaced.internal_force(&new, 0.0, &mut f).unwrap(), 0.0);
-    assert!(f.iter().flatten().all(|&v| v == 0.0), "force at the new rest shape");
+    assert!(
+        f.iter().flatten().all(|&v| v == 0.0),
+        "force at the new rest shape"
+    );
     let (mut fr, mut ff) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
     let er = replaced.internal_force(&x, 0.0, &mut fr).unwrap();
     let ef = fresh.internal_force(&x, 0.0, &mut ff).unwrap();

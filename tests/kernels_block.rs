@@ -2,8 +2,9 @@
 //! indices that a generated potential offers block kernels for, `term_rest_block` on
 //! coordinate-major rest rows fills exactly the cache rows `TermInfo` promises, and
 //! `term_flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
-//! as `term_flux` site by site and returns the same density as their sum in site order; terms
-//! with inner sums or reading `q` or `t` are not offered and have no rest cache.
+//! as `term_flux` site by site and returns the same density as their sum, up to the order of
+//! summation; terms with inner sums or reading `q` or `t` are not offered and have no rest
+//! cache.
 
 mod common;
 
@@ -158,7 +159,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .term_flux_block(term, &index, &read_refs, &cache_refs, &mut flux_out, SITES)
                 .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
             blocks += 1;
-            let mut want = 0.0;
+            let (mut want, mut scale) = (0.0, 0.0);
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
                 for (k, &s) in info.reads.iter().enumerate() {
@@ -167,7 +168,9 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                         at[c] = prior[k * N + c][i];
                     }
                 }
-                want += p.term_flux(term, &index, jet, rest, &mut flux);
+                let d = p.term_flux(term, &index, jet, rest, &mut flux);
+                want += d;
+                scale += d.abs();
                 for (k, &s) in info.reads.iter().enumerate() {
                     let a: [f64; N] = std::array::from_fn(|c| fluxes[k * N + c][i]);
                     let b = flux_of(&flux, s, &index);
@@ -178,10 +181,11 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                     );
                 }
             }
-            assert_eq!(
-                density.to_bits(),
-                want.to_bits(),
-                "{}: term {term} {index:?}",
+            // The block sums its sites in a fixed order of its own: the two sums agree to a
+            // few roundings of the sum of magnitudes.
+            assert!(
+                (density - want).abs() <= 1e-14 * scale,
+                "{}: term {term} {index:?}: {density} != {want}",
                 p.name()
             );
         }

@@ -248,9 +248,7 @@ for Bending<T, M> {
                         }
                         chunk[at] = x6;
                     }
-                    for d in chunk.iter() {
-                        density += *d;
-                    }
+                    density += ::frechet::kernel::sum_in_lanes(chunk);
                     start += len;
                 }
                 ::core::option::Option::Some(density)

@@ -402,8 +402,9 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
             let mut flux_rows = flux.iter_mut();
             #(let #f: [&mut [T]; N] = ::frechet::kernel::take_rows(&mut flux_rows, sites);)*
-            // The sites' densities are summed in site order after each chunk rather than in
-            // the site loop, which an in-order sum would keep from being vectorised.
+            // The sites' densities are summed after each chunk, in interleaved partial sums,
+            // rather than in the site loop: a running sum there would keep the loop from
+            // being vectorised, and a serial one after it would bound its speed.
             let mut density: T = T::ZERO;
             let mut densities: [T; #chunk] = [T::ZERO; #chunk];
             let mut start: usize = 0;
@@ -415,9 +416,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
                     #(#stmts)*
                     chunk[at] = #value;
                 }
-                for d in chunk.iter() {
-                    density += *d;
-                }
+                density += ::frechet::kernel::sum_in_lanes(chunk);
                 start += len;
             }
             ::core::option::Option::Some(density)

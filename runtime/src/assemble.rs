@@ -1026,8 +1026,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             };
             let nr = kind.rest.len();
-            for jet in jets.iter_mut() {
-                jet.t = t;
+            if kind.batch.is_empty() {
+                for jet in jets.iter_mut() {
+                    jet.t = t;
+                }
             }
             for l in 0..lay.lines_per_row {
                 let line = r * lay.lines_per_row + l;

@@ -164,3 +164,21 @@ pub fn take_rows<'a, 'b: 'a, T, const D: usize>(
 ) -> [&'a mut [T]; D] {
     core::array::from_fn(|_| take_row(rows, sites))
 }
+
+/// The sum of `values` in four interleaved partial sums (`values[i]` into lane `i % 4`), then
+/// `(lane 0 + lane 1) + (lane 2 + lane 3)`: a fixed order, so deterministic, without the
+/// serial dependency of a sum in site order, which would bound a block kernel's speed.
+#[inline(always)]
+pub fn sum_in_lanes<T: Real>(values: &[T]) -> T {
+    let mut lanes = [T::ZERO; 4];
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            lanes[k] += c[k];
+        }
+    }
+    for (k, &v) in chunks.remainder().iter().enumerate() {
+        lanes[k] += v;
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+}

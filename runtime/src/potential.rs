@@ -284,7 +284,9 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// - `flux[k * N + c]` receives component `c` of the partial derivative with respect to
     ///   `reads[k]`, **added** (`+=`) to what it holds, as [`Potential::term_flux`] adds into a
     ///   [`Flux`].
-    /// - The returned density is the sum over the sites, in site order.
+    /// - The returned density is the sum over the sites, in an order fixed by `sites` alone
+    ///   (generated kernels: four interleaved partial sums per 64 sites), so it is
+    ///   deterministic but may differ from the site-order sum in the last bits.
     ///
     /// Every row is at least `sites` long; the slots of one call resolve to distinct jet
     /// entries (`d(r, j, k)` and `d(r, k, j)` count as one), so the flux rows are disjoint.
@@ -292,7 +294,7 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// caller may ask once with `sites = 0`. Terms that read `q` or `t`, or hold sums inside
     /// their body, are never offered: they go through [`Potential::term_flux`].
     ///
-    /// Each site's result equals [`Potential::term_flux`]'s bit for bit, so a discretisation
+    /// Each site's fluxes equal [`Potential::term_flux`]'s bit for bit, so a discretisation
     /// may mix the two entries freely.
     ///
     /// The provided method answers `None` for every term.
