@@ -953,28 +953,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         total
     }
 
-    /// Transposes node rows `*next ..= upto` of `x` into a ring of `ring_rows` node rows.
-    fn load_nodes(
-        &self,
-        x: &[[T; N]],
-        upto: usize,
-        next: &mut usize,
-        nodes: &mut [T],
-        ring_rows: usize,
-    ) {
-        let len = self.layout.row_len;
-        while *next <= upto {
-            let q = *next;
-            let src = &x[q * len..(q + 1) * len];
-            let base = (q % ring_rows) * N * len;
-            for c in 0..N {
-                let dst = &mut nodes[base + c * len..base + (c + 1) * len];
-                dst.iter_mut().zip(src).for_each(|(d, v)| *d = v[c]);
-            }
-            *next += 1;
-        }
-    }
-
     /// Jets and fluxes of every kind's site row `r` into the ring; returns the row's density
     /// if `r` is one of the chunk's own rows. The node rows `r - node_lo ..= r + node_hi` are
     /// in the ring of node rows.
@@ -1242,35 +1220,26 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let scratch = &mut *guard;
         let mut nodes = std::mem::take(&mut scratch.nodes);
         let mut acc = std::mem::take(&mut scratch.acc);
-        let ring_rows = lay.node_ring_rows();
-        let mut next_node = (own.start as isize - 1 - lay.node_lo as isize).max(0) as usize;
-        for r in own.start as isize - 1..=own.end as isize {
-            if r >= 0 && (r as usize) < lay.rows {
-                let upto = (r as usize + lay.node_hi).min(lay.rows - 1);
-                self.load_nodes(x, upto, &mut next_node, &mut nodes, ring_rows);
-            }
-            let view = NodeRows {
-                data: &nodes,
-                ring_rows,
-                row_len: lay.row_len,
-            };
-            let e = self.site_row(p, t, r, &own, &view, scratch);
-            if own.contains(&(r as usize)) {
-                self.set_row_energy(r as usize, e);
-            }
-            // Site rows up to `i + 1` are in the ring: node row `i = r - 1` is complete.
-            if r > own.start as isize {
-                let i = r as usize - 1;
-                let f = &mut force[(i - own.start) * lay.row_len..][..lay.row_len];
-                // Adding starts from the force row itself, so that each entry of the sum is
-                // added to it in the order a fused pass ([`Fused`]) adds them.
-                if !overwrite {
-                    read_row(f, &mut acc);
-                }
-                self.gather_row(i, &scratch.ring, &mut acc, overwrite);
-                write_row(&acc, f);
-            }
-        }
+        let mut one = OnePotential {
+            plan: self,
+            potential: p,
+            t,
+            scratch,
+        };
+        let buffers = ChunkBuffers {
+            nodes: &mut nodes,
+            acc: &mut acc,
+        };
+        walk_chunk(
+            lay,
+            (lay.node_lo, lay.node_hi),
+            x,
+            &own,
+            buffers,
+            force,
+            overwrite,
+            &mut one,
+        );
         scratch.nodes = nodes;
         scratch.acc = acc;
     }
@@ -1465,6 +1434,124 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     }
 }
 
+/// What a chunk's walk does at each row, for one potential or for all of a model's.
+trait RowWork<T: Real> {
+    /// Computes site row `r` into the site rings (and records its energy if it is one of
+    /// `own`).
+    fn site_row(&mut self, r: isize, own: &Range<usize>, nodes: &NodeRows<'_, T>);
+    /// Gathers node row `i` into the coordinate-major `acc`, overwriting it if `first`.
+    fn gather_row(&mut self, i: usize, acc: &mut [T], first: bool);
+}
+
+/// A chunk's own buffers: the ring of transposed node rows and the gather row.
+struct ChunkBuffers<'a, T> {
+    nodes: &'a mut [T],
+    acc: &'a mut [T],
+}
+
+/// One chunk's walk over its rows `own`: transposes the node rows each site row reads into
+/// the ring (they reach `reach.0` rows below and `reach.1` above), computes site row `i + 1`,
+/// then gathers node row `i` and writes it into `force` (the chunk's rows), overwriting or
+/// adding. Adding starts from the force row itself, so that each entry of the sum is added to
+/// it in the same order whether the potentials run one by one or in one fused pass.
+#[allow(clippy::too_many_arguments)]
+fn walk_chunk<T: Real, const N: usize>(
+    lay: &Layout,
+    reach: (usize, usize),
+    x: &[[T; N]],
+    own: &Range<usize>,
+    buffers: ChunkBuffers<'_, T>,
+    force: &mut [[T; N]],
+    overwrite: bool,
+    work: &mut impl RowWork<T>,
+) {
+    let ChunkBuffers { nodes, acc } = buffers;
+    let (len, ring_rows) = (lay.row_len, reach.0 + reach.1 + 1);
+    let mut next = (own.start as isize - 1 - reach.0 as isize).max(0) as usize;
+    for r in own.start as isize - 1..=own.end as isize {
+        if r >= 0 && (r as usize) < lay.rows {
+            // Transpose node rows up to the highest this site row reads.
+            let upto = (r as usize + reach.1).min(lay.rows - 1);
+            while next <= upto {
+                let src = &x[next * len..(next + 1) * len];
+                let base = (next % ring_rows) * N * len;
+                for c in 0..N {
+                    let dst = &mut nodes[base + c * len..base + (c + 1) * len];
+                    dst.iter_mut().zip(src).for_each(|(d, v)| *d = v[c]);
+                }
+                next += 1;
+            }
+        }
+        let view = NodeRows {
+            data: nodes,
+            ring_rows,
+            row_len: len,
+        };
+        work.site_row(r, own, &view);
+        // Site rows up to `i + 1` are in the rings: node row `i = r - 1` is complete.
+        if r > own.start as isize {
+            let i = r as usize - 1;
+            let f = &mut force[(i - own.start) * len..][..len];
+            if !overwrite {
+                read_row(f, acc);
+            }
+            work.gather_row(i, acc, overwrite);
+            write_row(acc, f);
+        }
+    }
+}
+
+/// One potential's rows, with its concrete kernel.
+struct OnePotential<'a, T: Real, const M: usize, const N: usize, P> {
+    plan: &'a Plan<T, M, N>,
+    potential: &'a P,
+    t: T,
+    scratch: &'a mut Scratch<T, M, N>,
+}
+
+impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
+    for OnePotential<'_, T, M, N, P>
+{
+    fn site_row(&mut self, r: isize, own: &Range<usize>, nodes: &NodeRows<'_, T>) {
+        let e = self
+            .plan
+            .site_row(self.potential, self.t, r, own, nodes, self.scratch);
+        if own.contains(&(r as usize)) {
+            self.plan.set_row_energy(r as usize, e);
+        }
+    }
+
+    fn gather_row(&mut self, i: usize, acc: &mut [T], first: bool) {
+        self.plan.gather_row(i, &self.scratch.ring, acc, first);
+    }
+}
+
+/// All potentials of a fused pass, each with its own locked scratch.
+struct AllPotentials<'a, 'g, T: Real, const M: usize, const N: usize> {
+    assemblies: &'a [Assembly<T, M, N>],
+    guards: &'a mut [Option<MutexGuard<'g, Scratch<T, M, N>>>; MAX_FUSED],
+    t: T,
+}
+
+impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '_, T, M, N> {
+    fn site_row(&mut self, r: isize, own: &Range<usize>, nodes: &NodeRows<'_, T>) {
+        for (a, g) in self.assemblies.iter().zip(self.guards.iter_mut()) {
+            let scratch = g.as_deref_mut().expect("locked for the chunk");
+            let e = a.inner.site_row_dyn(self.t, r, own, nodes, scratch);
+            if own.contains(&(r as usize)) {
+                a.inner.plan().set_row_energy(r as usize, e);
+            }
+        }
+    }
+
+    fn gather_row(&mut self, i: usize, acc: &mut [T], first: bool) {
+        for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
+            let ring = &g.as_deref().expect("locked for the chunk").ring;
+            a.inner.plan().gather_row(i, ring, acc, first && k == 0);
+        }
+    }
+}
+
 /// The most potentials one fused pass ([`Fused`]) takes.
 const MAX_FUSED: usize = 8;
 
@@ -1543,8 +1630,7 @@ impl<T: Real> Fused<T> {
         own: Range<usize>,
         force: &mut [[T; N]],
     ) {
-        let first = assemblies[0].inner.plan();
-        let lay = &first.layout;
+        let lay = &assemblies[0].inner.plan().layout;
         let ring_rows = self.node_lo + self.node_hi + 1;
         let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
         let mut mine = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
@@ -1559,34 +1645,14 @@ impl<T: Real> Fused<T> {
         for (g, a) in guards.iter_mut().zip(assemblies) {
             *g = Some(a.inner.plan().lock_scratch());
         }
-        let mut next_node = (own.start as isize - 1 - self.node_lo as isize).max(0) as usize;
-        for r in own.start as isize - 1..=own.end as isize {
-            if r >= 0 && (r as usize) < lay.rows {
-                let upto = (r as usize + self.node_hi).min(lay.rows - 1);
-                first.load_nodes(x, upto, &mut next_node, nodes, ring_rows);
-            }
-            let view = NodeRows {
-                data: nodes,
-                ring_rows,
-                row_len: lay.row_len,
-            };
-            for (a, g) in assemblies.iter().zip(&mut guards) {
-                let scratch = g.as_deref_mut().expect("locked above");
-                let e = a.inner.site_row_dyn(t, r, &own, &view, scratch);
-                if own.contains(&(r as usize)) {
-                    a.inner.plan().set_row_energy(r as usize, e);
-                }
-            }
-            if r > own.start as isize {
-                let i = r as usize - 1;
-                for (k, (a, g)) in assemblies.iter().zip(&guards).enumerate() {
-                    let ring = &g.as_deref().expect("locked above").ring;
-                    a.inner.plan().gather_row(i, ring, acc, k == 0);
-                }
-                let f = &mut force[(i - own.start) * lay.row_len..][..lay.row_len];
-                write_row(acc, f);
-            }
-        }
+        let mut all = AllPotentials {
+            assemblies,
+            guards: &mut guards,
+            t,
+        };
+        let buffers = ChunkBuffers { nodes, acc };
+        let reach = (self.node_lo, self.node_hi);
+        walk_chunk(lay, reach, x, &own, buffers, force, true, &mut all);
     }
 }
 
