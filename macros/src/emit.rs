@@ -204,15 +204,33 @@ fn check_dimensions(p: &Potential) -> TokenStream {
     }
 }
 
+/// `let j: usize = index[0]; ...`: a kernel arm's outer sum indices.
+fn bind_indices(t: &Term) -> TokenStream {
+    let bind = (0..t.outer).map(|v| {
+        let ix = index_ident(&t.index_names, v);
+        let at = Literal::usize_unsuffixed(v as usize);
+        quote!(let #ix: usize = index[#at];)
+    });
+    quote!(#(#bind)*)
+}
+
+/// `match term { arms, _ => panic }`, the dispatch of every kernel entry.
+fn term_match(c: &Compiled, arms: impl Iterator<Item = TokenStream>) -> TokenStream {
+    let name = c.potential.name.to_string();
+    let n = c.terms.len();
+    quote! {
+        match term {
+            #(#arms)*
+            _ => ::core::panic!("potential `{}` has {} terms, but term {} was asked for", #name, #n, term),
+        }
+    }
+}
+
 /// The `match term { ... }` of `term_density` (flux: `false`) or `term_flux` (`true`).
 fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> TokenStream {
     let arms = c.terms.iter().enumerate().map(|(i, ct)| {
         let t = ct.term;
-        let bind = (0..t.outer).map(|v| {
-            let ix = index_ident(&t.index_names, v);
-            let at = Literal::usize_unsuffixed(v as usize);
-            quote!(let #ix: usize = index[#at];)
-        });
+        let bind = bind_indices(t);
         let mut g = Gen::new(&ct.dag, coeffs, t);
         let value = g.value(ct.density);
         if flux {
@@ -222,20 +240,13 @@ fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> Token
         let i = Literal::usize_unsuffixed(i);
         quote! {
             #i => {
-                #(#bind)*
+                #bind
                 #(#stmts)*
                 #value
             }
         }
     });
-    let name = c.potential.name.to_string();
-    let n = c.terms.len();
-    quote! {
-        match term {
-            #(#arms)*
-            _ => ::core::panic!("potential `{}` has {} terms, but term {} was asked for", #name, #n, term),
-        }
-    }
+    term_match(c, arms)
 }
 
 /// `if rows.len() != count { panic }`: a block kernel takes exactly the rows its term's
@@ -262,27 +273,16 @@ fn block_arms(
             return quote!(#i => ::core::option::Option::None,);
         };
         let t = ct.term;
-        let bind = (0..t.outer).map(|v| {
-            let ix = index_ident(&t.index_names, v);
-            let at = Literal::usize_unsuffixed(v as usize);
-            quote!(let #ix: usize = index[#at];)
-        });
+        let bind = bind_indices(t);
         let body = arm(&i, ct, cache);
         quote! {
             #i => {
-                #(#bind)*
+                #bind
                 #body
             }
         }
     });
-    let name = c.potential.name.to_string();
-    let n = c.terms.len();
-    quote! {
-        match term {
-            #(#arms)*
-            _ => ::core::panic!("potential `{}` has {} terms, but term {} was asked for", #name, #n, term),
-        }
-    }
+    term_match(c, arms)
 }
 
 /// Row identifiers `kind0, kind1, ...`.
