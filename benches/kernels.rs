@@ -115,13 +115,13 @@ fn per_axis_plan(m: usize) -> Vec<Vec<usize>> {
     (0..m).map(|j| vec![j]).collect()
 }
 
+/// Unordered pairs `j < k`: shear is symmetric in its two axes, so both sides evaluate each pair
+/// once (the generated kernel by the code generator's own choice, see `Shear::TERMS`).
 fn pair_plan(m: usize) -> Vec<Vec<usize>> {
     let mut plan = Vec::new();
     for j in 0..m {
-        for k in 0..m {
-            if k != j {
-                plan.push(vec![j, k]);
-            }
+        for k in j + 1..m {
+            plan.push(vec![j, k]);
         }
     }
     plan
@@ -187,7 +187,7 @@ macro_rules! kernels {
                 fn handwritten(b: Bencher) {
                     let c = per_pair::<$t, $m>();
                     bench_handwritten::<$t, $m, $n>(b, pair_plan($m), move |i, j, r, f| {
-                        handwritten::shear_term(&c, i, j, r, f)
+                        handwritten::shear_pair(&c, i, j, r, f)
                     });
                 }
             }

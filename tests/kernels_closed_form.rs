@@ -3,8 +3,11 @@
 //!
 //! - bending: `flux.d2[j][j] = 2 c_j (1 − S/R) ∂²_j r`, `S = |∂²_j s|`, `R = |∂²_j r|`;
 //! - stretch: `flux.d1[j] = 2 c_j (1 − S/R) ∂_j r`, `S = |∂_j s|`, `R = |∂_j r|`;
-//! - shear (summed over ordered pairs `j ≠ k`, with a symmetric coefficient `c_jk = c_kj`):
-//!   `flux.d1[j] = 4 Σ_{k≠j} c_jk (<∂_j r, ∂_k r> − <∂_j s, ∂_k s>) ∂_k r`.
+//! - shear (summed over ordered pairs `j ≠ k`):
+//!   `flux.d1[j] = 2 Σ_{k≠j} (c_jk + c_kj) (<∂_j r, ∂_k r> − <∂_j s, ∂_k s>) ∂_k r`, which is
+//!   `4 Σ_{k≠j} c_jk (...)` for a symmetric coefficient `c_jk = c_kj` (eq. 25); both are
+//!   checked, the unrelated `c_jk`, `c_kj` because the generated kernel evaluates each unordered
+//!   pair once, with `c_jk + c_kj`.
 //!
 //! and every other entry exactly zero.
 //!
@@ -30,7 +33,7 @@ mod common;
 
 use common::fd::config;
 use common::handwritten;
-use common::jets::{flux_is_finite, jets, per_axis, per_pair_symmetric, to_f32, Rng};
+use common::jets::{flux_is_finite, jets, per_axis, per_pair, per_pair_symmetric, to_f32, Rng};
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Flux, Jet, Potential};
 use proptest::prelude::*;
@@ -174,13 +177,14 @@ fn shear_closed_form<const M: usize, const N: usize>(
                 continue;
             }
             let (rr, ss) = (dot(&jet.d1[j], &jet.d1[k]), dot(&rest.d1[j], &rest.d1[k]));
-            let g = 4.0 * c[j][k] * (rr - ss);
+            let pair = c[j][k] + c[k][j];
+            let g = 2.0 * pair * (rr - ss);
             for i in 0..N {
                 want[i] += g * jet.d1[k][i];
             }
             // Rounding of `rr − ss` is relative to its parts, not to the difference.
             let parts = norm(&jet.d1[j]) * norm(&jet.d1[k]) + norm(&rest.d1[j]) * norm(&rest.d1[k]);
-            scale += 4.0 * c[j][k] * parts * norm(&jet.d1[k]);
+            scale += 2.0 * pair * parts * norm(&jet.d1[k]);
             want_density += c[j][k] * (rr - ss) * (rr - ss);
             density_scale += c[j][k] * parts * parts;
         }
@@ -338,6 +342,11 @@ macro_rules! closed_form_suite {
                 #[test]
                 fn shear((_s, _seed, jet, rest) in jets::<$m, $n>(), c in any::<u64>()) {
                     shear_all(&jet, &rest, per_pair_symmetric(&mut Rng::new(c)))?;
+                }
+
+                #[test]
+                fn shear_asymmetric((_s, _seed, jet, rest) in jets::<$m, $n>(), c in any::<u64>()) {
+                    shear_all(&jet, &rest, per_pair(&mut Rng::new(c)))?;
                 }
             }
         }

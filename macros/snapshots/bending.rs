@@ -196,13 +196,31 @@ for Bending<T, M> {
         flux: &mut [&mut [T]],
         sites: usize,
     ) -> ::core::option::Option<T> {
+        let reads = ::frechet::kernel::RowSlots::new(reads);
+        <Self as ::frechet::Potential<
+            T,
+            M,
+            N,
+        >>::term_flux_block_from(self, term, index, &reads, cache, flux, sites)
+    }
+    #[inline]
+    fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>>(
+        &self,
+        term: usize,
+        index: &[usize],
+        reads: &S,
+        cache: &[&[T]],
+        flux: &mut [&mut [T]],
+        sites: usize,
+    ) -> ::core::option::Option<T> {
         match term {
             0 => {
                 let ix_j_0: usize = index[0];
-                if reads.len() != 1 * N {
+                let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(reads);
+                if given != 1 * N {
                     ::core::panic!(
                         "term {} takes {} `reads` rows, but {} were given", 0, 1 * N,
-                        reads.len()
+                        given
                     );
                 }
                 if flux.len() != 1 * N {
@@ -217,7 +235,7 @@ for Bending<T, M> {
                         cache.len()
                     );
                 }
-                let r0: [&[T]; N] = ::frechet::kernel::rows(reads, 0 * N, sites);
+                let r0 = ::frechet::SlotSource::<'a, T, N>::rows(reads, 0, sites);
                 let cs0: &[T] = &cache[0][..sites];
                 let mut flux_rows = flux.iter_mut();
                 let f0: [&mut [T]; N] = ::frechet::kernel::take_rows(
@@ -233,7 +251,7 @@ for Bending<T, M> {
                     for at in 0..len {
                         let i: usize = start + at;
                         let x0: T = self.c[ix_j_0];
-                        let x1: [T; N] = ::core::array::from_fn(|c| r0[c][i]);
+                        let x1: [T; N] = ::frechet::SlotRows::<T, N>::at(&r0, i);
                         let x2: T = ::frechet::kernel::norm(x1);
                         let x3: T = cs0[i];
                         let x4: T = x2 - x3;

@@ -234,7 +234,7 @@ impl<'a> Gen<'a> {
                 (_, true) => block_row("a", k).into_token_stream(),
                 (Body::R, false) => {
                     let row = block_row("r", k);
-                    quote!(::core::array::from_fn(|c| #row[c][i]))
+                    quote!(::frechet::SlotRows::<T, N>::at(&#row, i))
                 }
                 (Body::S, false) => {
                     let row = block_row("s", k);

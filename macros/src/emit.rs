@@ -1,6 +1,8 @@
 //! The generated items: the coefficient struct, its inherent items, and the
 //! `frechet::Potential` implementation whose kernels [`body`](crate::body) writes.
 
+use std::borrow::Cow;
+
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -12,7 +14,8 @@ use crate::typed::{Ax, Body, CoefKind, DimUse, Potential, Rel, SlotKey, Term};
 
 /// One term after lowering, differentiation and simplification.
 pub struct CompiledTerm<'a> {
-    pub term: &'a Term,
+    /// The term as its kernels evaluate it (see [`crate::symmetry`]).
+    pub term: Cow<'a, Term>,
     pub dag: Dag,
     pub density: Id,
     pub plan: Vec<Accum>,
@@ -84,7 +87,7 @@ fn relation(r: Rel) -> TokenStream {
 }
 
 fn term_info(p: &Potential, ct: &CompiledTerm) -> TokenStream {
-    let t = ct.term;
+    let t: &Term = &ct.term;
     let source = &t.source;
     let (outer, inner) = (t.outer, t.inner);
     let constraints = t.constraints.iter().map(|(index, rel, other)| {
@@ -229,7 +232,7 @@ fn term_match(c: &Compiled, arms: impl Iterator<Item = TokenStream>) -> TokenStr
 /// The `match term { ... }` of `term_density` (flux: `false`) or `term_flux` (`true`).
 fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> TokenStream {
     let arms = c.terms.iter().enumerate().map(|(i, ct)| {
-        let t = ct.term;
+        let t: &Term = &ct.term;
         let bind = bind_indices(t);
         let mut g = Gen::new(&ct.dag, coeffs, t);
         let value = g.value(ct.density);
@@ -261,6 +264,18 @@ fn row_count(term: &Literal, rows: &str, count: TokenStream) -> TokenStream {
     }
 }
 
+/// [`row_count`] for a [`SlotSource`](frechet::SlotSource) named `rows`.
+fn row_count_of(term: &Literal, rows: &str, count: TokenStream) -> TokenStream {
+    let ident = format_ident!("{}", rows);
+    let message = format!("term {{}} takes {{}} `{rows}` rows, but {{}} were given");
+    quote! {
+        let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(#ident);
+        if given != #count {
+            ::core::panic!(#message, #term, #count, given);
+        }
+    }
+}
+
 /// The `match term { ... }` of a block kernel: an arm from `arm` for every term with a rest
 /// cache (see [`RestCache`]), `None` for every other term.
 fn block_arms(
@@ -272,7 +287,7 @@ fn block_arms(
         let Some(cache) = &ct.cache else {
             return quote!(#i => ::core::option::Option::None,);
         };
-        let t = ct.term;
+        let t: &Term = &ct.term;
         let bind = bind_indices(t);
         let body = arm(&i, ct, cache);
         quote! {
@@ -306,7 +321,7 @@ fn cache_rows(cache: &RestCache) -> TokenStream {
 /// from coordinate-major rows of rest slot values and overwrites the cache rows with it.
 fn rest_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
     block_arms(c, |i, ct, cache| {
-        let t = ct.term;
+        let t: &Term = &ct.term;
         let ns = t.reads(Body::S).len();
         let (s, s_at) = (rows("s", ns), literals(ns));
         let (cs, cv) = (
@@ -348,7 +363,7 @@ const DENSITY_CHUNK: usize = 64;
 /// the optimiser can vectorise across sites.
 fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
     block_arms(c, |i, ct, cache| {
-        let t = ct.term;
+        let t: &Term = &ct.term;
         let reads = t.reads(Body::R);
         let nr = reads.len();
         let (r, f, r_at) = (rows("r", nr), rows("f", nr), literals(nr));
@@ -389,7 +404,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         g.push(quote!(#(for c in 0..N { #fw[c][i] = #a[c]; })*));
         let stmts = g.finish();
         let nrl = Literal::usize_unsuffixed(nr);
-        let check_reads = row_count(i, "reads", quote!(#nrl * N));
+        let check_reads = row_count_of(i, "reads", quote!(#nrl * N));
         let check_flux = row_count(i, "flux", quote!(#nrl * N));
         let check_cache = row_count(i, "cache", cache_rows(cache));
         let chunk = Literal::usize_unsuffixed(DENSITY_CHUNK);
@@ -397,7 +412,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             #check_reads
             #check_flux
             #check_cache
-            #(let #r: [&[T]; N] = ::frechet::kernel::rows(reads, #r_at * N, sites);)*
+            #(let #r = ::frechet::SlotSource::<'a, T, N>::rows(reads, #r_at, sites);)*
             #(let #cs: &[T] = &cache[#cs_at][..sites];)*
             #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
             let mut flux_rows = flux.iter_mut();
@@ -562,6 +577,22 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut [&mut [T]],
                 sites: usize,
             ) -> ::core::option::Option<T> {
+                let reads = ::frechet::kernel::RowSlots::new(reads);
+                <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from(
+                    self, term, index, &reads, cache, flux, sites,
+                )
+            }
+
+            #[inline]
+            fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>>(
+                &self,
+                term: usize,
+                index: &[usize],
+                reads: &S,
+                cache: &[&[T]],
+                flux: &mut [&mut [T]],
+                sites: usize,
+            ) -> ::core::option::Option<T> {
                 #block
             }
 
@@ -651,7 +682,7 @@ mod tests {
     #[test]
     fn terms_are_match_arms() {
         let out = expand(
-            "struct P { c: per_pair, b: scalar } density = sum(j, k != j) c[j][k] * <d(r, j), d(r, k)>^2 - b * |r|^2;",
+            "struct P { c: per_pair, b: scalar } density = sum(j, k != j) c[j][k] * <d(r, j, j), d(r, k)>^2 - b * |r|^2;",
         );
         assert!(out.contains("let ix_j_0: usize = index[0];"));
         assert!(out.contains("let ix_k_1: usize = index[1];"));

@@ -6,9 +6,12 @@ use proc_macro2::TokenStream;
 
 use crate::el_text::{self, Style, TermFlux};
 use crate::emit::{self, Compiled, CompiledTerm};
-use crate::ir::Dag;
-use crate::typed::{CoefKind, Potential};
-use crate::{check, diff, lower, parse, rest_cache, simplify, stub};
+use std::borrow::Cow;
+
+use crate::diff::Accum;
+use crate::ir::{Dag, Id};
+use crate::typed::{CoefKind, Potential, Term};
+use crate::{check, diff, lower, parse, rest_cache, simplify, stub, symmetry};
 
 pub fn expand(input: TokenStream) -> TokenStream {
     match expand_checked(input.clone()) {
@@ -31,15 +34,20 @@ fn expand_checked(input: TokenStream) -> syn::Result<TokenStream> {
 }
 
 /// Everything code generation needs of one checked potential.
+///
+/// Kernels come from each term as evaluated ([`symmetry::merge_ordered_pairs`] may evaluate a
+/// term over ordered pairs once per unordered pair); the Euler–Lagrange text from each term as
+/// written.
 pub fn compile(p: &Potential) -> Compiled<'_> {
     let terms: Vec<CompiledTerm> = p
         .terms
         .iter()
-        .map(|term| {
-            let mut dag = Dag::new();
-            let root = lower::term(&mut dag, term);
-            let plan = diff::flux(&mut dag, root);
-            let (density, plan) = simplify::kernel(&mut dag, root, &plan);
+        .map(|written| {
+            let term = match symmetry::merge_ordered_pairs(written) {
+                Some(merged) => Cow::Owned(merged),
+                None => Cow::Borrowed(written),
+            };
+            let (dag, density, plan) = differentiate(&term);
             // Block kernels only for straight-line terms over the jet; the rest cache says
             // what of the rest shape they pass through.
             let block = term.inner == 0 && !term.uses_q(&p.coeffs) && !term.uses_t();
@@ -61,21 +69,35 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
             }
         })
         .collect();
+    // The terms as written, differentiated again where they are evaluated otherwise.
+    let written: Vec<Option<(Dag, Vec<Accum>)>> = p
+        .terms
+        .iter()
+        .zip(&terms)
+        .map(|(t, ct)| {
+            matches!(ct.term, Cow::Owned(_)).then(|| {
+                let (dag, _, plan) = differentiate(t);
+                (dag, plan)
+            })
+        })
+        .collect();
     let coeffs: Vec<(String, _)> = p
         .coeffs
         .iter()
         .map(|c| (c.name.to_string(), c.kind))
         .collect();
-    let fluxes: Vec<TermFlux> = terms
+    let fluxes: Vec<TermFlux> = p
+        .terms
         .iter()
-        .map(|ct| TermFlux {
-            dag: &ct.dag,
-            plan: &ct.plan,
-            index_names: &ct.term.index_names,
-            outer: (0..ct.term.outer)
+        .zip(&terms)
+        .zip(&written)
+        .map(|((term, ct), written)| TermFlux {
+            dag: written.as_ref().map_or(&ct.dag, |w| &w.0),
+            plan: written.as_ref().map_or(&ct.plan, |w| &w.1),
+            index_names: &term.index_names,
+            outer: (0..term.outer)
                 .map(|v| {
-                    let cons = ct
-                        .term
+                    let cons = term
                         .constraints
                         .iter()
                         .filter(|c| c.0 == v)
@@ -95,6 +117,15 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
         euler_lagrange,
         euler_lagrange_latex,
     }
+}
+
+/// A term's DAG, its density node and its simplified flux plan.
+fn differentiate(term: &Term) -> (Dag, Id, Vec<Accum>) {
+    let mut dag = Dag::new();
+    let root = lower::term(&mut dag, term);
+    let plan = diff::flux(&mut dag, root);
+    let (density, plan) = simplify::kernel(&mut dag, root, &plan);
+    (dag, density, plan)
 }
 
 #[cfg(test)]

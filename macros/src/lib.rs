@@ -18,6 +18,7 @@ mod parse;
 mod rest_cache;
 mod simplify;
 mod stub;
+mod symmetry;
 mod typed;
 
 #[cfg(test)]

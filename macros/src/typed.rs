@@ -213,6 +213,7 @@ pub struct Coef {
 }
 
 /// One term of the density: `sign · Σ_outer body`.
+#[derive(Clone)]
 pub struct Term {
     /// The term as written.
     pub source: String,

@@ -67,24 +67,29 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
+use crate::kernel::RowSlots;
+use crate::potential::SlotSource;
 use crate::potential::{Potential, Slot};
 use crate::real::Real;
+use crate::signed_sum::{
+    combine_points, combine_rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
+};
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
 /// One point of a slot's stencil as read from the ring of transposed node rows: the node
 /// `row_delta` rows and `in_row` places (within a row) from the site's base node.
-struct Tap<T> {
+#[derive(Clone, Copy)]
+struct Tap {
     row_delta: isize,
     in_row: isize,
-    weight: T,
 }
 
-/// A slot with its stencil as linear node offsets (for node arrays) and as taps (for the
-/// ring of transposed node rows).
+/// A slot with its stencil as a signed sum over linear node offsets (for node arrays) and the
+/// same sum over taps (for the ring of transposed node rows).
 struct SlotPlan<T> {
     key: SlotAt,
-    points: Vec<(isize, T)>,
-    taps: Vec<Tap<T>>,
+    points: SignedSum<T, isize>,
+    taps: SignedSum<T, Tap>,
 }
 
 /// Consecutive sites along the last axis.
@@ -96,12 +101,13 @@ struct Run {
     rest_at: usize,
 }
 
-/// One transposed-stencil entry: node `n` receives `coef * flux[slot](n - offset)`.
-struct GatherEntry<T> {
+/// One source of the transposed stencils: node `n` reads `flux[ring_slot](n - offset)`, the
+/// offset split into rows and padded in-row places.
+#[derive(Clone, Copy)]
+struct GatherSource {
     ring_slot: usize,
     row_delta: isize,
     pad_offset: isize,
-    coef: T,
 }
 
 /// Where the rows of one evaluation's block kernel come from: for each of the term's body
@@ -136,6 +142,10 @@ struct Kind<T, const M: usize, const N: usize> {
     /// One entry per evaluation where every evaluation runs as a block kernel
     /// ([`Potential::term_flux_block`]); empty where the kind runs site by site.
     batch: Vec<BatchEval>,
+    /// Where every body slot's stencil is one signed sum of the same shape, `(positive,
+    /// negative)` rows, among the shapes [`Plan::block_batched`] forms inside the kernel
+    /// ([`SignedSlot`]); `None` where the slot values are written to rows first.
+    signed: Option<(usize, usize)>,
     uses_q: bool,
     runs: Vec<Run>,
     /// CSR over all lines of the grid: runs of line `l` are `runs[line_runs[l]..line_runs[l+1]]`.
@@ -322,11 +332,11 @@ struct NodeRows<'a, T> {
 
 /// The values of one slot at `len` sites of node row `r` from in-row position `gi` on, from
 /// the ring of transposed node rows: component `c` into `out[c * stride ..][..len]`, each a
-/// straight stream `Σ_taps w · node row`.
+/// straight pass of the slot's signed sum over node rows.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fill_slot<T: Real, const N: usize>(
-    taps: &[Tap<T>],
+    taps: &SignedSum<T, Tap>,
     nodes: &NodeRows<'_, T>,
     r: usize,
     gi: usize,
@@ -338,44 +348,12 @@ fn fill_slot<T: Real, const N: usize>(
     let nodes = nodes.data;
     for c in 0..N {
         let o = &mut out[c * stride..c * stride + len];
-        let src = |tap: &Tap<T>| -> &[T] {
+        let src = |tap: &Tap| -> &[T] {
             let q = r.wrapping_add_signed(tap.row_delta) % ring_rows;
             let start = ((q * N + c) * row_len + gi).wrapping_add_signed(tap.in_row);
             &nodes[start..start + len]
         };
-        for (k, group) in taps.chunks(4).enumerate() {
-            taps_pass(o, group, |t| (src(t), t.weight), k == 0);
-        }
-    }
-}
-
-/// One pass of up to four stencil taps over a row: `out (=|+=) Σ_k w_k src_k`, summed in tap
-/// order, as [`gather_slot`] sums a group of points.
-#[inline(always)]
-fn taps_pass<'a, T: Real, E>(
-    out: &mut [T],
-    group: &[E],
-    tap: impl Fn(&E) -> (&'a [T], T),
-    overwrite: bool,
-) {
-    match group {
-        [a] => {
-            let a = tap(a);
-            add_taps(out, [a.0], [a.1], overwrite)
-        }
-        [a, b] => {
-            let (a, b) = (tap(a), tap(b));
-            add_taps(out, [a.0, b.0], [a.1, b.1], overwrite)
-        }
-        [a, b, c] => {
-            let (a, b, c) = (tap(a), tap(b), tap(c));
-            add_taps(out, [a.0, b.0, c.0], [a.1, b.1, c.1], overwrite)
-        }
-        [a, b, c, d] => {
-            let (a, b, c, d) = (tap(a), tap(b), tap(c), tap(d));
-            add_taps(out, [a.0, b.0, c.0, d.0], [a.1, b.1, c.1, d.1], overwrite)
-        }
-        _ => unreachable!("groups have one to four taps"),
+        combine_rows(taps, src, o, true);
     }
 }
 
@@ -398,31 +376,6 @@ fn read_row<T: Real, const N: usize>(force: &[[T; N]], acc: &mut [T]) {
     for (j, fj) in force.iter().enumerate() {
         for c in 0..N {
             acc[c * len + j] = fj[c];
-        }
-    }
-}
-
-/// `f = Σ_k c_k s_k` (or `f += …`) elementwise over `K` source rows: one pass over the force
-/// row for up to four transposed-stencil entries, each a straight vectorisable stream.
-#[inline(always)]
-fn add_taps<T: Real, const K: usize>(f: &mut [T], src: [&[T]; K], coef: [T; K], overwrite: bool) {
-    let n = f.len();
-    let src = src.map(|s| &s[..n]);
-    if overwrite {
-        for i in 0..n {
-            let mut a = coef[0] * src[0][i];
-            for k in 1..K {
-                a += coef[k] * src[k][i];
-            }
-            f[i] = a;
-        }
-    } else {
-        for i in 0..n {
-            let mut a = coef[0] * src[0][i];
-            for k in 1..K {
-                a += coef[k] * src[k][i];
-            }
-            f[i] += a;
         }
     }
 }
@@ -480,7 +433,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
             .term_rest_block(*term, index, &rests, &mut cache_out, 0)
             .is_some()
             && potential
-                .term_flux_block(*term, index, &reads, &cache, &mut fluxes, 0)
+                .term_flux_block_from(*term, index, &RowSlots::new(&reads), &cache, &mut fluxes, 0)
                 .is_some();
         if !offered {
             return Vec::new();
@@ -497,12 +450,55 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
     out
 }
 
+/// The stencil shapes a block kernel call forms inside its site loop (monomorphised in
+/// [`Plan::block_batched`]), as `(positive, negative)` node rows per component: edges and
+/// central differences `(1, 1)`, values `(1, 0)` and midpoints `(2, 0)`. Wider stencils
+/// (faces, second differences) are written to slot rows first: with four rows or more per
+/// component, forming them in the kernel measured no faster, and for the two slots of a face it
+/// keeps the kernel's loop from being vectorised.
+const SIGNED_SHAPES: [(usize, usize); 3] = [(1, 1), (1, 0), (2, 0)];
+
+/// The common signed-sum shape of a batched kind's body slots, where there is one in
+/// [`SIGNED_SHAPES`] and no evaluation reads more than [`MAX_SIGNED_READS`] slots.
+fn signed_shape<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<(usize, usize)> {
+    if batch.is_empty() || batch.iter().any(|b| b.body.len() > MAX_SIGNED_READS) {
+        return None;
+    }
+    let shape = |sp: &SlotPlan<T>| match sp.taps.groups[..] {
+        [g] => Some((g.pos, g.neg)),
+        _ => None,
+    };
+    let first = shape(body.first()?)?;
+    (SIGNED_SHAPES.contains(&first) && body.iter().all(|sp| shape(sp) == Some(first)))
+        .then_some(first)
+}
+
+/// Rows of slot values as a [`SlotSource`]: read `k` is `rows[k * N .. (k + 1) * N]`.
+struct ValueRows<'a, T> {
+    rows: [&'a [T]; MAX_ROWS],
+    count: usize,
+}
+
+impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for ValueRows<'a, T> {
+    type Rows = [&'a [T]; N];
+
+    #[inline(always)]
+    fn rows(&self, read: usize, sites: usize) -> [&'a [T]; N] {
+        crate::kernel::rows(&self.rows[..self.count], read * N, sites)
+    }
+
+    fn row_count(&self) -> usize {
+        self.count
+    }
+}
+
 /// Everything about a potential's discretisation that does not depend on the kernel type.
 struct Plan<T, const M: usize, const N: usize> {
     grid: Grid<T, M>,
     layout: Layout,
     kinds: Vec<Kind<T, M, N>>,
-    gather: Vec<GatherEntry<T>>,
+    /// The transposed stencils of every body slot: node `n`'s force is this sum of flux rows.
+    gather: SignedSum<T, GatherSource>,
     scratch_len: ScratchLen,
     volume: T,
     scratch: Vec<Mutex<Scratch<T, M, N>>>,
@@ -510,24 +506,16 @@ struct Plan<T, const M: usize, const N: usize> {
     row_energy: Vec<Mutex<T>>,
 }
 
+/// The value of a slot at the site based at node `g`, from positions in node order: the same
+/// operations as [`fill_slot`] at that site, so that the rest shape's slots and the body's
+/// agree bit for bit and `E_h(s) = 0` exactly.
 #[inline(always)]
-fn gather_slot<T: Real, const N: usize>(points: &[(isize, T)], x: &[[T; N]], g: usize) -> [T; N] {
-    // Groups of four points, each summed in order, as `fill_slot` sums them: the rest shape's
-    // slots and the body's agree bit for bit, so `E_h(s) = 0` exactly.
-    let mut v = [T::ZERO; N];
-    for (k, group) in points.chunks(4).enumerate() {
-        let mut a = [T::ZERO; N];
-        for (i, &(o, w)) in group.iter().enumerate() {
-            let xi = &x[g.wrapping_add_signed(o)];
-            for d in 0..N {
-                a[d] = if i == 0 { w * xi[d] } else { a[d] + w * xi[d] };
-            }
-        }
-        for d in 0..N {
-            v[d] = if k == 0 { a[d] } else { v[d] + a[d] };
-        }
-    }
-    v
+fn gather_slot<T: Real, const N: usize>(
+    points: &SignedSum<T, isize>,
+    x: &[[T; N]],
+    g: usize,
+) -> [T; N] {
+    combine_points(points, |&o| x[g.wrapping_add_signed(o)])
 }
 
 #[inline(always)]
@@ -690,7 +678,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let volume = grid.cell_volume();
 
         let mut kinds = Vec::new();
-        let mut gather = Vec::new();
+        let mut gather = SignedSum {
+            groups: Vec::new(),
+            sources: Vec::new(),
+        };
         let mut ring_slots = 0;
         for ((staggered, points), mut proto) in keys.into_iter().zip(protos) {
             proto.body.sort();
@@ -700,40 +691,47 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let plan_slots = |slots: &[SlotAt]| -> Vec<SlotPlan<T>> {
                 slots
                     .iter()
-                    .map(|&key| SlotPlan {
-                        key,
-                        points: slot_stencil(key, &staggered, &spacing)
+                    .map(|&key| {
+                        let stencil: Vec<_> = slot_stencil(key, &staggered, &spacing)
                             .iter()
-                            .map(|p| (linear(&p.offset), p.weight))
-                            .collect(),
-                        taps: slot_stencil(key, &staggered, &spacing)
-                            .iter()
-                            .map(|p| {
-                                let row_delta = row_of(&p.offset);
+                            .map(|p| (p.offset, p.weight))
+                            .collect();
+                        let sum = SignedSum::factorise(&stencil);
+                        SlotPlan {
+                            key,
+                            points: sum.map(linear),
+                            taps: sum.map(|o| {
+                                let row_delta = row_of(o);
                                 Tap {
                                     row_delta,
-                                    in_row: linear(&p.offset) - row_delta * row_len as isize,
-                                    weight: p.weight,
+                                    in_row: linear(o) - row_delta * row_len as isize,
                                 }
-                            })
-                            .collect(),
+                            }),
+                        }
                     })
                     .collect()
             };
             let body = plan_slots(&proto.body);
             let rest = plan_slots(&proto.rest);
             for (s, &key) in proto.body.iter().enumerate() {
-                for p in slot_stencil(key, &staggered, &spacing) {
-                    gather.push(GatherEntry {
+                // `∂E_h/∂x_n = V Σ_sites w_p flux(n - p)`: the slot's stencil, transposed and
+                // scaled by `-V`.
+                let stencil: Vec<_> = slot_stencil(key, &staggered, &spacing)
+                    .iter()
+                    .map(|p| (p.offset, p.weight))
+                    .collect();
+                let transposed = SignedSum::factorise(&stencil)
+                    .map(|o| GatherSource {
                         ring_slot: ring_slots + s,
-                        row_delta: row_of(&p.offset),
-                        pad_offset: pad_of(&p.offset),
-                        coef: -(volume * p.weight),
-                    });
-                }
+                        row_delta: row_of(o),
+                        pad_offset: pad_of(o),
+                    })
+                    .scaled(-volume);
+                gather.extend(transposed);
             }
             let mut indices = Vec::new();
             let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
+            let signed = signed_shape(&body, &batch);
             let evals = proto
                 .evals
                 .into_iter()
@@ -790,6 +788,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 evals,
                 indices,
                 batch,
+                signed,
                 uses_q: proto.uses_q,
                 runs,
                 line_runs,
@@ -1090,9 +1089,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         total
     }
 
-    /// One block of sites of a batched kind: body slot rows into `values`, their flux rows in
-    /// the ring zeroed, then one block kernel call per evaluation; returns the block's
-    /// density.
+    /// One block of sites of a batched kind: its flux rows in the ring zeroed, then one block
+    /// kernel call per evaluation, the body slots formed inside the kernel where the kind has
+    /// a [`signed_shape`] and written to `values` first otherwise; returns the block's density.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn block_batched<P: Potential<T, M, N>>(
@@ -1107,28 +1106,97 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ) -> T {
         let pr = self.layout.padded_row;
         let len = at.len;
-        let row_base =
-            |s: usize, c: usize| (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
-        for (s, sp) in kind.body.iter().enumerate() {
-            let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
-            fill_slot::<T, N>(&sp.taps, nodes, at.row, at.in_row, len, out, BATCH);
+        for s in 0..kind.body.len() {
             for c in 0..N {
-                let base = row_base(s, c);
+                let base = (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
                 ring[base..base + len].fill(T::ZERO);
             }
         }
-        let values = &*values;
+        match kind.signed {
+            Some((1, 1)) => self.evals_signed::<P, 1, 1>(p, kind, rr, at, nodes, ring),
+            Some((1, 0)) => self.evals_signed::<P, 1, 0>(p, kind, rr, at, nodes, ring),
+            Some((2, 0)) => self.evals_signed::<P, 2, 0>(p, kind, rr, at, nodes, ring),
+            _ => {
+                for (s, sp) in kind.body.iter().enumerate() {
+                    let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
+                    fill_slot::<T, N>(&sp.taps, nodes, at.row, at.in_row, len, out, BATCH);
+                }
+                let values = &*values;
+                self.evals(p, kind, rr, at, ring, |be| {
+                    let mut rows: [&[T]; MAX_ROWS] = [&[]; MAX_ROWS];
+                    for (k, &s) in be.body.iter().enumerate() {
+                        for c in 0..N {
+                            rows[k * N + c] = &values[(s * N + c) * BATCH..][..len];
+                        }
+                    }
+                    ValueRows {
+                        rows,
+                        count: be.body.len() * N,
+                    }
+                })
+            }
+        }
+    }
+
+    /// [`Plan::evals`] with every body slot formed inside the kernel from the node rows, as
+    /// `P` positive and `Q` negative taps.
+    #[inline(always)]
+    fn evals_signed<K: Potential<T, M, N>, const P: usize, const Q: usize>(
+        &self,
+        p: &K,
+        kind: &Kind<T, M, N>,
+        rr: usize,
+        at: &Block,
+        nodes: &NodeRows<'_, T>,
+        ring: &mut [T],
+    ) -> T {
+        let (row_len, ring_rows, data) = (nodes.row_len, nodes.ring_rows, nodes.data);
+        let len = at.len;
+        let node_row = |tap: &Tap, c: usize| -> &[T] {
+            let q = at.row.wrapping_add_signed(tap.row_delta) % ring_rows;
+            let start = ((q * N + c) * row_len + at.in_row).wrapping_add_signed(tap.in_row);
+            &data[start..start + len]
+        };
+        self.evals(p, kind, rr, at, ring, |be| {
+            let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
+            for (slot, &s) in slots.iter_mut().zip(&be.body) {
+                let taps = &kind.body[s].taps;
+                let (pos, neg) = taps.sources.split_at(P);
+                slot.scale = taps.groups[0].scale;
+                for c in 0..N {
+                    slot.pos[c] = core::array::from_fn(|t| node_row(&pos[t], c));
+                    slot.neg[c] = core::array::from_fn(|t| node_row(&neg[t], c));
+                }
+            }
+            SignedSlots {
+                slots,
+                count: be.body.len(),
+            }
+        })
+    }
+
+    /// One block kernel call per evaluation of a batched kind, its body slots from
+    /// `source(evaluation)`, its fluxes added into the ring; returns the block's density.
+    #[inline(always)]
+    fn evals<'a, K: Potential<T, M, N>, S: SlotSource<'a, T, N>>(
+        &self,
+        p: &K,
+        kind: &Kind<T, M, N>,
+        rr: usize,
+        at: &Block,
+        ring: &mut [T],
+        mut source: impl FnMut(&BatchEval) -> S,
+    ) -> T {
+        let pr = self.layout.padded_row;
+        let len = at.len;
+        let row_base =
+            |s: usize, c: usize| (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
         let empty: &[T] = &[];
         let mut dens = T::ZERO;
         for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
             let index = &kind.indices[range.clone()];
             let nb = be.body.len() * N;
-            let mut reads = [empty; MAX_ROWS];
-            for (k, &s) in be.body.iter().enumerate() {
-                for c in 0..N {
-                    reads[k * N + c] = &values[(s * N + c) * BATCH..][..len];
-                }
-            }
+            let reads = source(be);
             let mut cache = [empty; MAX_ROWS];
             for (k, row) in cache[..be.cache_rows].iter_mut().enumerate() {
                 *row = &kind.cache_data[(be.cache_at + k) * kind.sites + at.site..][..len];
@@ -1149,10 +1217,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
             dens += p
-                .term_flux_block(
+                .term_flux_block_from(
                     *term,
                     index,
-                    &reads[..nb],
+                    &reads,
                     &cache[..be.cache_rows],
                     &mut flux[..nb],
                     len,
@@ -1168,7 +1236,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     fn gather_row(&self, i: usize, ring: &[T], acc: &mut [T], first: bool) {
         let lay = &self.layout;
         let (pr, len, row_len) = (lay.padded_row, lay.line_len, lay.row_len);
-        if self.gather.is_empty() {
+        if self.gather.groups.is_empty() {
             if first {
                 acc[..N * row_len].fill(T::ZERO);
             }
@@ -1177,16 +1245,14 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         for l in 0..lay.lines_per_row {
             let pad = lay.line_pad_base[l];
             for c in 0..N {
-                let src = |e: &GatherEntry<T>| -> &[T] {
+                let src = |e: &GatherSource| -> &[T] {
                     let rr = (i as isize - e.row_delta + 3) as usize % 3;
                     let base = (((e.ring_slot * 3 + rr) * N + c) * pr + pad)
                         .wrapping_add_signed(-e.pad_offset);
                     &ring[base..base + len]
                 };
                 let a = &mut acc[c * row_len + l * len..][..len];
-                for (k, group) in self.gather.chunks(4).enumerate() {
-                    taps_pass(a, group, |e| (src(e), e.coef), first && k == 0);
-                }
+                combine_rows(&self.gather, src, a, first);
             }
         }
     }

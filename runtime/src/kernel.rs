@@ -14,6 +14,7 @@
 //! to the derivatives of `sqrt` (0 at 0) and `atan2` (0 at the origin). They select rather
 //! than branch, so a kernel's loop over sites has no branch per site.
 
+use crate::potential::{SlotRows, SlotSource};
 use crate::real::Real;
 
 #[inline(always)]
@@ -141,6 +142,40 @@ pub fn axpy_unit<T: Real, const D: usize>(acc: &mut [T; D], s: T, v: [T; D], nor
 #[inline(always)]
 pub fn rows<'a, T, const D: usize>(rows: &[&'a [T]], first: usize, sites: usize) -> [&'a [T]; D] {
     core::array::from_fn(|c| &rows[first + c][..sites])
+}
+
+/// Rows of slot values as a [`SlotSource`]: read `k` is `rows[k * N .. (k + 1) * N]`, the
+/// layout of [`crate::Potential::term_flux_block`].
+#[derive(Clone, Copy)]
+pub struct RowSlots<'a, T> {
+    rows: &'a [&'a [T]],
+}
+
+impl<'a, T> RowSlots<'a, T> {
+    pub fn new(rows: &'a [&'a [T]]) -> Self {
+        Self { rows }
+    }
+}
+
+impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for RowSlots<'a, T> {
+    type Rows = [&'a [T]; N];
+
+    #[inline(always)]
+    fn rows(&self, read: usize, sites: usize) -> [&'a [T]; N] {
+        rows(self.rows, read * N, sites)
+    }
+
+    #[inline(always)]
+    fn row_count(&self) -> usize {
+        self.rows.len()
+    }
+}
+
+impl<T: Real, const N: usize> SlotRows<T, N> for [&[T]; N] {
+    #[inline(always)]
+    fn at(&self, i: usize) -> [T; N] {
+        core::array::from_fn(|c| self[c][i])
+    }
 }
 
 /// The next row of `rows`, cut to its first `sites` values: a row a block kernel writes.

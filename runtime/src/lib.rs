@@ -21,6 +21,7 @@ pub mod model;
 pub mod potential;
 pub mod real;
 pub mod scene;
+mod signed_sum;
 pub mod stencil;
 
 pub use assemble::Assembly;
@@ -35,7 +36,7 @@ pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPreci
 pub use model::{Model, ModelBuilder, State};
 pub use potential::{
     Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,
-    TermInfo,
+    SlotRows, SlotSource, TermInfo,
 };
 pub use real::Real;
 pub use scene::{RunSummary, Scene};

@@ -312,6 +312,31 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         None
     }
 
+    /// [`Potential::term_flux_block`] with the body slots read from any [`SlotSource`]
+    /// instead of rows of values: a discretisation passes one that forms each slot value
+    /// from its stencil inside the kernel's site loop, so slot values never go through
+    /// memory. `reads.rows(k, sites)` stands for `reads[k * N .. (k + 1) * N]` there; all else
+    /// is as there, and generated potentials implement `term_flux_block` by this method over
+    /// [`crate::kernel::RowSlots`].
+    ///
+    /// The provided method answers `None` for every term.
+    #[allow(clippy::too_many_arguments)]
+    fn term_flux_block_from<'a, S: SlotSource<'a, T, N>>(
+        &self,
+        term: usize,
+        index: &[usize],
+        reads: &S,
+        cache: &[&[T]],
+        flux: &mut [&mut [T]],
+        sites: usize,
+    ) -> Option<T>
+    where
+        Self: Sized,
+    {
+        let _ = (term, index, reads, cache, flux, sites);
+        None
+    }
+
     /// The Euler–Lagrange operator `δE/δr` derived from the density, as plain text.
     fn euler_lagrange(&self) -> &'static str;
 
@@ -351,4 +376,21 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         }
         total
     }
+}
+
+/// The body slots a block kernel reads ([`Potential::term_flux_block_from`]): read `k` of the
+/// term (in [`TermInfo::reads`] order) as a [`SlotRows`] over the block's sites.
+pub trait SlotSource<'a, T: Real, const N: usize> {
+    /// One read's view of the block, resolved once before the site loop.
+    type Rows: SlotRows<T, N>;
+    /// Read `read` over `sites` sites.
+    fn rows(&self, read: usize, sites: usize) -> Self::Rows;
+    /// How many rows of values the source stands for (`N` per read), for the kernels' check
+    /// of their inputs.
+    fn row_count(&self) -> usize;
+}
+
+/// One body slot over a block of sites: its value at site `i`.
+pub trait SlotRows<T: Real, const N: usize> {
+    fn at(&self, i: usize) -> [T; N];
 }

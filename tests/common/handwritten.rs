@@ -108,6 +108,32 @@ pub fn shear_term<T: Real, const M: usize, const N: usize>(
     c[j][k] * p * p
 }
 
+/// Shear, one unordered pair `(j, k) = (index[0], index[1])`, `j < k`: both ordered pairs at
+/// once, `(c_jk + c_kj) (<∂_j r, ∂_k r> − <∂_j s, ∂_k s>)²`, as a careful hand-written kernel
+/// evaluates a term symmetric in its two axes (and as the generated one does).
+#[inline(always)]
+pub fn shear_pair<T: Real, const M: usize, const N: usize>(
+    c: &[[T; M]; M],
+    index: &[usize],
+    jet: &Jet<T, M, N>,
+    rest: &Jet<T, M, N>,
+    flux: &mut Flux<T, M, N>,
+) -> T {
+    let (j, k) = (index[0], index[1]);
+    let a = jet.d1[j];
+    let b = jet.d1[k];
+    let p = dot(&a, &b) - dot(&rest.d1[j], &rest.d1[k]);
+    let cc = c[j][k] + c[k][j];
+    let g = T::TWO * cc * p;
+    for i in 0..N {
+        flux.d1[j][i] += g * b[i];
+    }
+    for i in 0..N {
+        flux.d1[k][i] += g * a[i];
+    }
+    cc * p * p
+}
+
 /// The whole bending flux: every axis. Returns the density.
 pub fn bending_flux<T: Real, const M: usize, const N: usize>(
     c: &[T; M],

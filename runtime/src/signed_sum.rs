@@ -1,0 +1,493 @@
+//! Stencils and transposed stencils as *signed sums*: a weighted sum `Σ_p w_p x_p` whose
+//! weights are one scale times small integers is evaluated as `scale · (Σ x⁺ − Σ x⁻)`, every
+//! point listed once per unit of its integer weight. The reference scheme's stencils are all of
+//! this form (tensor products of `(−1, 1) / h`, `(1, 1) / 2` and `(1, −2, 1) / h²`), so a slot
+//! value or a node's force costs one multiplication per slot instead of one per point, and
+//! differences are formed before they are scaled, which also loses fewer bits.
+//!
+//! Over rows of a grid ([`combine_rows`]) each group is one straight pass over the output that
+//! the compiler vectorises. [`combine_points`] evaluates the same sums at one site, operation
+//! for operation, so that values computed either way agree bit for bit (the
+//! rest shape's slots at set-up and the body's in an evaluation: `E_h(s) = 0` exactly).
+
+use crate::potential::{SlotRows, SlotSource};
+use crate::real::Real;
+
+/// `Σ_g scale_g · (Σ pos_g − Σ neg_g)` over groups `g`, the sources of type `E` (a stencil
+/// point, a tap on a ring of rows). Groups are summed in order, and within a group the
+/// positive and the negative sources each in order.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SignedSum<T, E> {
+    pub(crate) groups: Vec<Group<T>>,
+    /// Every group's positive sources, then its negative ones, group after group.
+    pub(crate) sources: Vec<E>,
+}
+
+/// One group of a [`SignedSum`]: its scale and how many positive and negative sources it takes
+/// from the sum's `sources`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Group<T> {
+    pub(crate) scale: T,
+    pub(crate) pos: usize,
+    pub(crate) neg: usize,
+}
+
+/// The largest integer weight (in units of the group's scale) a point may have and still be
+/// listed repeatedly; heavier points get a group of their own.
+const MAX_MULTIPLICITY: usize = 4;
+
+impl<T: Real, E: Clone> SignedSum<T, E> {
+    /// `Σ_p w_p p` as one group where every weight is an integer multiple (up to
+    /// [`MAX_MULTIPLICITY`]) of the smallest magnitude, exactly; otherwise one group per point.
+    /// Zero weights are dropped.
+    pub(crate) fn factorise(points: &[(E, T)]) -> Self {
+        let points: Vec<&(E, T)> = points.iter().filter(|p| p.1 != T::ZERO).collect();
+        let scale = points
+            .iter()
+            .map(|p| p.1.abs())
+            .fold(None, |m: Option<T>, w| Some(m.map_or(w, |m| m.min(w))));
+        let Some(scale) = scale else {
+            return Self {
+                groups: Vec::new(),
+                sources: Vec::new(),
+            };
+        };
+        let multiple = |w: T| -> Option<usize> {
+            (1..=MAX_MULTIPLICITY).find(|&k| T::from_usize(k) * scale == w.abs())
+        };
+        if points.iter().all(|p| multiple(p.1).is_some()) {
+            let mut sources = Vec::new();
+            let mut pos = 0;
+            for positive in [true, false] {
+                for (e, w) in points.iter().map(|p| (&p.0, p.1)) {
+                    if (w > T::ZERO) == positive {
+                        let k = multiple(w).expect("checked above");
+                        sources.extend(std::iter::repeat_n(e.clone(), k));
+                    }
+                }
+                if positive {
+                    pos = sources.len();
+                }
+            }
+            let neg = sources.len() - pos;
+            Self {
+                groups: vec![Group { scale, pos, neg }],
+                sources,
+            }
+        } else {
+            let groups = points
+                .iter()
+                .map(|p| Group {
+                    scale: p.1,
+                    pos: 1,
+                    neg: 0,
+                })
+                .collect();
+            let sources = points.iter().map(|p| p.0.clone()).collect();
+            Self { groups, sources }
+        }
+    }
+
+    /// The same sum over other sources (`f` maps each source, in order).
+    pub(crate) fn map<F, G: FnMut(&E) -> F>(&self, f: G) -> SignedSum<T, F> {
+        SignedSum {
+            groups: self.groups.clone(),
+            sources: self.sources.iter().map(f).collect(),
+        }
+    }
+
+    /// Every group scaled by `k` (exactly what multiplying each weight by `k` would give
+    /// where `k` is a power of two).
+    pub(crate) fn scaled(mut self, k: T) -> Self {
+        for g in &mut self.groups {
+            g.scale = k * g.scale;
+        }
+        self
+    }
+
+    /// Appends another sum's groups after this one's.
+    pub(crate) fn extend(&mut self, other: Self) {
+        self.groups.extend(other.groups);
+        self.sources.extend(other.sources);
+    }
+}
+
+/// `out (=|+=) Σ_g scale_g · (Σ pos_g − Σ neg_g)` elementwise, the sources given as rows by
+/// `row(source)` (each at least `out.len()` long). Each group is one straight pass over `out`,
+/// monomorphised for up to four positive and four negative rows. `overwrite` writes the first
+/// group's value; otherwise every group is added to `out` in turn.
+#[inline]
+pub(crate) fn combine_rows<'a, T: Real, E>(
+    sum: &SignedSum<T, E>,
+    mut row: impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    overwrite: bool,
+) {
+    if sum.groups.is_empty() && overwrite {
+        out.fill(T::ZERO);
+    }
+    let mut at = 0;
+    for (g, group) in sum.groups.iter().enumerate() {
+        let sources = &sum.sources[at..at + group.pos + group.neg];
+        at += group.pos + group.neg;
+        group_pass(group, sources, &mut row, out, overwrite && g == 0);
+    }
+}
+
+/// Dispatches one group to its monomorphised pass.
+#[inline(always)]
+fn group_pass<'a, T: Real, E>(
+    group: &Group<T>,
+    sources: &[E],
+    row: &mut impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    overwrite: bool,
+) {
+    let n = out.len();
+    let (pos, neg) = sources.split_at(group.pos);
+    macro_rules! arms {
+        ($(($p:literal, $q:literal)),*) => {
+            match (pos.len(), neg.len()) {
+                $(($p, $q) => {
+                    let pos: [&[T]; $p] = core::array::from_fn(|k| &row(&pos[k])[..n]);
+                    let neg: [&[T]; $q] = core::array::from_fn(|k| &row(&neg[k])[..n]);
+                    signed_pass::<T, $p, $q>(group.scale, pos, neg, out, overwrite)
+                })*
+                _ => {
+                    let pos: Vec<&[T]> = pos.iter().map(|e| &row(e)[..n]).collect();
+                    let neg: Vec<&[T]> = neg.iter().map(|e| &row(e)[..n]).collect();
+                    for i in 0..n {
+                        let v = signed_value(
+                            group.scale,
+                            pos.iter().map(|r| r[i]),
+                            neg.iter().map(|r| r[i]),
+                        );
+                        out[i] = if overwrite { v } else { out[i] + v };
+                    }
+                }
+            }
+        };
+    }
+    arms!(
+        (1, 0),
+        (2, 0),
+        (3, 0),
+        (4, 0),
+        (0, 1),
+        (1, 1),
+        (2, 1),
+        (3, 1),
+        (4, 1),
+        (0, 2),
+        (1, 2),
+        (2, 2),
+        (3, 2),
+        (4, 2),
+        (0, 3),
+        (1, 3),
+        (2, 3),
+        (3, 3),
+        (4, 3),
+        (0, 4),
+        (1, 4),
+        (2, 4),
+        (3, 4),
+        (4, 4)
+    );
+}
+
+/// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `out.len()`, as
+/// [`signed_value`] forms it.
+#[inline(always)]
+fn signed_pass<T: Real, const P: usize, const Q: usize>(
+    scale: T,
+    pos: [&[T]; P],
+    neg: [&[T]; Q],
+    out: &mut [T],
+    overwrite: bool,
+) {
+    let n = out.len();
+    let (pos, neg) = (pos.map(|r| &r[..n]), neg.map(|r| &r[..n]));
+    let value = |i: usize| signed_at(scale, &pos, &neg, i);
+    if overwrite {
+        for i in 0..n {
+            out[i] = value(i);
+        }
+    } else {
+        for i in 0..n {
+            out[i] += value(i);
+        }
+    }
+}
+
+/// `scale · (Σ pos[·][i] − Σ neg[·][i])`, as [`signed_value`] forms it.
+#[inline(always)]
+fn signed_at<T: Real, const P: usize, const Q: usize>(
+    scale: T,
+    pos: &[&[T]; P],
+    neg: &[&[T]; Q],
+    i: usize,
+) -> T {
+    let p = if P > 0 {
+        let mut a = pos[0][i];
+        for r in &pos[1..] {
+            a += r[i];
+        }
+        a
+    } else {
+        T::ZERO
+    };
+    let q = if Q > 0 {
+        let mut a = neg[0][i];
+        for r in &neg[1..] {
+            a += r[i];
+        }
+        a
+    } else {
+        T::ZERO
+    };
+    if P > 0 && Q > 0 {
+        scale * (p - q)
+    } else if P > 0 {
+        scale * p
+    } else {
+        scale * -q
+    }
+}
+
+/// One body slot of a block as its stencil over node rows, `P` positive and `Q` negative rows
+/// per component: a [`SlotRows`] that forms the slot's value inside a block kernel's site loop,
+/// as [`combine_rows`] would have written it.
+#[derive(Clone, Copy)]
+pub(crate) struct SignedSlot<'a, T, const N: usize, const P: usize, const Q: usize> {
+    pub(crate) scale: T,
+    pub(crate) pos: [[&'a [T]; P]; N],
+    pub(crate) neg: [[&'a [T]; Q]; N],
+}
+
+impl<T: Real, const N: usize, const P: usize, const Q: usize> SignedSlot<'_, T, N, P, Q> {
+    pub(crate) fn empty() -> Self {
+        Self {
+            scale: T::ZERO,
+            pos: [[&[]; P]; N],
+            neg: [[&[]; Q]; N],
+        }
+    }
+}
+
+impl<T: Real, const N: usize, const P: usize, const Q: usize> SlotRows<T, N>
+    for SignedSlot<'_, T, N, P, Q>
+{
+    #[inline(always)]
+    fn at(&self, i: usize) -> [T; N] {
+        // A loop rather than `array::from_fn`, whose closure is not always inlined, and this
+        // runs once per site in a kernel's loop.
+        let mut v = [T::ZERO; N];
+        for c in 0..N {
+            v[c] = signed_at(self.scale, &self.pos[c], &self.neg[c], i);
+        }
+        v
+    }
+}
+
+/// The most body slots one evaluation may read through [`SignedSlots`].
+pub(crate) const MAX_SIGNED_READS: usize = 4;
+
+/// The body slots of one block-kernel call as [`SignedSlot`]s, read `k` at `slots[k]`.
+pub(crate) struct SignedSlots<'a, T, const N: usize, const P: usize, const Q: usize> {
+    pub(crate) slots: [SignedSlot<'a, T, N, P, Q>; MAX_SIGNED_READS],
+    pub(crate) count: usize,
+}
+
+impl<'a, T: Real, const N: usize, const P: usize, const Q: usize> SlotSource<'a, T, N>
+    for SignedSlots<'a, T, N, P, Q>
+{
+    type Rows = SignedSlot<'a, T, N, P, Q>;
+
+    #[inline(always)]
+    fn rows(&self, read: usize, sites: usize) -> Self::Rows {
+        let s = &self.slots[..self.count][read];
+        let mut out = *s;
+        for c in 0..N {
+            for t in 0..P {
+                out.pos[c][t] = &s.pos[c][t][..sites];
+            }
+            for t in 0..Q {
+                out.neg[c][t] = &s.neg[c][t][..sites];
+            }
+        }
+        out
+    }
+
+    fn row_count(&self) -> usize {
+        self.count * N
+    }
+}
+
+/// `scale · (Σ pos − Σ neg)`, each sum in order (`scale · Σ pos` or `scale · (−Σ neg)` where
+/// one side is empty): the one formula rows and points share.
+#[inline(always)]
+fn signed_value<T: Real>(
+    scale: T,
+    mut pos: impl Iterator<Item = T>,
+    mut neg: impl Iterator<Item = T>,
+) -> T {
+    let p = pos.next().map(|first| pos.fold(first, |a, v| a + v));
+    let q = neg.next().map(|first| neg.fold(first, |a, v| a + v));
+    match (p, q) {
+        (Some(p), Some(q)) => scale * (p - q),
+        (Some(p), None) => scale * p,
+        (None, Some(q)) => scale * -q,
+        (None, None) => T::ZERO,
+    }
+}
+
+/// [`combine_rows`] at one site, for vectors: `Σ_g scale_g · (Σ pos_g − Σ neg_g)` with every
+/// operation as there, so both agree bit for bit.
+#[inline(always)]
+pub(crate) fn combine_points<T: Real, E, const N: usize>(
+    sum: &SignedSum<T, E>,
+    value: impl Fn(&E) -> [T; N],
+) -> [T; N] {
+    let mut acc = [T::ZERO; N];
+    let mut at = 0;
+    for (g, group) in sum.groups.iter().enumerate() {
+        let k = group.pos + group.neg;
+        let sources = &sum.sources[at..at + k];
+        at += k;
+        let (pos, neg) = sources.split_at(group.pos);
+        let v: [T; N] = core::array::from_fn(|c| {
+            signed_value(
+                group.scale,
+                pos.iter().map(|e| value(e)[c]),
+                neg.iter().map(|e| value(e)[c]),
+            )
+        });
+        for c in 0..N {
+            acc[c] = if g == 0 { v[c] } else { acc[c] + v[c] };
+        }
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_weights_factorise_into_one_group() {
+        let h = 0.1f64;
+        let w = 1.0 / (h * h);
+        let s = SignedSum::factorise(&[(0, w), (1, -2.0 * w), (2, w)]);
+        assert_eq!(s.groups.len(), 1);
+        assert_eq!(s.groups[0].scale, w);
+        assert_eq!((s.groups[0].pos, s.groups[0].neg), (2, 2));
+        assert_eq!(s.sources, vec![0, 2, 1, 1]);
+
+        let e = SignedSum::factorise(&[(0, -1.0 / h), (1, 1.0 / h)]);
+        assert_eq!(e.sources, vec![1, 0]);
+        assert_eq!((e.groups[0].pos, e.groups[0].neg), (1, 1));
+    }
+
+    #[test]
+    fn unrelated_weights_get_a_group_each() {
+        let s = SignedSum::factorise(&[(0, 0.3f64), (1, 0.7), (2, 0.0)]);
+        assert_eq!(s.groups.len(), 2);
+        assert_eq!(s.sources, vec![0, 1]);
+    }
+
+    /// A slot formed inside a kernel ([`SignedSlot`] through [`SignedSlots`]) is bitwise the
+    /// value [`combine_rows`] writes, for differences and midpoints.
+    #[test]
+    fn slots_formed_in_a_kernel_equal_the_rows() {
+        let n = 19;
+        let data: Vec<Vec<f64>> = (0..4)
+            .map(|k| {
+                (0..n)
+                    .map(|i| ((k * 13 + i * 7) % 11) as f64 * 0.29 - 1.3)
+                    .collect()
+            })
+            .collect();
+        let h = 0.3;
+        let edge = SignedSum::factorise(&[(0usize, -1.0 / h), (1, 1.0 / h)]);
+        let mid = SignedSum::factorise(&[(2usize, 0.5), (3, 0.5)]);
+        let mut want = vec![vec![0.0; n]; 2];
+        combine_rows(&edge, |&k| &data[k][..], &mut want[0], true);
+        combine_rows(&mid, |&k| &data[k][..], &mut want[1], true);
+
+        let mut edges = [SignedSlot::<f64, 1, 1, 1>::empty(); MAX_SIGNED_READS];
+        edges[0].scale = edge.groups[0].scale;
+        edges[0].pos = [[&data[edge.sources[0]][..]]];
+        edges[0].neg = [[&data[edge.sources[1]][..]]];
+        let edges = SignedSlots {
+            slots: edges,
+            count: 1,
+        };
+        let mut mids = [SignedSlot::<f64, 1, 2, 0>::empty(); MAX_SIGNED_READS];
+        mids[0].scale = mid.groups[0].scale;
+        mids[0].pos = [[&data[mid.sources[0]][..], &data[mid.sources[1]][..]]];
+        let mids = SignedSlots {
+            slots: mids,
+            count: 1,
+        };
+        assert_eq!(SlotSource::<f64, 1>::row_count(&edges), 1);
+        let (e, m) = (edges.rows(0, n), mids.rows(0, n));
+        for i in 0..n {
+            assert_eq!(e.at(i)[0].to_bits(), want[0][i].to_bits(), "edge at {i}");
+            assert_eq!(
+                m.at(i)[0].to_bits(),
+                want[1][i].to_bits(),
+                "midpoint at {i}"
+            );
+        }
+    }
+
+    /// Rows and points agree bit for bit, and both equal the weighted sum to rounding, for
+    /// every length (tiles and remainders) and with several passes.
+    #[test]
+    fn rows_and_points_agree() {
+        let n = 37;
+        let data: Vec<Vec<f64>> = (0..40)
+            .map(|k| {
+                (0..n)
+                    .map(|i| ((k * 31 + i * 17) % 23) as f64 * 0.37 - 3.1)
+                    .collect()
+            })
+            .collect();
+        let sums = [
+            SignedSum::factorise(&[(0usize, 1.0), (1, -2.0), (2, 1.0)]),
+            SignedSum::factorise(&[(3usize, 0.25), (4, -0.25), (5, 0.25), (6, -0.25)]),
+            SignedSum::factorise(
+                &(0..40)
+                    .map(|k| (k, 0.1 + k as f64 * 0.01))
+                    .collect::<Vec<_>>(),
+            ),
+        ];
+        for s in &sums {
+            for overwrite in [true, false] {
+                let mut out: Vec<f64> = (0..n).map(|i| i as f64).collect();
+                combine_rows(s, |&k| &data[k][..], &mut out, overwrite);
+                for i in 0..n {
+                    let p = combine_points::<f64, usize, 1>(s, |&k| [data[k][i]])[0];
+                    let want = if overwrite { p } else { i as f64 + p };
+                    if overwrite {
+                        assert_eq!(out[i].to_bits(), want.to_bits(), "element {i}");
+                    }
+                    let exact: f64 = s
+                        .groups
+                        .iter()
+                        .scan(0, |at, g| {
+                            let src = &s.sources[*at..*at + g.pos + g.neg];
+                            *at += g.pos + g.neg;
+                            let v: f64 = src[..g.pos].iter().map(|&k| data[k][i]).sum::<f64>()
+                                - src[g.pos..].iter().map(|&k| data[k][i]).sum::<f64>();
+                            Some(g.scale * v)
+                        })
+                        .sum::<f64>()
+                        + if overwrite { 0.0 } else { i as f64 };
+                    assert!((out[i] - exact).abs() <= 1e-12 * (1.0 + exact.abs()));
+                }
+            }
+        }
+    }
+}
