@@ -3,14 +3,16 @@
 //! coordinate-major rest rows fills exactly the cache rows `TermInfo` promises, and
 //! `term_flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
 //! as `term_flux` site by site and returns the same density as their sum, up to the order of
-//! summation; terms with inner sums or reading `q` or `t` are not offered and have no rest
-//! cache.
+//! summation; `term_flux_block_from` with `FRESH` writes every flux row instead (what it held
+//! is never read); terms with inner sums or reading `q` or `t` are not offered and have no
+//! rest cache.
 
 mod common;
 
 use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
 use common::jets::{jet_pair, Rng, SHAPES};
 use common::{bending, shear, stretch};
+use frechet::kernel::RowSlots;
 use frechet::{Axis, Flux, Jet, Potential, Slot};
 
 fn axis(a: Axis, index: &[usize]) -> usize {
@@ -188,6 +190,36 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 "{}: term {term} {index:?}: {density} != {want}",
                 p.name()
             );
+
+            // `FRESH`: every flux row is written, whatever it held, with what `term_flux` adds
+            // to a zero `Flux`; the density is the block's own.
+            let mut fresh = vec![vec![f64::from_bits(UNWRITTEN); SITES]; info.reads.len() * N];
+            let mut fresh_out: Vec<&mut [f64]> = fresh.iter_mut().map(Vec::as_mut_slice).collect();
+            let source = RowSlots::new(&read_refs);
+            let fresh_density = p
+                .term_flux_block_from::<_, true>(
+                    term,
+                    &index,
+                    &source,
+                    &cache_refs,
+                    &mut fresh_out,
+                    SITES,
+                )
+                .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            assert_eq!(fresh_density.to_bits(), density.to_bits());
+            for (i, (jet, rest)) in pairs.iter().enumerate() {
+                let mut flux = Flux::<f64, M, N>::zero();
+                p.term_flux(term, &index, jet, rest, &mut flux);
+                for (k, &s) in info.reads.iter().enumerate() {
+                    let a: [f64; N] = std::array::from_fn(|c| fresh[k * N + c][i]);
+                    let b = flux_of(&flux, s, &index);
+                    assert!(
+                        a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "{}: term {term} {index:?}, site {i}, slot {s:?}, fresh: {a:?} != {b:?}",
+                        p.name()
+                    );
+                }
+            }
         }
     }
     blocks

@@ -201,10 +201,13 @@ for Bending<T, M> {
             T,
             M,
             N,
-        >>::term_flux_block_from(self, term, index, &reads, cache, flux, sites)
+        >>::term_flux_block_from::<
+            _,
+            false,
+        >(self, term, index, &reads, cache, flux, sites)
     }
     #[inline]
-    fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>>(
+    fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
         &self,
         term: usize,
         index: &[usize],
@@ -257,7 +260,11 @@ for Bending<T, M> {
                         let x4: T = x2 - x3;
                         let x5: T = x4 * x4;
                         let x6: T = x0 * x5;
-                        let mut a0: [T; N] = ::core::array::from_fn(|c| f0[c][i]);
+                        let mut a0: [T; N] = if FRESH {
+                            [T::ZERO; N]
+                        } else {
+                            ::core::array::from_fn(|c| f0[c][i])
+                        };
                         let x7: T = x0 * x4;
                         let x8: T = T::TWO * x7;
                         ::frechet::kernel::axpy_unit(&mut a0, x8, x1, x2);

@@ -397,11 +397,23 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
                 .map(|&k| block_row("f", k))
                 .collect::<Vec<_>>(),
         );
+        // Read slots that get no flux (it simplified to zero) are still written when `FRESH`.
+        let unwritten: Vec<Ident> = (0..nr)
+            .filter(|k| !written.contains(k))
+            .map(|k| block_row("f", k))
+            .collect();
         let mut g = Gen::new_block(&ct.dag, coeffs, t, Some(cache));
         let value = g.value(ct.density);
-        g.push(quote!(#(let mut #a: [T; N] = ::core::array::from_fn(|c| #fw[c][i]);)*));
+        g.push(quote!(#(
+            let mut #a: [T; N] = if FRESH {
+                [T::ZERO; N]
+            } else {
+                ::core::array::from_fn(|c| #fw[c][i])
+            };
+        )*));
         g.accumulate(&ct.plan);
         g.push(quote!(#(for c in 0..N { #fw[c][i] = #a[c]; })*));
+        g.push(quote!(#(if FRESH { for c in 0..N { #unwritten[c][i] = T::ZERO; } })*));
         let stmts = g.finish();
         let nrl = Literal::usize_unsuffixed(nr);
         let check_reads = row_count_of(i, "reads", quote!(#nrl * N));
@@ -578,13 +590,13 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 sites: usize,
             ) -> ::core::option::Option<T> {
                 let reads = ::frechet::kernel::RowSlots::new(reads);
-                <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from(
+                <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
                     self, term, index, &reads, cache, flux, sites,
                 )
             }
 
             #[inline]
-            fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>>(
+            fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
                 &self,
                 term: usize,
                 index: &[usize],

@@ -30,34 +30,37 @@
 //! # Performance design
 //!
 //! Everything that depends only on the grid, the potential and the rest shape is decided at
-//! set-up: site kinds, runs of existing sites, stencils as taps on the node-row ring, the
-//! transposed stencils as a flat list of gather entries, the rest slots at every site, and
-//! the *rest caches* of the block kernels ([`Potential::term_rest_block`]: rest lengths, rest
+//! set-up: site kinds, runs of existing sites, stencils as taps on the node-row ring and the
+//! transposed stencils as sources in the site rings, both as *signed sums* (one scale times
+//! `Σ x⁺ − Σ x⁻`, see [`crate::signed_sum`]), the rest slots at every site, and the *rest
+//! caches* of the block kernels ([`Potential::term_rest_block`]: rest lengths, rest
 //! curvatures, rest inner products). An evaluation allocates nothing.
 //!
 //! Every buffer of the hot loops is structure-of-arrays (one contiguous run per component),
 //! so every stage is a straight loop over sites that the compiler vectorises:
 //!
 //! - Where the potential offers block kernels for every evaluation of a kind (decided at
-//!   set-up), a block of up to [`BATCH`] sites never builds a jet: each body slot's stencil
-//!   fills `N` rows of slot values from the node-row ring, the flux rows are the block's rows
-//!   of the site ring itself (zeroed, then accumulated into), the rest shape enters only
-//!   through the cached rows, and each evaluation is one kernel call over the block.
+//!   set-up), a block of up to [`BATCH`] sites never builds a jet and each evaluation is one
+//!   kernel call over the block ([`Potential::term_flux_block_from`]). Slots with a two-point
+//!   stencil (edges) are formed inside the kernel's loop from the node-row ring; wider ones
+//!   (faces, second differences) first fill `N` rows of slot values. The flux rows are the
+//!   block's rows of the site ring itself, written by the first evaluation that reads a slot
+//!   (`FRESH`) and added to by later ones; the rest shape enters only through the cached rows.
 //! - Otherwise sites are processed in blocks of [`BLOCK`] along a run, stage by stage: slot
 //!   values fill rows as above and are written into the block's jets; only the flux slots the
 //!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
 //!   evaluation by evaluation, so the term number and its index slice are invariant in it and
 //!   the inlined kernel's `match term` and index loads leave the loop.
-//! - The gather of node row `i` sums up to four transposed-stencil entries per pass over a
-//!   coordinate row, `f += Σ_k c_k s_k`, each source a contiguous ring row, into one
-//!   coordinate-major row that is interleaved into the force once.
+//! - The gather of node row `i` adds each slot's transposed stencil, `f += scale · (Σ s⁺ −
+//!   Σ s⁻)`, two slots of one shape per pass over a coordinate row, each source a contiguous
+//!   ring row, into one coordinate-major row that is interleaved into the force once.
 //! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
 //!   about `2 / chunk_rows` of the work.
 //!
 //! What is still paid: on the per-site path, the jet and flux are full structs in memory;
-//! slot values are stored in a block buffer between the stencil and the kernel instead of
-//! being formed inside the kernel's loop; and a term spelled over ordered pairs (`sum(j,
-//! k != j)`) evaluates both orders, as written.
+//! slot values of wide stencils are stored in a block buffer between the stencil and the
+//! kernel; the gather multiplies once per slot where a hand-written kernel folds the scales
+//! into its fluxes; and short rows pay their loops' set-up and remainders.
 
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
@@ -68,8 +71,7 @@ use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
 use crate::kernel::RowSlots;
-use crate::potential::SlotSource;
-use crate::potential::{Potential, Slot};
+use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
     combine_points, combine_rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
@@ -123,6 +125,9 @@ struct BatchEval {
     /// `sites`), and the number of rows.
     cache_at: usize,
     cache_rows: usize,
+    /// Whether no earlier evaluation of the kind writes any of this one's slots: its kernel
+    /// then writes its flux rows (`FRESH`) instead of adding to cleared ones.
+    fresh: bool,
 }
 
 /// The most rows (body slots times `N`, or rest-cache rows) one evaluation may pass to a
@@ -146,6 +151,9 @@ struct Kind<T, const M: usize, const N: usize> {
     /// negative)` rows, among the shapes [`Plan::block_batched`] forms inside the kernel
     /// ([`SignedSlot`]); `None` where the slot values are written to rows first.
     signed: Option<(usize, usize)>,
+    /// For a batched kind, the body slots whose flux rows are cleared before each block
+    /// ([`cleared_slots`]).
+    cleared: Vec<usize>,
     uses_q: bool,
     runs: Vec<Run>,
     /// CSR over all lines of the grid: runs of line `l` are `runs[line_runs[l]..line_runs[l+1]]`.
@@ -364,7 +372,9 @@ fn write_row<T: Real, const N: usize>(acc: &[T], force: &mut [[T; N]]) {
     let len = force.len();
     let acc = &acc[..N * len];
     for (j, fj) in force.iter_mut().enumerate() {
-        *fj = core::array::from_fn(|c| acc[c * len + j]);
+        for c in 0..N {
+            fj[c] = acc[c * len + j];
+        }
     }
 }
 
@@ -433,21 +443,45 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
             .term_rest_block(*term, index, &rests, &mut cache_out, 0)
             .is_some()
             && potential
-                .term_flux_block_from(*term, index, &RowSlots::new(&reads), &cache, &mut fluxes, 0)
+                .term_flux_block_from::<_, false>(
+                    *term,
+                    index,
+                    &RowSlots::new(&reads),
+                    &cache,
+                    &mut fluxes,
+                    0,
+                )
                 .is_some();
         if !offered {
             return Vec::new();
         }
+        let fresh = !out
+            .iter()
+            .any(|e: &BatchEval| e.body.iter().any(|s| b.contains(s)));
         out.push(BatchEval {
             body: b,
             rest: r,
             order,
             cache_at,
             cache_rows,
+            fresh,
         });
         cache_at += cache_rows;
     }
     out
+}
+
+/// The body slots of a batched kind whose flux rows must be cleared before its evaluations
+/// run: those no evaluation writes fresh (first, with `FRESH`).
+fn cleared_slots(slots: usize, batch: &[BatchEval]) -> Vec<usize> {
+    (0..slots)
+        .filter(|s| {
+            !batch
+                .iter()
+                .find(|e| e.body.contains(s))
+                .is_some_and(|e| e.fresh)
+        })
+        .collect()
 }
 
 /// The stencil shapes a block kernel call forms inside its site loop (monomorphised in
@@ -732,6 +766,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let mut indices = Vec::new();
             let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
             let signed = signed_shape(&body, &batch);
+            let cleared = cleared_slots(body.len(), &batch);
             let evals = proto
                 .evals
                 .into_iter()
@@ -789,6 +824,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 indices,
                 batch,
                 signed,
+                cleared,
                 uses_q: proto.uses_q,
                 runs,
                 line_runs,
@@ -1089,9 +1125,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         total
     }
 
-    /// One block of sites of a batched kind: its flux rows in the ring zeroed, then one block
-    /// kernel call per evaluation, the body slots formed inside the kernel where the kind has
-    /// a [`signed_shape`] and written to `values` first otherwise; returns the block's density.
+    /// One block of sites of a batched kind: the flux rows no evaluation writes fresh zeroed
+    /// ([`cleared_slots`]), then one block kernel call per evaluation, the body slots formed
+    /// inside the kernel where the kind has a [`signed_shape`] and written to `values` first
+    /// otherwise; returns the block's density.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn block_batched<P: Potential<T, M, N>>(
@@ -1106,7 +1143,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ) -> T {
         let pr = self.layout.padded_row;
         let len = at.len;
-        for s in 0..kind.body.len() {
+        for &s in &kind.cleared {
             for c in 0..N {
                 let base = (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
                 ring[base..base + len].fill(T::ZERO);
@@ -1164,8 +1201,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 let (pos, neg) = taps.sources.split_at(P);
                 slot.scale = taps.groups[0].scale;
                 for c in 0..N {
-                    slot.pos[c] = core::array::from_fn(|t| node_row(&pos[t], c));
-                    slot.neg[c] = core::array::from_fn(|t| node_row(&neg[t], c));
+                    for t in 0..P {
+                        slot.pos[c][t] = node_row(&pos[t], c);
+                    }
+                    for t in 0..Q {
+                        slot.neg[c][t] = node_row(&neg[t], c);
+                    }
                 }
             }
             SignedSlots {
@@ -1216,16 +1257,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     done = base + len;
                 }
             }
-            dens += p
-                .term_flux_block_from(
-                    *term,
-                    index,
-                    &reads,
-                    &cache[..be.cache_rows],
-                    &mut flux[..nb],
-                    len,
-                )
-                .expect("a block kernel offered at set-up");
+            let (cache, flux) = (&cache[..be.cache_rows], &mut flux[..nb]);
+            let d = if be.fresh {
+                p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, len)
+            } else {
+                p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, len)
+            };
+            dens += d.expect("a block kernel offered at set-up");
         }
         dens
     }
@@ -1236,12 +1274,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     fn gather_row(&self, i: usize, ring: &[T], acc: &mut [T], first: bool) {
         let lay = &self.layout;
         let (pr, len, row_len) = (lay.padded_row, lay.line_len, lay.row_len);
-        if self.gather.groups.is_empty() {
-            if first {
-                acc[..N * row_len].fill(T::ZERO);
-            }
-            return;
-        }
         for l in 0..lay.lines_per_row {
             let pad = lay.line_pad_base[l];
             for c in 0..N {

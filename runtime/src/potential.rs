@@ -317,11 +317,15 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// from its stencil inside the kernel's site loop, so slot values never go through
     /// memory. `reads.rows(k, sites)` stands for `reads[k * N .. (k + 1) * N]` there; all else
     /// is as there, and generated potentials implement `term_flux_block` by this method over
-    /// [`crate::kernel::RowSlots`].
+    /// [`crate::kernel::RowSlots`] with `FRESH = false`.
+    ///
+    /// With `FRESH = true` the flux rows are written (`=`) instead of added to, and what they
+    /// held is never read: a discretisation whose first evaluation at a site writes a slot need
+    /// not clear its rows first.
     ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
-    fn term_flux_block_from<'a, S: SlotSource<'a, T, N>>(
+    fn term_flux_block_from<'a, S: SlotSource<'a, T, N>, const FRESH: bool>(
         &self,
         term: usize,
         index: &[usize],

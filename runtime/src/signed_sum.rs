@@ -126,12 +126,125 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
     if sum.groups.is_empty() && overwrite {
         out.fill(T::ZERO);
     }
-    let mut at = 0;
-    for (g, group) in sum.groups.iter().enumerate() {
-        let sources = &sum.sources[at..at + group.pos + group.neg];
-        at += group.pos + group.neg;
-        group_pass(group, sources, &mut row, out, overwrite && g == 0);
+    let (groups, mut at, mut g) = (&sum.groups[..], 0, 0);
+    while g < groups.len() {
+        let (pos, neg) = (groups[g].pos, groups[g].neg);
+        let k = pos + neg;
+        // A run of up to four groups of one shape shares one pass over `out`.
+        let run = groups[g..]
+            .iter()
+            .take(MAX_RUN)
+            .take_while(|h| (h.pos, h.neg) == (pos, neg))
+            .count();
+        let first = overwrite && g == 0;
+        let sources = &sum.sources[at..at + run * k];
+        if run < 2 || !run_pass(&groups[g..g + run], sources, &mut row, out, first) {
+            group_pass(&groups[g], &sources[..k], &mut row, out, first);
+            g += 1;
+            at += k;
+        } else {
+            g += run;
+            at += run * k;
+        }
     }
+}
+
+/// The most groups one pass of [`combine_rows`] takes.
+const MAX_RUN: usize = 2;
+
+/// Several groups of one shape in one pass over `out`, adding their values in order as
+/// single passes would (so the result is the same); `false` where the shape or count has no
+/// monomorphised pass.
+#[inline(always)]
+fn run_pass<'a, T: Real, E>(
+    groups: &[Group<T>],
+    sources: &[E],
+    row: &mut impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    overwrite: bool,
+) -> bool {
+    let n = out.len();
+    let (p, q) = (groups[0].pos, groups[0].neg);
+    macro_rules! arms {
+        ($(($p:literal, $q:literal, $g:literal)),*) => {
+            match (p, q, groups.len()) {
+                $(($p, $q, $g) => {
+                    let mut scales = [T::ZERO; $g];
+                    let mut pos: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
+                    let mut neg: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
+                    for g in 0..$g {
+                        let at = g * ($p + $q);
+                        scales[g] = groups[g].scale;
+                        pos[g] = rows_of(&sources[at..], row, n);
+                        neg[g] = rows_of(&sources[at + $p..], row, n);
+                    }
+                    run_of::<T, $p, $q, $g>(scales, pos, neg, out, overwrite);
+                    true
+                })*
+                _ => false,
+            }
+        };
+    }
+    arms!(
+        (1, 1, 2),
+        (1, 1, 3),
+        (1, 1, 4),
+        (2, 2, 2),
+        (2, 2, 3),
+        (2, 2, 4),
+        (2, 0, 2),
+        (2, 0, 3),
+        (2, 0, 4)
+    )
+}
+
+/// `out (=|+=) v_0, += v_1, …` for `G` groups of `P` positive and `Q` negative rows, in one
+/// pass.
+#[inline(always)]
+fn run_of<T: Real, const P: usize, const Q: usize, const G: usize>(
+    scales: [T; G],
+    pos: [[&[T]; P]; G],
+    neg: [[&[T]; Q]; G],
+    out: &mut [T],
+    overwrite: bool,
+) {
+    let n = out.len();
+    let (pos, neg) = (
+        pos.map(|g| g.map(|r| &r[..n])),
+        neg.map(|g| g.map(|r| &r[..n])),
+    );
+    if overwrite {
+        for i in 0..n {
+            let mut a = signed_at(scales[0], &pos[0], &neg[0], i);
+            for g in 1..G {
+                a += signed_at(scales[g], &pos[g], &neg[g], i);
+            }
+            out[i] = a;
+        }
+    } else {
+        for i in 0..n {
+            let mut a = out[i];
+            for g in 0..G {
+                a += signed_at(scales[g], &pos[g], &neg[g], i);
+            }
+            out[i] = a;
+        }
+    }
+}
+
+/// The rows of the first `K` sources, each cut to `n`. A loop, not `array::from_fn`, whose
+/// closure is not always inlined.
+#[inline(always)]
+fn rows_of<'a, T, E, const K: usize>(
+    sources: &[E],
+    row: &mut impl FnMut(&E) -> &'a [T],
+    n: usize,
+) -> [&'a [T]; K] {
+    let mut out: [&[T]; K] = [&[]; K];
+    for k in 0..K {
+        out[k] = &row(&sources[k])[..n];
+    }
+    out
 }
 
 /// Dispatches one group to its monomorphised pass.
@@ -149,8 +262,8 @@ fn group_pass<'a, T: Real, E>(
         ($(($p:literal, $q:literal)),*) => {
             match (pos.len(), neg.len()) {
                 $(($p, $q) => {
-                    let pos: [&[T]; $p] = core::array::from_fn(|k| &row(&pos[k])[..n]);
-                    let neg: [&[T]; $q] = core::array::from_fn(|k| &row(&neg[k])[..n]);
+                    let pos: [&[T]; $p] = rows_of(pos, row, n);
+                    let neg: [&[T]; $q] = rows_of(neg, row, n);
                     signed_pass::<T, $p, $q>(group.scale, pos, neg, out, overwrite)
                 })*
                 _ => {
