@@ -246,10 +246,14 @@ for Bending<T, M> {
                     sites,
                 );
                 let mut density: T = T::ZERO;
-                let mut densities: [T; 64] = [T::ZERO; 64];
+                let mut densities: [T; 256] = [T::ZERO; 256];
                 let mut start: usize = 0;
                 while start < sites {
-                    let len: usize = if sites - start < 64 { sites - start } else { 64 };
+                    let len: usize = if sites - start < 256 {
+                        sites - start
+                    } else {
+                        256
+                    };
                     let chunk: &mut [T] = &mut densities[..len];
                     for at in 0..len {
                         let i: usize = start + at;

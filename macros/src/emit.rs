@@ -353,7 +353,7 @@ fn rest_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
 }
 
 /// Sites per chunk of a flux block kernel: its densities wait in a stack array of this many.
-const DENSITY_CHUNK: usize = 64;
+const DENSITY_CHUNK: usize = 256;
 
 /// The arms of `term_flux_block`: a loop over the sites whose body is `term_flux`'s
 /// straight-line code on coordinate-major rows of body slot values, with the rest cache read

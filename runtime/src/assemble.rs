@@ -74,7 +74,7 @@ use crate::kernel::RowSlots;
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
-    combine_points, combine_rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
+    combine_points, combine_rows, Rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
@@ -145,7 +145,7 @@ struct Kind<T, const M: usize, const N: usize> {
     evals: Vec<(usize, Range<usize>)>,
     indices: Vec<usize>,
     /// One entry per evaluation where every evaluation runs as a block kernel
-    /// ([`Potential::term_flux_block`]); empty where the kind runs site by site.
+    /// ([`Potential::term_flux_block_from`]); empty where the kind runs site by site.
     batch: Vec<BatchEval>,
     /// Where every body slot's stencil is one signed sum of the same shape, `(positive,
     /// negative)` rows, among the shapes [`Plan::block_batched`] forms inside the kernel
@@ -354,15 +354,19 @@ fn fill_slot<T: Real, const N: usize>(
 ) {
     let (row_len, ring_rows) = (nodes.row_len, nodes.ring_rows);
     let nodes = nodes.data;
-    for c in 0..N {
-        let o = &mut out[c * stride..c * stride + len];
-        let src = |tap: &Tap| -> &[T] {
-            let q = r.wrapping_add_signed(tap.row_delta) % ring_rows;
-            let start = ((q * N + c) * row_len + gi).wrapping_add_signed(tap.in_row);
-            &nodes[start..start + len]
-        };
-        combine_rows(taps, src, o, true);
-    }
+    // Component `c` of a node row is `row_len` after component `c - 1`.
+    let rows = Rows {
+        len,
+        components: N,
+        out_stride: stride,
+        src_stride: row_len,
+    };
+    let src = |tap: &Tap| -> &[T] {
+        let q = r.wrapping_add_signed(tap.row_delta) % ring_rows;
+        let start = (q * N * row_len + gi).wrapping_add_signed(tap.in_row);
+        &nodes[start..]
+    };
+    combine_rows(taps, src, out, rows, true);
 }
 
 /// Interleaves a coordinate-major row `acc` (component `c` of node `j` at `c * len + j`) into
@@ -394,7 +398,7 @@ fn read_row<T: Real, const N: usize>(force: &[[T; N]], acc: &mut [T]) {
 /// unless every evaluation qualifies: its term reads neither `q` nor `t`, each of its slots
 /// resolves to one slot (no inner sums), its body slots are distinct, its rows (body slots
 /// times `N`, and rest-cache rows) are at most [`MAX_ROWS`], and the potential offers both
-/// [`Potential::term_rest_block`] and [`Potential::term_flux_block`] for the term.
+/// [`Potential::term_rest_block`] and [`Potential::term_flux_block_from`] for the term.
 fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
     potential: &P,
     body: &[SlotAt],
@@ -1274,18 +1278,22 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     fn gather_row(&self, i: usize, ring: &[T], acc: &mut [T], first: bool) {
         let lay = &self.layout;
         let (pr, len, row_len) = (lay.padded_row, lay.line_len, lay.row_len);
+        // Component `c` of a ring row is `pr` after component `c - 1`; of `acc`, `row_len`.
+        let rows = Rows {
+            len,
+            components: N,
+            out_stride: row_len,
+            src_stride: pr,
+        };
         for l in 0..lay.lines_per_row {
             let pad = lay.line_pad_base[l];
-            for c in 0..N {
-                let src = |e: &GatherSource| -> &[T] {
-                    let rr = (i as isize - e.row_delta + 3) as usize % 3;
-                    let base = (((e.ring_slot * 3 + rr) * N + c) * pr + pad)
-                        .wrapping_add_signed(-e.pad_offset);
-                    &ring[base..base + len]
-                };
-                let a = &mut acc[c * row_len + l * len..][..len];
-                combine_rows(&self.gather, src, a, first);
-            }
+            let src = |e: &GatherSource| -> &[T] {
+                let rr = (i as isize - e.row_delta + 3) as usize % 3;
+                let base =
+                    ((e.ring_slot * 3 + rr) * N * pr + pad).wrapping_add_signed(-e.pad_offset);
+                &ring[base..]
+            };
+            combine_rows(&self.gather, src, &mut acc[l * len..], rows, first);
         }
     }
 

@@ -36,10 +36,14 @@ pub(crate) struct Group<T> {
 /// listed repeatedly; heavier points get a group of their own.
 const MAX_MULTIPLICITY: usize = 4;
 
+/// The most positive, and the most negative, sources of one group (the passes over rows are
+/// monomorphised up to this); a stencil with more gets a group per point.
+const MAX_SIDE: usize = 4;
+
 impl<T: Real, E: Clone> SignedSum<T, E> {
     /// `Σ_p w_p p` as one group where every weight is an integer multiple (up to
-    /// [`MAX_MULTIPLICITY`]) of the smallest magnitude, exactly; otherwise one group per point.
-    /// Zero weights are dropped.
+    /// [`MAX_MULTIPLICITY`]) of the smallest magnitude, exactly, and each side has at most
+    /// [`MAX_SIDE`] sources; otherwise one group per point. Zero weights are dropped.
     pub(crate) fn factorise(points: &[(E, T)]) -> Self {
         let points: Vec<&(E, T)> = points.iter().filter(|p| p.1 != T::ZERO).collect();
         let scale = points
@@ -55,7 +59,15 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
         let multiple = |w: T| -> Option<usize> {
             (1..=MAX_MULTIPLICITY).find(|&k| T::from_usize(k) * scale == w.abs())
         };
-        if points.iter().all(|p| multiple(p.1).is_some()) {
+        let units = |positive: bool| -> usize {
+            points
+                .iter()
+                .filter(|p| (p.1 > T::ZERO) == positive)
+                .filter_map(|p| multiple(p.1))
+                .sum()
+        };
+        let fits = units(true) <= MAX_SIDE && units(false) <= MAX_SIDE;
+        if fits && points.iter().all(|p| multiple(p.1).is_some()) {
             let mut sources = Vec::new();
             let mut pos = 0;
             for positive in [true, false] {
@@ -112,19 +124,24 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
     }
 }
 
-/// `out (=|+=) Σ_g scale_g · (Σ pos_g − Σ neg_g)` elementwise, the sources given as rows by
-/// `row(source)` (each at least `out.len()` long). Each group is one straight pass over `out`,
-/// monomorphised for up to four positive and four negative rows. `overwrite` writes the first
-/// group's value; otherwise every group is added to `out` in turn.
+/// `out (=|+=) Σ_g scale_g · (Σ pos_g − Σ neg_g)` elementwise over `components` rows of
+/// `len`: row `c` of the output at `out[c * out_stride ..]`, of each source at
+/// `row(source)[c * src_stride ..]`. Each group is one straight pass per component,
+/// monomorphised for up to four positive and four negative rows, two groups of one shape
+/// sharing a pass; the sources are found once for all components. `overwrite` writes the
+/// first group's value; otherwise every group is added to `out` in turn.
 #[inline]
 pub(crate) fn combine_rows<'a, T: Real, E>(
     sum: &SignedSum<T, E>,
     mut row: impl FnMut(&E) -> &'a [T],
     out: &mut [T],
+    rows: Rows,
     overwrite: bool,
 ) {
     if sum.groups.is_empty() && overwrite {
-        out.fill(T::ZERO);
+        for c in 0..rows.components {
+            out[c * rows.out_stride..][..rows.len].fill(T::ZERO);
+        }
     }
     let (groups, mut at, mut g) = (&sum.groups[..], 0, 0);
     while g < groups.len() {
@@ -137,9 +154,12 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
             .take_while(|h| (h.pos, h.neg) == (pos, neg))
             .count();
         let first = overwrite && g == 0;
-        let sources = &sum.sources[at..at + run * k];
-        if run < 2 || !run_pass(&groups[g..g + run], sources, &mut row, out, first) {
-            group_pass(&groups[g], &sources[..k], &mut row, out, first);
+        let sources = Sources {
+            all: &sum.sources,
+            at,
+        };
+        if run < 2 || !run_pass(&groups[g..g + run], sources, &mut row, out, rows, first) {
+            group_pass(&groups[g], sources, &mut row, out, rows, first);
             g += 1;
             at += k;
         } else {
@@ -149,8 +169,79 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
     }
 }
 
-/// The most groups one pass of [`combine_rows`] takes.
+/// The most groups one pass of [`combine_rows`] takes: more measured no faster.
 const MAX_RUN: usize = 2;
+
+/// The shape of a [`combine_rows`] call: `components` rows of `len`, each `out_stride` apart in
+/// the output and `src_stride` apart in every source.
+#[derive(Clone, Copy)]
+pub(crate) struct Rows {
+    pub(crate) len: usize,
+    pub(crate) components: usize,
+    pub(crate) out_stride: usize,
+    pub(crate) src_stride: usize,
+}
+
+impl Rows {
+    /// One row of `len`.
+    #[cfg(test)]
+    pub(crate) fn one(len: usize) -> Self {
+        Self {
+            len,
+            components: 1,
+            out_stride: 0,
+            src_stride: 0,
+        }
+    }
+
+    /// How much of a source the call reads from its start.
+    fn span(self) -> usize {
+        (self.components - 1) * self.src_stride + self.len
+    }
+
+    /// Component `c`'s rows of the sources.
+    #[inline(always)]
+    fn of<'a, T, const K: usize>(self, rows: &[&'a [T]; K], c: usize) -> [&'a [T]; K] {
+        let mut out: [&[T]; K] = [&[]; K];
+        for k in 0..K {
+            out[k] = &rows[k][c * self.src_stride..][..self.len];
+        }
+        out
+    }
+}
+
+/// The sources of a sum from place `at` on.
+struct Sources<'s, E> {
+    all: &'s [E],
+    at: usize,
+}
+
+// By hand: a derive would ask `E: Copy`.
+impl<E> Clone for Sources<'_, E> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<E> Copy for Sources<'_, E> {}
+
+impl<E> Sources<'_, E> {
+    /// The rows of the `K` sources from `from` on (relative to `at`), each cut to `n`. A
+    /// loop, not `array::from_fn`, whose closure is not always inlined.
+    #[inline(always)]
+    fn rows<'a, T, const K: usize>(
+        self,
+        from: usize,
+        row: &mut impl FnMut(&E) -> &'a [T],
+        n: usize,
+    ) -> [&'a [T]; K] {
+        let mut out: [&[T]; K] = [&[]; K];
+        for k in 0..K {
+            out[k] = &row(&self.all[self.at + from + k])[..n];
+        }
+        out
+    }
+}
 
 /// Several groups of one shape in one pass over `out`, adding their values in order as
 /// single passes would (so the result is the same); `false` where the shape or count has no
@@ -158,12 +249,13 @@ const MAX_RUN: usize = 2;
 #[inline(always)]
 fn run_pass<'a, T: Real, E>(
     groups: &[Group<T>],
-    sources: &[E],
+    sources: Sources<'_, E>,
     row: &mut impl FnMut(&E) -> &'a [T],
     out: &mut [T],
+    rows: Rows,
     overwrite: bool,
 ) -> bool {
-    let n = out.len();
+    let n = rows.span();
     let (p, q) = (groups[0].pos, groups[0].neg);
     macro_rules! arms {
         ($(($p:literal, $q:literal, $g:literal)),*) => {
@@ -175,27 +267,22 @@ fn run_pass<'a, T: Real, E>(
                     for g in 0..$g {
                         let at = g * ($p + $q);
                         scales[g] = groups[g].scale;
-                        pos[g] = rows_of(&sources[at..], row, n);
-                        neg[g] = rows_of(&sources[at + $p..], row, n);
+                        pos[g] = sources.rows(at, row, n);
+                        neg[g] = sources.rows(at + $p, row, n);
                     }
-                    run_of::<T, $p, $q, $g>(scales, pos, neg, out, overwrite);
+                    for c in 0..rows.components {
+                        let pos = pos.map(|g| rows.of(&g, c));
+                        let neg = neg.map(|g| rows.of(&g, c));
+                        let out = &mut out[c * rows.out_stride..][..rows.len];
+                        run_of::<T, $p, $q, $g>(scales, pos, neg, out, overwrite);
+                    }
                     true
                 })*
                 _ => false,
             }
         };
     }
-    arms!(
-        (1, 1, 2),
-        (1, 1, 3),
-        (1, 1, 4),
-        (2, 2, 2),
-        (2, 2, 3),
-        (2, 2, 4),
-        (2, 0, 2),
-        (2, 0, 3),
-        (2, 0, 4)
-    )
+    arms!((1, 1, 2), (2, 2, 2), (2, 0, 2))
 }
 
 /// `out (=|+=) v_0, += v_1, …` for `G` groups of `P` positive and `Q` negative rows, in one
@@ -232,50 +319,35 @@ fn run_of<T: Real, const P: usize, const Q: usize, const G: usize>(
     }
 }
 
-/// The rows of the first `K` sources, each cut to `n`. A loop, not `array::from_fn`, whose
-/// closure is not always inlined.
-#[inline(always)]
-fn rows_of<'a, T, E, const K: usize>(
-    sources: &[E],
-    row: &mut impl FnMut(&E) -> &'a [T],
-    n: usize,
-) -> [&'a [T]; K] {
-    let mut out: [&[T]; K] = [&[]; K];
-    for k in 0..K {
-        out[k] = &row(&sources[k])[..n];
-    }
-    out
-}
-
 /// Dispatches one group to its monomorphised pass.
 #[inline(always)]
 fn group_pass<'a, T: Real, E>(
     group: &Group<T>,
-    sources: &[E],
+    sources: Sources<'_, E>,
     row: &mut impl FnMut(&E) -> &'a [T],
     out: &mut [T],
+    rows: Rows,
     overwrite: bool,
 ) {
-    let n = out.len();
-    let (pos, neg) = sources.split_at(group.pos);
+    let n = rows.span();
     macro_rules! arms {
         ($(($p:literal, $q:literal)),*) => {
-            match (pos.len(), neg.len()) {
+            match (group.pos, group.neg) {
                 $(($p, $q) => {
-                    let pos: [&[T]; $p] = rows_of(pos, row, n);
-                    let neg: [&[T]; $q] = rows_of(neg, row, n);
-                    signed_pass::<T, $p, $q>(group.scale, pos, neg, out, overwrite)
+                    let pos: [&[T]; $p] = sources.rows(0, row, n);
+                    let neg: [&[T]; $q] = sources.rows($p, row, n);
+                    for c in 0..rows.components {
+                        let (pos, neg) = (rows.of(&pos, c), rows.of(&neg, c));
+                        let out = &mut out[c * rows.out_stride..][..rows.len];
+                        signed_pass::<T, $p, $q>(group.scale, pos, neg, out, overwrite);
+                    }
                 })*
+                // No sources ([`SignedSum::factorise`] makes no larger groups): the value 0.
                 _ => {
-                    let pos: Vec<&[T]> = pos.iter().map(|e| &row(e)[..n]).collect();
-                    let neg: Vec<&[T]> = neg.iter().map(|e| &row(e)[..n]).collect();
-                    for i in 0..n {
-                        let v = signed_value(
-                            group.scale,
-                            pos.iter().map(|r| r[i]),
-                            neg.iter().map(|r| r[i]),
-                        );
-                        out[i] = if overwrite { v } else { out[i] + v };
+                    if overwrite {
+                        for c in 0..rows.components {
+                            out[c * rows.out_stride..][..rows.len].fill(T::ZERO);
+                        }
                     }
                 }
             }
@@ -503,6 +575,15 @@ mod tests {
     }
 
     #[test]
+    fn wide_stencils_get_a_group_per_point() {
+        let average: Vec<(usize, f64)> = (0..8).map(|k| (k, 0.125)).collect();
+        let s = SignedSum::factorise(&average);
+        assert_eq!(s.groups.len(), 8, "eight positive sources exceed one pass");
+        let four: Vec<(usize, f64)> = (0..4).map(|k| (k, 0.25)).collect();
+        assert_eq!(SignedSum::factorise(&four).groups.len(), 1);
+    }
+
+    #[test]
     fn unrelated_weights_get_a_group_each() {
         let s = SignedSum::factorise(&[(0, 0.3f64), (1, 0.7), (2, 0.0)]);
         assert_eq!(s.groups.len(), 2);
@@ -525,8 +606,8 @@ mod tests {
         let edge = SignedSum::factorise(&[(0usize, -1.0 / h), (1, 1.0 / h)]);
         let mid = SignedSum::factorise(&[(2usize, 0.5), (3, 0.5)]);
         let mut want = vec![vec![0.0; n]; 2];
-        combine_rows(&edge, |&k| &data[k][..], &mut want[0], true);
-        combine_rows(&mid, |&k| &data[k][..], &mut want[1], true);
+        combine_rows(&edge, |&k| &data[k][..], &mut want[0], Rows::one(n), true);
+        combine_rows(&mid, |&k| &data[k][..], &mut want[1], Rows::one(n), true);
 
         let mut edges = [SignedSlot::<f64, 1, 1, 1>::empty(); MAX_SIGNED_READS];
         edges[0].scale = edge.groups[0].scale;
@@ -579,7 +660,7 @@ mod tests {
         for s in &sums {
             for overwrite in [true, false] {
                 let mut out: Vec<f64> = (0..n).map(|i| i as f64).collect();
-                combine_rows(s, |&k| &data[k][..], &mut out, overwrite);
+                combine_rows(s, |&k| &data[k][..], &mut out, Rows::one(n), overwrite);
                 for i in 0..n {
                     let p = combine_points::<f64, usize, 1>(s, |&k| [data[k][i]])[0];
                     let want = if overwrite { p } else { i as f64 + p };
