@@ -2,9 +2,10 @@
 //! `N × N` grid (`M = 2`, `N = 3` in space), the runtime with the generated kernels against a
 //! hand-written kernel of exactly the same reference scheme (`handwritten_grid.rs`).
 //!
-//! Run with `cargo bench --bench forces`. Every benchmark is `<side>_<k>_threads` in a rayon
-//! pool of `k` threads, for f64 and f32 and `N ∈ {64, 256, 1024}`; the throughput column
-//! counts grid nodes. Before any timing, and again in every benchmark's set-up, both sides
+//! Run with `cargo bench --bench forces`. Benchmarks `one_thread` and `two_threads` run in a
+//! rayon pool of that many threads, for f64 and f32, each case `<N>_<side>` for
+//! `N ∈ {64, 256, 1024}`, the generated and the hand-written side of one size one after the
+//! other; the throughput column counts grid nodes. Before any timing, and again in every benchmark's set-up, both sides
 //! evaluate the same random state and must agree (to 1e-12 relative in f64): the ratio of two
 //! timings means nothing unless they compute the same force.
 
@@ -200,26 +201,63 @@ fn install_overhead(bencher: Bencher) {
     bencher.bench_local(|| pool.install(|| black_box(0)));
 }
 
+/// One side of one comparison: grid side `n`, generated or hand-written. The cases list both
+/// sides of each size next to each other, so that they run seconds apart and a virtual
+/// machine's drifting speed touches both alike.
+#[derive(Clone, Copy)]
+struct Case {
+    n: usize,
+    side: Side,
+}
+
+impl std::fmt::Display for Case {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let side = match self.side {
+            Side::Generated => "generated",
+            Side::Handwritten => "handwritten",
+        };
+        // Zero-padded, so that divan's order (by name) is by size, then side.
+        write!(f, "{:04}_{side}", self.n)
+    }
+}
+
+const CASES: &[Case] = &[
+    Case {
+        n: 64,
+        side: Side::Generated,
+    },
+    Case {
+        n: 64,
+        side: Side::Handwritten,
+    },
+    Case {
+        n: 256,
+        side: Side::Generated,
+    },
+    Case {
+        n: 256,
+        side: Side::Handwritten,
+    },
+    Case {
+        n: 1024,
+        side: Side::Generated,
+    },
+    Case {
+        n: 1024,
+        side: Side::Handwritten,
+    },
+];
+
 // Few samples: an N = 1024 evaluation takes milliseconds, and the whole benchmark should take
-// a few minutes at most.
-#[divan::bench(types = [f64, f32], args = SIZES, sample_count = 30, max_time = 2)]
-fn generated_1_thread<T: Real>(bencher: Bencher, n: usize) {
-    bench::<T>(bencher, n, 1, Side::Generated);
+// a minute or so.
+#[divan::bench(types = [f64, f32], args = CASES, sample_count = 30, max_time = 2)]
+fn one_thread<T: Real>(bencher: Bencher, case: Case) {
+    bench::<T>(bencher, case.n, 1, case.side);
 }
 
-#[divan::bench(types = [f64, f32], args = SIZES, sample_count = 30, max_time = 2)]
-fn handwritten_1_thread<T: Real>(bencher: Bencher, n: usize) {
-    bench::<T>(bencher, n, 1, Side::Handwritten);
-}
-
-#[divan::bench(types = [f64, f32], args = SIZES, sample_count = 30, max_time = 2)]
-fn generated_2_threads<T: Real>(bencher: Bencher, n: usize) {
-    bench::<T>(bencher, n, 2, Side::Generated);
-}
-
-#[divan::bench(types = [f64, f32], args = SIZES, sample_count = 30, max_time = 2)]
-fn handwritten_2_threads<T: Real>(bencher: Bencher, n: usize) {
-    bench::<T>(bencher, n, 2, Side::Handwritten);
+#[divan::bench(types = [f64, f32], args = CASES, sample_count = 30, max_time = 2)]
+fn two_threads<T: Real>(bencher: Bencher, case: Case) {
+    bench::<T>(bencher, case.n, 2, case.side);
 }
 
 /// Where the runtime's time goes: each potential alone (f64, N = 256, one thread), to set
