@@ -32,8 +32,6 @@ fn main() {
 /// Threads of the pool the benchmarks themselves run in.
 const OUTER: usize = 2;
 
-const SIZES: &[usize] = &[64, 256, 1024];
-
 /// The coefficients of the cloth example: stretch, shear (both ordered pairs) and bending.
 fn coefficients<T: Real>() -> Coefficients<T> {
     let t = T::from_f64;

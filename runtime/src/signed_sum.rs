@@ -271,8 +271,13 @@ fn run_pass<'a, T: Real, E>(
                         neg[g] = sources.rows(at + $p, row, n);
                     }
                     for c in 0..rows.components {
-                        let pos = pos.map(|g| rows.of(&g, c));
-                        let neg = neg.map(|g| rows.of(&g, c));
+                        let mut pos_c: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
+                        let mut neg_c: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
+                        for g in 0..$g {
+                            pos_c[g] = rows.of(&pos[g], c);
+                            neg_c[g] = rows.of(&neg[g], c);
+                        }
+                        let (pos, neg) = (pos_c, neg_c);
                         let out = &mut out[c * rows.out_stride..][..rows.len];
                         run_of::<T, $p, $q, $g>(scales, pos, neg, out, overwrite);
                     }
@@ -295,11 +300,17 @@ fn run_of<T: Real, const P: usize, const Q: usize, const G: usize>(
     out: &mut [T],
     overwrite: bool,
 ) {
+    // Cut to `out.len()`, so that the loop needs no bounds checks.
     let n = out.len();
-    let (pos, neg) = (
-        pos.map(|g| g.map(|r| &r[..n])),
-        neg.map(|g| g.map(|r| &r[..n])),
-    );
+    let (mut pos, mut neg) = (pos, neg);
+    for g in 0..G {
+        for k in 0..P {
+            pos[g][k] = &pos[g][k][..n];
+        }
+        for k in 0..Q {
+            neg[g][k] = &neg[g][k][..n];
+        }
+    }
     if overwrite {
         for i in 0..n {
             let mut a = signed_at(scales[0], &pos[0], &neg[0], i);
@@ -392,7 +403,16 @@ fn signed_pass<T: Real, const P: usize, const Q: usize>(
     overwrite: bool,
 ) {
     let n = out.len();
-    let (pos, neg) = (pos.map(|r| &r[..n]), neg.map(|r| &r[..n]));
+    // Array `map`, whose closure is not always inlined, is avoided in these hot paths.
+    let mut cut_pos: [&[T]; P] = [&[]; P];
+    let mut cut_neg: [&[T]; Q] = [&[]; Q];
+    for k in 0..P {
+        cut_pos[k] = &pos[k][..n];
+    }
+    for k in 0..Q {
+        cut_neg[k] = &neg[k][..n];
+    }
+    let (pos, neg) = (cut_pos, cut_neg);
     let value = |i: usize| signed_at(scale, &pos, &neg, i);
     if overwrite {
         for i in 0..n {
