@@ -5,9 +5,10 @@
 //! value or a node's force costs one multiplication per slot instead of one per point, and
 //! differences are formed before they are scaled, which also loses fewer bits.
 //!
-//! Over rows of a grid ([`combine_rows`]) each group is one straight pass over the output that
-//! the compiler vectorises. [`combine_points`] evaluates the same sums at one site, operation
-//! for operation, so that values computed either way agree bit for bit (the
+//! Over rows of a grid ([`combine_rows`]) each group, or pair of groups of one shape, is one
+//! straight pass per component that the compiler vectorises; inside a block kernel's loop a
+//! slot is formed by [`SignedSlot`]. [`combine_points`] evaluates the same sums at one site,
+//! operation for operation, so that values computed any of these ways agree bit for bit (the
 //! rest shape's slots at set-up and the body's in an evaluation: `E_h(s) = 0` exactly).
 
 use crate::potential::{SlotRows, SlotSource};
@@ -108,8 +109,7 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
         }
     }
 
-    /// Every group scaled by `k` (exactly what multiplying each weight by `k` would give
-    /// where `k` is a power of two).
+    /// Every group's scale times `k` (the transposed stencils' factor `−V`).
     pub(crate) fn scaled(mut self, k: T) -> Self {
         for g in &mut self.groups {
             g.scale = k * g.scale;
