@@ -4,6 +4,9 @@
 //! the jet, and compared with the kernels' on random jets, with unrelated `c[j][k]` and
 //! `c[k][j]`, a sign, and a wholly symmetric body. Terms that are not symmetric stay as written.
 
+// Pair loops index several arrays at once, as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::jets::{jet_pair, per_pair, Rng, SHAPES};
