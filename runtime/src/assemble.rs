@@ -338,6 +338,16 @@ struct NodeRows<'a, T> {
     row_len: usize,
 }
 
+impl<T> NodeRows<'_, T> {
+    /// Where, in `data`, component 0 of the node that `tap` reads for the site based at
+    /// in-row position `gi` of row `r` is; component `c` is `c * row_len` further.
+    #[inline(always)]
+    fn tap_start<const N: usize>(&self, tap: &Tap, r: usize, gi: usize) -> usize {
+        let q = r.wrapping_add_signed(tap.row_delta) % self.ring_rows;
+        (q * N * self.row_len + gi).wrapping_add_signed(tap.in_row)
+    }
+}
+
 /// The values of one slot at `len` sites of node row `r` from in-row position `gi` on, from
 /// the ring of transposed node rows: component `c` into `out[c * stride ..][..len]`, each a
 /// straight pass of the slot's signed sum over node rows.
@@ -352,20 +362,13 @@ fn fill_slot<T: Real, const N: usize>(
     out: &mut [T],
     stride: usize,
 ) {
-    let (row_len, ring_rows) = (nodes.row_len, nodes.ring_rows);
-    let nodes = nodes.data;
-    // Component `c` of a node row is `row_len` after component `c - 1`.
     let rows = Rows {
         len,
         components: N,
         out_stride: stride,
-        src_stride: row_len,
+        src_stride: nodes.row_len,
     };
-    let src = |tap: &Tap| -> &[T] {
-        let q = r.wrapping_add_signed(tap.row_delta) % ring_rows;
-        let start = (q * N * row_len + gi).wrapping_add_signed(tap.in_row);
-        &nodes[start..]
-    };
+    let src = |tap: &Tap| -> &[T] { &nodes.data[nodes.tap_start::<N>(tap, r, gi)..] };
     combine_rows(taps, src, out, rows, true);
 }
 
@@ -1191,12 +1194,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         nodes: &NodeRows<'_, T>,
         ring: &mut [T],
     ) -> T {
-        let (row_len, ring_rows, data) = (nodes.row_len, nodes.ring_rows, nodes.data);
         let len = at.len;
         let node_row = |tap: &Tap, c: usize| -> &[T] {
-            let q = at.row.wrapping_add_signed(tap.row_delta) % ring_rows;
-            let start = ((q * N + c) * row_len + at.in_row).wrapping_add_signed(tap.in_row);
-            &data[start..start + len]
+            let start = nodes.tap_start::<N>(tap, at.row, at.in_row) + c * nodes.row_len;
+            &nodes.data[start..start + len]
         };
         self.evals(p, kind, rr, at, ring, |be| {
             let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
