@@ -58,6 +58,26 @@ fn flux_of<const M: usize, const N: usize>(
     }
 }
 
+/// Panics unless site `i` of the coordinate-major flux `rows` (row `k * N + c`: component `c`
+/// of read `k`) is bitwise the `flux` of every read slot.
+fn rows_equal_flux<const M: usize, const N: usize>(
+    what: &str,
+    rows: &[Vec<f64>],
+    i: usize,
+    flux: &Flux<f64, M, N>,
+    reads: &[Slot],
+    index: &[usize],
+) {
+    for (k, &s) in reads.iter().enumerate() {
+        let a: [f64; N] = std::array::from_fn(|c| rows[k * N + c][i]);
+        let b = flux_of(flux, s, index);
+        assert!(
+            a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{what}, slot {s:?}: {a:?} != {b:?}"
+        );
+    }
+}
+
 /// Coordinate-major rows of `slots` over `jets`: row `k * N + c` is component `c` of slot `k`.
 fn soa_rows<const M: usize, const N: usize>(
     jets: &[&Jet<f64, M, N>],
@@ -173,15 +193,8 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 let d = p.term_flux(term, &index, jet, rest, &mut flux);
                 want += d;
                 scale += d.abs();
-                for (k, &s) in info.reads.iter().enumerate() {
-                    let a: [f64; N] = std::array::from_fn(|c| fluxes[k * N + c][i]);
-                    let b = flux_of(&flux, s, &index);
-                    assert!(
-                        a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
-                        "{}: term {term} {index:?}, site {i}, slot {s:?}: {a:?} != {b:?}",
-                        p.name()
-                    );
-                }
+                let what = format!("{}: term {term} {index:?}, site {i}", p.name());
+                rows_equal_flux(&what, &fluxes, i, &flux, info.reads, &index);
             }
             // The block sums its sites in a fixed order of its own: the two sums agree to a
             // few roundings of the sum of magnitudes.
@@ -210,15 +223,8 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
                 p.term_flux(term, &index, jet, rest, &mut flux);
-                for (k, &s) in info.reads.iter().enumerate() {
-                    let a: [f64; N] = std::array::from_fn(|c| fresh[k * N + c][i]);
-                    let b = flux_of(&flux, s, &index);
-                    assert!(
-                        a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
-                        "{}: term {term} {index:?}, site {i}, slot {s:?}, fresh: {a:?} != {b:?}",
-                        p.name()
-                    );
-                }
+                let what = format!("{}: term {term} {index:?}, site {i}, fresh", p.name());
+                rows_equal_flux(&what, &fresh, i, &flux, info.reads, &index);
             }
         }
     }

@@ -579,6 +579,23 @@ pub(crate) fn combine_points<T: Real, E, const N: usize>(
 mod tests {
     use super::*;
 
+    /// `count` rows of `n` deterministic values `((k a + i b) mod m) · step − shift`.
+    fn rows_of_values(
+        count: usize,
+        n: usize,
+        (a, b, m): (usize, usize, usize),
+        step: f64,
+        shift: f64,
+    ) -> Vec<Vec<f64>> {
+        (0..count)
+            .map(|k| {
+                (0..n)
+                    .map(|i| ((k * a + i * b) % m) as f64 * step - shift)
+                    .collect()
+            })
+            .collect()
+    }
+
     #[test]
     fn reference_weights_factorise_into_one_group() {
         let h = 0.1f64;
@@ -615,13 +632,7 @@ mod tests {
     #[test]
     fn slots_formed_in_a_kernel_equal_the_rows() {
         let n = 19;
-        let data: Vec<Vec<f64>> = (0..4)
-            .map(|k| {
-                (0..n)
-                    .map(|i| ((k * 13 + i * 7) % 11) as f64 * 0.29 - 1.3)
-                    .collect()
-            })
-            .collect();
+        let data = rows_of_values(4, n, (13, 7, 11), 0.29, 1.3);
         let h = 0.3;
         let edge = SignedSum::factorise(&[(0usize, -1.0 / h), (1, 1.0 / h)]);
         let mid = SignedSum::factorise(&[(2usize, 0.5), (3, 0.5)]);
@@ -661,13 +672,7 @@ mod tests {
     #[test]
     fn rows_and_points_agree() {
         let n = 37;
-        let data: Vec<Vec<f64>> = (0..40)
-            .map(|k| {
-                (0..n)
-                    .map(|i| ((k * 31 + i * 17) % 23) as f64 * 0.37 - 3.1)
-                    .collect()
-            })
-            .collect();
+        let data = rows_of_values(40, n, (31, 17, 23), 0.37, 3.1);
         let sums = [
             SignedSum::factorise(&[(0usize, 1.0), (1, -2.0), (2, 1.0)]),
             SignedSum::factorise(&[(3usize, 0.25), (4, -0.25), (5, 0.25), (6, -0.25)]),

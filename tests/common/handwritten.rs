@@ -95,17 +95,7 @@ pub fn shear_term<T: Real, const M: usize, const N: usize>(
     flux: &mut Flux<T, M, N>,
 ) -> T {
     let (j, k) = (index[0], index[1]);
-    let a = jet.d1[j];
-    let b = jet.d1[k];
-    let p = dot(&a, &b) - dot(&rest.d1[j], &rest.d1[k]);
-    let g = T::TWO * c[j][k] * p;
-    for i in 0..N {
-        flux.d1[j][i] += g * b[i];
-    }
-    for i in 0..N {
-        flux.d1[k][i] += g * a[i];
-    }
-    c[j][k] * p * p
+    shear_with(c[j][k], j, k, jet, rest, flux)
 }
 
 /// Shear, one unordered pair `(j, k) = (index[0], index[1])`, `j < k`: both ordered pairs at
@@ -120,18 +110,31 @@ pub fn shear_pair<T: Real, const M: usize, const N: usize>(
     flux: &mut Flux<T, M, N>,
 ) -> T {
     let (j, k) = (index[0], index[1]);
+    shear_with(c[j][k] + c[k][j], j, k, jet, rest, flux)
+}
+
+/// `coef (<∂_j r, ∂_k r> − <∂_j s, ∂_k s>)²` with its fluxes `2 coef p ∂_k r` into `d1[j]`
+/// and `2 coef p ∂_j r` into `d1[k]`.
+#[inline(always)]
+fn shear_with<T: Real, const M: usize, const N: usize>(
+    coef: T,
+    j: usize,
+    k: usize,
+    jet: &Jet<T, M, N>,
+    rest: &Jet<T, M, N>,
+    flux: &mut Flux<T, M, N>,
+) -> T {
     let a = jet.d1[j];
     let b = jet.d1[k];
     let p = dot(&a, &b) - dot(&rest.d1[j], &rest.d1[k]);
-    let cc = c[j][k] + c[k][j];
-    let g = T::TWO * cc * p;
+    let g = T::TWO * coef * p;
     for i in 0..N {
         flux.d1[j][i] += g * b[i];
     }
     for i in 0..N {
         flux.d1[k][i] += g * a[i];
     }
-    cc * p * p
+    coef * p * p
 }
 
 /// The whole bending flux: every axis. Returns the density.
