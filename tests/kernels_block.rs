@@ -12,7 +12,7 @@ mod common;
 use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
 use common::jets::{jet_pair, Rng, SHAPES};
 use common::{bending, shear, stretch};
-use frechet::kernel::RowSlots;
+use frechet::kernel::{RowSlots, DENSITY_CHUNK};
 use frechet::{Axis, Flux, Jet, Potential, Slot};
 
 fn axis(a: Axis, index: &[usize]) -> usize {
@@ -209,6 +209,8 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             let mut fresh = vec![vec![f64::from_bits(UNWRITTEN); SITES]; info.reads.len() * N];
             let mut fresh_out: Vec<&mut [f64]> = fresh.iter_mut().map(Vec::as_mut_slice).collect();
             let source = RowSlots::new(&read_refs);
+            // The density scratch is never read: garbage in it changes nothing.
+            let mut densities = vec![f64::NAN; DENSITY_CHUNK];
             let fresh_density = p
                 .term_flux_block_from::<_, true>(
                     term,
@@ -216,6 +218,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                     &source,
                     &cache_refs,
                     &mut fresh_out,
+                    &mut densities,
                     SITES,
                 )
                 .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));

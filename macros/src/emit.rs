@@ -352,9 +352,6 @@ fn rest_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
     })
 }
 
-/// Sites per chunk of a flux block kernel: its densities wait in a stack array of this many.
-const DENSITY_CHUNK: usize = 256;
-
 /// The arms of `term_flux_block`: a loop over the sites whose body is `term_flux`'s
 /// straight-line code on coordinate-major rows of body slot values, with the rest cache read
 /// from its rows; the fluxes of a site are added in a local vector per slot, as `term_flux`
@@ -419,7 +416,6 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let check_reads = row_count_of(i, "reads", quote!(#nrl * N));
         let check_flux = row_count(i, "flux", quote!(#nrl * N));
         let check_cache = row_count(i, "cache", cache_rows(cache));
-        let chunk = Literal::usize_unsuffixed(DENSITY_CHUNK);
         quote! {
             #check_reads
             #check_flux
@@ -432,11 +428,17 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             // The sites' densities are summed after each chunk, in interleaved partial sums,
             // rather than in the site loop: a running sum there would keep the loop from
             // being vectorised, and a serial one after it would bound its speed.
+            const CHUNK: usize = ::frechet::kernel::DENSITY_CHUNK;
+            if densities.len() < if sites < CHUNK { sites } else { CHUNK } {
+                ::core::panic!(
+                    "term {} takes a `densities` row of {} sites, but it has {}",
+                    #i, if sites < CHUNK { sites } else { CHUNK }, densities.len()
+                );
+            }
             let mut density: T = T::ZERO;
-            let mut densities: [T; #chunk] = [T::ZERO; #chunk];
             let mut start: usize = 0;
             while start < sites {
-                let len: usize = if sites - start < #chunk { sites - start } else { #chunk };
+                let len: usize = if sites - start < CHUNK { sites - start } else { CHUNK };
                 let chunk: &mut [T] = &mut densities[..len];
                 for at in 0..len {
                     let i: usize = start + at;
@@ -590,8 +592,9 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 sites: usize,
             ) -> ::core::option::Option<T> {
                 let reads = ::frechet::kernel::RowSlots::new(reads);
+                let mut densities = [T::ZERO; ::frechet::kernel::DENSITY_CHUNK];
                 <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
-                    self, term, index, &reads, cache, flux, sites,
+                    self, term, index, &reads, cache, flux, &mut densities, sites,
                 )
             }
 
@@ -603,6 +606,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 reads: &S,
                 cache: &[&[T]],
                 flux: &mut [&mut [T]],
+                densities: &mut [T],
                 sites: usize,
             ) -> ::core::option::Option<T> {
                 #block

@@ -70,7 +70,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
-use crate::kernel::RowSlots;
+use crate::kernel::{RowSlots, DENSITY_CHUNK};
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -158,6 +158,10 @@ struct Kind<T, const M: usize, const N: usize> {
     runs: Vec<Run>,
     /// CSR over all lines of the grid: runs of line `l` are `runs[line_runs[l]..line_runs[l+1]]`.
     line_runs: Vec<usize>,
+    /// Whether every line has the same runs at the same in-line places (no mask cuts this
+    /// kind's sites): the ring places between runs are then never written and stay zero from
+    /// allocation, so a row need not zero them again.
+    same_lines: bool,
     /// The rest slots at every site, slot-major: slot `s` of site `i` is `[s * sites + i]`.
     rest_data: Vec<[T; N]>,
     /// The rest caches of the batched evaluations ([`Potential::term_rest_block`]), row-major:
@@ -216,6 +220,14 @@ struct Block {
     len: usize,
 }
 
+/// What one block of a batched kind writes: the ring of site-row fluxes, the slot values of
+/// stencils formed before the kernel, and the kernels' density scratch.
+struct BlockBuffers<'a, T> {
+    ring: &'a mut [T],
+    values: &'a mut [T],
+    densities: &'a mut [T],
+}
+
 /// Worker buffers per plan, indexed by rayon thread index modulo this: more than any pool
 /// here has threads, so no two workers share one (buffers are allocated on first use).
 const SCRATCH_SLOTS: usize = 64;
@@ -235,6 +247,8 @@ struct Scratch<T, const M: usize, const N: usize> {
     ring: Vec<T>,
     /// Slot `s` of a block, component `c`: `(s * N + c) * BATCH`.
     values: Vec<T>,
+    /// The block kernels' density scratch ([`DENSITY_CHUNK`] long).
+    densities: Vec<T>,
     /// One row of force, component `c` of the row's node `j` at `c * row_len + j`.
     acc: Vec<T>,
     jets: Vec<Jet<T, M, N>>,
@@ -257,6 +271,7 @@ impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
             nodes: Vec::new(),
             ring: Vec::new(),
             values: Vec::new(),
+            densities: Vec::new(),
             acc: Vec::new(),
             jets: Vec::new(),
             rests: Vec::new(),
@@ -274,6 +289,7 @@ impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
         fit(&mut self.nodes, len.nodes);
         fit(&mut self.ring, len.ring);
         fit(&mut self.values, len.values);
+        fit(&mut self.densities, DENSITY_CHUNK);
         fit(&mut self.acc, len.acc);
         if self.jets.len() != BLOCK {
             self.jets = vec![Jet::zero(); BLOCK];
@@ -456,6 +472,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
                     &RowSlots::new(&reads),
                     &cache,
                     &mut fluxes,
+                    &mut [],
                     0,
                 )
                 .is_some();
@@ -818,6 +835,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
                 line_runs.push(runs.len());
             }
+            let in_line = |l: usize| {
+                runs[line_runs[l]..line_runs[l + 1]]
+                    .iter()
+                    .map(move |run| (run.start - l * line_len, run.len))
+            };
+            let same_lines = (1..line_runs.len() - 1).all(|l| in_line(l).eq(in_line(0)));
             let row_lo = points.iter().map(row_of).min().unwrap_or(0);
             let row_hi = points.iter().map(row_of).max().unwrap_or(0);
             let n_body = body.len();
@@ -835,6 +858,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 uses_q: proto.uses_q,
                 runs,
                 line_runs,
+                same_lines,
                 rest_data: Vec::new(),
                 cache_data: Vec::new(),
                 first_slot: ring_slots,
@@ -1014,6 +1038,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let Scratch {
             ring,
             values,
+            densities,
             jets,
             rests,
             fluxes,
@@ -1036,7 +1061,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let r = r as usize;
             let counted = own.contains(&r);
             let zero = |ring: &mut [T], pad: usize, from: usize, to: usize| {
-                if from < to {
+                if from < to && !kind.same_lines {
                     for s in 0..kind.body.len() {
                         for c in 0..N {
                             let base = slot_row(kind, s, c) + pad;
@@ -1072,7 +1097,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                                 site: run.rest_at + b0,
                                 len,
                             };
-                            let dens = self.block_batched(p, kind, rr, &at, nodes, ring, values);
+                            let bufs = BlockBuffers {
+                                ring,
+                                values,
+                                densities,
+                            };
+                            let dens = self.block_batched(p, kind, rr, &at, nodes, bufs);
                             if counted {
                                 total += dens;
                             }
@@ -1145,9 +1175,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         rr: usize,
         at: &Block,
         nodes: &NodeRows<'_, T>,
-        ring: &mut [T],
-        values: &mut [T],
+        bufs: BlockBuffers<'_, T>,
     ) -> T {
+        let BlockBuffers {
+            ring,
+            values,
+            densities,
+        } = bufs;
         let pr = self.layout.padded_row;
         let len = at.len;
         for &s in &kind.cleared {
@@ -1157,16 +1191,22 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
         }
         match kind.signed {
-            Some((1, 1)) => self.evals_signed::<P, 1, 1>(p, kind, rr, at, nodes, ring),
-            Some((1, 0)) => self.evals_signed::<P, 1, 0>(p, kind, rr, at, nodes, ring),
-            Some((2, 0)) => self.evals_signed::<P, 2, 0>(p, kind, rr, at, nodes, ring),
+            Some((1, 1)) => {
+                self.evals_signed::<P, 1, 1>(p, kind, rr, at, nodes, ring, densities)
+            }
+            Some((1, 0)) => {
+                self.evals_signed::<P, 1, 0>(p, kind, rr, at, nodes, ring, densities)
+            }
+            Some((2, 0)) => {
+                self.evals_signed::<P, 2, 0>(p, kind, rr, at, nodes, ring, densities)
+            }
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
                     let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
                     fill_slot::<T, N>(&sp.taps, nodes, at.row, at.in_row, len, out, BATCH);
                 }
                 let values = &*values;
-                self.evals(p, kind, rr, at, ring, |be| {
+                self.evals(p, kind, rr, at, ring, densities, |be| {
                     let mut rows: [&[T]; MAX_ROWS] = [&[]; MAX_ROWS];
                     for (k, &s) in be.body.iter().enumerate() {
                         for c in 0..N {
@@ -1193,13 +1233,14 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         at: &Block,
         nodes: &NodeRows<'_, T>,
         ring: &mut [T],
+        densities: &mut [T],
     ) -> T {
         let len = at.len;
         let node_row = |tap: &Tap, c: usize| -> &[T] {
             let start = nodes.tap_start::<N>(tap, at.row, at.in_row) + c * nodes.row_len;
             &nodes.data[start..start + len]
         };
-        self.evals(p, kind, rr, at, ring, |be| {
+        self.evals(p, kind, rr, at, ring, densities, |be| {
             let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
             for (slot, &s) in slots.iter_mut().zip(&be.body) {
                 let taps = &kind.body[s].taps;
@@ -1231,6 +1272,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         rr: usize,
         at: &Block,
         ring: &mut [T],
+        densities: &mut [T],
         mut source: impl FnMut(&BatchEval) -> S,
     ) -> T {
         let pr = self.layout.padded_row;
@@ -1264,9 +1306,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
             let (cache, flux) = (&cache[..be.cache_rows], &mut flux[..nb]);
             let d = if be.fresh {
-                p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, len)
+                p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, densities, len)
             } else {
-                p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, len)
+                p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, densities, len)
             };
             dens += d.expect("a block kernel offered at set-up");
         }

@@ -323,6 +323,11 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// held is never read: a discretisation whose first evaluation at a site writes a slot need
     /// not clear its rows first.
     ///
+    /// `densities` is scratch for the sites' densities, at least `sites` or
+    /// [`crate::kernel::DENSITY_CHUNK`] long, whichever is less; what it holds is never read
+    /// and is left unspecified. A discretisation keeps one such row, so that a call does not
+    /// clear a stack array of its own.
+    ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
     fn term_flux_block_from<'a, S: SlotSource<'a, T, N>, const FRESH: bool>(
@@ -332,12 +337,13 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         reads: &S,
         cache: &[&[T]],
         flux: &mut [&mut [T]],
+        densities: &mut [T],
         sites: usize,
     ) -> Option<T>
     where
         Self: Sized,
     {
-        let _ = (term, index, reads, cache, flux, sites);
+        let _ = (term, index, reads, cache, flux, densities, sites);
         None
     }
 
