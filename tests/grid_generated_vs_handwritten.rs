@@ -93,8 +93,29 @@ fn compare<const M: usize, const N: usize, G, H>(
     );
 }
 
+/// The test grids, and for `M = 2` also grids whose rows are long enough that site rows are
+/// computed one (`520` nodes a row) or two (`400`) at a time (`Layout::band`) rather than many,
+/// so that the node window is compacted and every window arrangement of the site ring is met.
+fn test_grids<const M: usize>() -> Vec<(&'static str, Grid<f64, M>)> {
+    let mut out = grids::<M>();
+    if M == 2 {
+        let long = [
+            ("long rows", "long rows, disc", 12, 520),
+            ("rows of 400", "rows of 400, disc", 14, 400),
+        ];
+        for (label, disc_label, rows, row) in long {
+            let hi = core::array::from_fn(|a| if a == 0 { 0.1 } else { 1.0 });
+            let cells = core::array::from_fn(|a| if a == 0 { rows - 1 } else { row - 1 });
+            let grid = Grid::from_box([0.0; M], hi, cells).unwrap();
+            out.push((disc_label, disc(&grid)));
+            out.push((label, grid));
+        }
+    }
+    out
+}
+
 fn all<const M: usize, const N: usize>(seed: u64) {
-    for (g, (label, grid)) in grids::<M>().into_iter().enumerate() {
+    for (g, (label, grid)) in test_grids::<M>().into_iter().enumerate() {
         let seed = seed + 100 * g as u64;
         let mut rng = Rng::new(seed);
         let c = per_axis::<M>(&mut rng);

@@ -12,7 +12,7 @@ mod common;
 use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
 use common::jets::{jet_pair, Rng, SHAPES};
 use common::{bending, shear, stretch};
-use frechet::kernel::{RowSlots, DENSITY_CHUNK};
+use frechet::kernel::RowSlots;
 use frechet::{Axis, Flux, Jet, Potential, Slot};
 
 fn axis(a: Axis, index: &[usize]) -> usize {
@@ -97,7 +97,8 @@ const UNWRITTEN: u64 = 0x7ff4_dead_beef_0001;
 /// Checks every term of `p` on `SITES` random sites; returns how many (term, assignment)
 /// pairs ran as blocks.
 fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u64) -> usize {
-    const SITES: usize = 37;
+    // More than one chunk of `DENSITY_CHUNK` sites, and not a multiple of the vector width.
+    const SITES: usize = 301;
     let mut pairs: Vec<(Jet<f64, M, N>, Jet<f64, M, N>)> = (0..SITES)
         .map(|i| jet_pair::<M, N>(SHAPES[i % SHAPES.len()], seed * 1000 + i as u64))
         .collect();
@@ -209,8 +210,8 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             let mut fresh = vec![vec![f64::from_bits(UNWRITTEN); SITES]; info.reads.len() * N];
             let mut fresh_out: Vec<&mut [f64]> = fresh.iter_mut().map(Vec::as_mut_slice).collect();
             let source = RowSlots::new(&read_refs);
-            // The density scratch is never read: garbage in it changes nothing.
-            let mut densities = vec![f64::NAN; DENSITY_CHUNK];
+            // Every site's density is written over what the row held.
+            let mut densities = vec![f64::NAN; SITES];
             let fresh_density = p
                 .term_flux_block_from::<_, true>(
                     term,
@@ -225,9 +226,14 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             assert_eq!(fresh_density.to_bits(), density.to_bits());
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
-                p.term_flux(term, &index, jet, rest, &mut flux);
+                let site_density = p.term_flux(term, &index, jet, rest, &mut flux);
                 let what = format!("{}: term {term} {index:?}, site {i}, fresh", p.name());
                 rows_equal_flux(&what, &fresh, i, &flux, info.reads, &index);
+                assert_eq!(
+                    densities[i].to_bits(),
+                    site_density.to_bits(),
+                    "{what}: density"
+                );
             }
         }
     }

@@ -197,6 +197,7 @@ for Bending<T, M> {
         sites: usize,
     ) -> ::core::option::Option<T> {
         let reads = ::frechet::kernel::RowSlots::new(reads);
+        let mut densities = ::std::vec![T::ZERO; sites];
         <Self as ::frechet::Potential<
             T,
             M,
@@ -204,7 +205,7 @@ for Bending<T, M> {
         >>::term_flux_block_from::<
             _,
             false,
-        >(self, term, index, &reads, cache, flux, sites)
+        >(self, term, index, &reads, cache, flux, &mut densities, sites)
     }
     #[inline]
     fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
@@ -214,6 +215,7 @@ for Bending<T, M> {
         reads: &S,
         cache: &[&[T]],
         flux: &mut [&mut [T]],
+        densities: &mut [T],
         sites: usize,
     ) -> ::core::option::Option<T> {
         match term {
@@ -245,16 +247,22 @@ for Bending<T, M> {
                     &mut flux_rows,
                     sites,
                 );
+                const CHUNK: usize = ::frechet::kernel::DENSITY_CHUNK;
+                if densities.len() < sites {
+                    ::core::panic!(
+                        "term {} takes a `densities` row of {} sites, but it has {}", 0,
+                        sites, densities.len()
+                    );
+                }
                 let mut density: T = T::ZERO;
-                let mut densities: [T; 256] = [T::ZERO; 256];
                 let mut start: usize = 0;
                 while start < sites {
-                    let len: usize = if sites - start < 256 {
+                    let len: usize = if sites - start < CHUNK {
                         sites - start
                     } else {
-                        256
+                        CHUNK
                     };
-                    let chunk: &mut [T] = &mut densities[..len];
+                    let chunk: &mut [T] = &mut densities[start..start + len];
                     for at in 0..len {
                         let i: usize = start + at;
                         let x0: T = self.c[ix_j_0];

@@ -429,17 +429,17 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             // rather than in the site loop: a running sum there would keep the loop from
             // being vectorised, and a serial one after it would bound its speed.
             const CHUNK: usize = ::frechet::kernel::DENSITY_CHUNK;
-            if densities.len() < if sites < CHUNK { sites } else { CHUNK } {
+            if densities.len() < sites {
                 ::core::panic!(
                     "term {} takes a `densities` row of {} sites, but it has {}",
-                    #i, if sites < CHUNK { sites } else { CHUNK }, densities.len()
+                    #i, sites, densities.len()
                 );
             }
             let mut density: T = T::ZERO;
             let mut start: usize = 0;
             while start < sites {
                 let len: usize = if sites - start < CHUNK { sites - start } else { CHUNK };
-                let chunk: &mut [T] = &mut densities[..len];
+                let chunk: &mut [T] = &mut densities[start..start + len];
                 for at in 0..len {
                     let i: usize = start + at;
                     #(#stmts)*
@@ -592,7 +592,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 sites: usize,
             ) -> ::core::option::Option<T> {
                 let reads = ::frechet::kernel::RowSlots::new(reads);
-                let mut densities = [T::ZERO; ::frechet::kernel::DENSITY_CHUNK];
+                let mut densities = ::std::vec![T::ZERO; sites];
                 <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
                     self, term, index, &reads, cache, flux, &mut densities, sites,
                 )

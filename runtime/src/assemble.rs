@@ -10,27 +10,30 @@
 //! evaluation.
 //!
 //! The grid is cut into chunks of *rows* (slabs of constant first coordinate; the whole grid
-//! is one row when `M = 1`). A chunk walks its rows in order: it transposes the node rows it
-//! is about to read into a small ring of coordinate-major rows, computes the fluxes of site
-//! row `i + 1` (every kind) into a ring of three site rows per body slot, then gathers node
-//! row `i` from the site rows `i - 1 ..= i + 1` with the transposed stencils. Only the two
-//! halo rows at a chunk's ends are computed twice, by both neighbouring chunks, with the same
-//! inputs and the same code, so every node's force is the same sum in the same order whatever
-//! thread runs which chunk, and however the rows are cut into chunks. Chunks write disjoint
-//! slices of the force; the energy is summed per row and then over rows in order. So the cut
-//! may follow the thread pool: one chunk on one thread, about four per thread otherwise.
+//! is one row when `M = 1`). A chunk walks its rows in order, a *band* of rows at a time
+//! (about [`BAND_SITES`] places, so many short rows or one long one): it transposes the node
+//! rows the band's sites read into a window of coordinate-major rows, computes the fluxes of
+//! the band's site rows (every kind) into a window of the site ring, then gathers every node
+//! row `i` whose site rows `i - 1 ..= i + 1` are computed, with the transposed stencils. The
+//! site ring holds two windows of a band (three where a band is one row), enough for the
+//! rows a gather reads. Only the two halo rows at a chunk's ends are computed twice, by both
+//! neighbouring chunks, with the same inputs and the same code, so every node's force is the
+//! same sum in the same order whatever thread runs which chunk, and however the rows are cut
+//! into chunks and bands. Chunks write disjoint slices of the force; the energy is summed
+//! per row (evaluation by evaluation, run by run) and then over rows in order. So the cut may
+//! follow the thread pool: one chunk on one thread, about four per thread otherwise.
 //!
 //! A model with several potentials runs them in one such pass ([`Fused`]): each node row is
 //! transposed once, every potential's site rows are computed, and all their fluxes are
 //! gathered into one row before the force row is written, once.
 //!
 //! The kernel is called through the concrete potential type inside the hot loops; dynamic
-//! dispatch happens once per potential per site row.
+//! dispatch happens once per potential per band.
 //!
 //! # Performance design
 //!
 //! Everything that depends only on the grid, the potential and the rest shape is decided at
-//! set-up: site kinds, runs of existing sites, stencils as taps on the node-row ring and the
+//! set-up: site kinds, runs of existing sites, stencils as taps on the node window and the
 //! transposed stencils as sources in the site rings, both as *signed sums* (one scale times
 //! `Σ x⁺ − Σ x⁻`, see [`crate::signed_sum`]), the rest slots at every site, and the *rest
 //! caches* of the block kernels ([`Potential::term_rest_block`]: rest lengths, rest
@@ -41,8 +44,12 @@
 //!
 //! - Where the potential offers block kernels for every evaluation of a kind (decided at
 //!   set-up), a block of up to [`BATCH`] sites never builds a jet and each evaluation is one
-//!   kernel call over the block ([`Potential::term_flux_block_from`]). Slots with a two-point
-//!   stencil (edges) are formed inside the kernel's loop from the node-row ring; wider ones
+//!   kernel call over the block ([`Potential::term_flux_block_from`]). Where every line has
+//!   the same runs, one run of blocks covers a band's rows from its first site to its last:
+//!   rows are padded alike in the node window, the site ring and the rest caches, so every
+//!   stencil tap is one fixed offset, and the places between sites are computed as well and
+//!   zeroed afterwards (their densities are never summed). Slots with a two-point
+//!   stencil (edges) are formed inside the kernel's loop from the node window; wider ones
 //!   (faces, second differences) first fill `N` rows of slot values. The flux rows are the
 //!   block's rows of the site ring itself, written by the first evaluation that reads a slot
 //!   (`FRESH`) and added to by later ones; the rest shape enters only through the cached rows.
@@ -60,7 +67,7 @@
 //! What is still paid: on the per-site path, the jet and flux are full structs in memory;
 //! slot values of wide stencils are stored in a block buffer between the stencil and the
 //! kernel; the gather multiplies once per slot where a hand-written kernel folds the scales
-//! into its fluxes; and short rows pay their loops' set-up and remainders.
+//! into its fluxes, and runs row by row, so short rows still pay its set-up per row.
 
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
@@ -70,7 +77,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
-use crate::kernel::{RowSlots, DENSITY_CHUNK};
+use crate::kernel::{sum_in_lanes, RowSlots};
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -78,16 +85,16 @@ use crate::signed_sum::{
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
-/// One point of a slot's stencil as read from the ring of transposed node rows: the node
-/// `row_delta` rows and `in_row` places (within a row) from the site's base node.
+/// One point of a slot's stencil as read from the window of transposed node rows: the node
+/// `offset` places from the site's base node there (rows and in-row places padded, see
+/// [`NodeRows`]).
 #[derive(Clone, Copy)]
 struct Tap {
-    row_delta: isize,
-    in_row: isize,
+    offset: isize,
 }
 
 /// A slot with its stencil as a signed sum over linear node offsets (for node arrays) and the
-/// same sum over taps (for the ring of transposed node rows).
+/// same sum over taps (for the window of transposed node rows).
 struct SlotPlan<T> {
     key: SlotAt,
     points: SignedSum<T, isize>,
@@ -162,10 +169,18 @@ struct Kind<T, const M: usize, const N: usize> {
     /// kind's sites): the ring places between runs are then never written and stay zero from
     /// allocation, so a row need not zero them again.
     same_lines: bool,
+    /// The rows with sites, first to last.
+    site_rows: Range<usize>,
+    /// Where every line has the same runs: each run of a row as (padded in-row place, length),
+    /// lines in order, and every padded in-row place between them (the row's padding
+    /// included), which a block kernel call over several rows writes and which are zeroed
+    /// after it.
+    row_runs: Vec<(usize, usize)>,
+    gaps: Vec<usize>,
     /// The rest slots at every site, slot-major: slot `s` of site `i` is `[s * sites + i]`.
     rest_data: Vec<[T; N]>,
-    /// The rest caches of the batched evaluations ([`Potential::term_rest_block`]), row-major:
-    /// row `k` of site `i` is `[k * sites + i]`.
+    /// The rest caches of the batched evaluations ([`Potential::term_rest_block`]): row `k`
+    /// at `k * Layout::cache_len()`, each site at its [`Layout::cache_place`].
     cache_data: Vec<T>,
     first_slot: usize,
     sites: usize,
@@ -180,15 +195,46 @@ struct Layout {
     padded_row: usize,
     /// Padded in-row index of the node at last coordinate 0 of each line of a row.
     line_pad_base: Vec<usize>,
-    /// How many node rows below (`lo`) and above (`hi`) its own row any site reads; the ring
-    /// of transposed node rows holds `lo + hi + 1` rows.
+    /// How many node rows below (`lo`) and above (`hi`) its own row any site reads.
     node_lo: usize,
     node_hi: usize,
+    /// Site rows computed together: one block kernel call may cover all of a band's rows
+    /// (see [`Plan::site_band`]), so that short rows do not each pay the calls' set-up.
+    band: usize,
+    /// Windows of `band` site rows in the site ring: a node row gathers from the site rows
+    /// one below and one above it, so three windows where a band is one row, two otherwise.
+    windows: usize,
 }
 
+/// Sites a band of rows aims at (rows of at most this many padded places are banded).
+const BAND_SITES: usize = 1024;
+
 impl Layout {
-    fn node_ring_rows(&self) -> usize {
-        self.node_lo + self.node_hi + 1
+    /// Rows of the window of transposed node rows for sites reaching `lo` rows below and
+    /// `hi` above their own: a band and its reach, plus room for a few more bands before the
+    /// window's last `lo + hi` rows are moved to its front.
+    fn node_window_rows(&self, lo: usize, hi: usize) -> usize {
+        lo + hi + (4 * self.band).max(8)
+    }
+
+    /// Places of a row of a kind's rest cache: every padded place of every row, so that the
+    /// sites of several rows are one contiguous run in it, as in the site ring.
+    fn cache_len(&self) -> usize {
+        self.rows * self.padded_row
+    }
+
+    /// The rest-cache place of the site based at node `node`.
+    fn cache_place(&self, node: usize) -> usize {
+        let (r, in_row) = (node / self.row_len, node % self.row_len);
+        let (l, c) = (in_row / self.line_len, in_row % self.line_len);
+        r * self.padded_row + self.line_pad_base[l] + c
+    }
+
+    /// Where component `c` of ring slot `slot`'s site row `rho` of window `w` starts in the
+    /// site ring.
+    #[inline(always)]
+    fn ring_row(&self, slot: usize, c: usize, w: usize, rho: usize, n: usize) -> usize {
+        (((slot * self.windows + w) * n + c) * self.band + rho) * self.padded_row
     }
 
     /// Rows per chunk in the current thread pool: one chunk on one thread (no halo rows at
@@ -209,15 +255,39 @@ impl Layout {
 /// nothing else.
 const BLOCK: usize = 64;
 
-/// Where one block of a batched kind lies: its flux rows' in-row position in the ring, its
-/// node row and the in-row position of its first base node, its first site in the kind's
-/// rest data, and its length.
+/// Where one block of a batched kind lies: its first site's place in a window of the site
+/// ring (from the window's first row, also its place in the density rows), its base node's
+/// place in the node window, its place in the rest cache, and its length.
 struct Block {
     ring_at: usize,
-    row: usize,
-    in_row: usize,
-    site: usize,
+    node_at: usize,
+    cache_at: usize,
     len: usize,
+}
+
+/// The band a kind's rows are computed in: its first row, its window of the site ring, and
+/// the chunk's own rows.
+struct Band<'a> {
+    b: isize,
+    w: usize,
+    own: &'a Range<usize>,
+}
+
+/// Where a chunk's walk keeps each site row: bands of `band` rows from row `first` on, band
+/// `k` in window `k % windows` of the site ring.
+struct SiteWindows {
+    first: isize,
+    band: usize,
+    windows: usize,
+}
+
+impl SiteWindows {
+    /// The window and the row in it of site row `r`.
+    #[inline(always)]
+    fn of(&self, r: isize) -> (usize, usize) {
+        let k = (r - self.first) as usize;
+        ((k / self.band) % self.windows, k % self.band)
+    }
 }
 
 /// What one block of a batched kind writes: the ring of site-row fluxes, the slot values of
@@ -232,23 +302,27 @@ struct BlockBuffers<'a, T> {
 /// here has threads, so no two workers share one (buffers are allocated on first use).
 const SCRATCH_SLOTS: usize = 64;
 
-/// Sites per block-kernel call: long enough that the call's set-up (slicing rows) is a small
-/// share, short enough that a block's slot and flux rows stay in the first-level cache.
-const BATCH: usize = 256;
+/// Sites per block-kernel call: as long as a band, so that a call's set-up (slicing rows, the
+/// vectoriser's overlap checks, the scalar remainder) is a small share; a block's slot and
+/// flux rows still stay in the second-level cache.
+const BATCH: usize = 1024;
 
 /// One worker's buffers, all structure-of-arrays (component `c` of a row is a contiguous run):
-/// the ring of transposed node rows, the ring of site-row fluxes, a block of slot values,
+/// the window of transposed node rows, the ring of site-row fluxes, a block of slot values,
 /// the gather accumulator, and a block of jets and fluxes for kinds that run site by site.
 struct Scratch<T, const M: usize, const N: usize> {
-    /// Node row `q` is at ring row `q % node_ring_rows`; component `c` of ring row `k` starts
-    /// at `(k * N + c) * row_len`.
+    /// The window of transposed node rows ([`NodeRows`]) for one potential's own pass.
     nodes: Vec<T>,
-    /// Ring row `rr` of ring slot `s`, component `c`: `((s * 3 + rr) * N + c) * padded_row`.
+    /// The site ring: site row `rho` of window `w` of ring slot `s`, component `c`, at
+    /// [`Layout::ring_row`].
     ring: Vec<T>,
     /// Slot `s` of a block, component `c`: `(s * N + c) * BATCH`.
     values: Vec<T>,
-    /// The block kernels' density scratch ([`DENSITY_CHUNK`] long).
+    /// Each evaluation's site densities over a band, for the rows' energies: evaluation `k`
+    /// of a kind at `k * band * padded_row`, places as in a window of the site ring.
     densities: Vec<T>,
+    /// The energies of a band's rows.
+    band_energy: Vec<T>,
     /// One row of force, component `c` of the row's node `j` at `c * row_len + j`.
     acc: Vec<T>,
     jets: Vec<Jet<T, M, N>>,
@@ -262,6 +336,7 @@ struct ScratchLen {
     nodes: usize,
     ring: usize,
     values: usize,
+    densities: usize,
     acc: usize,
 }
 
@@ -272,6 +347,7 @@ impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
             ring: Vec::new(),
             values: Vec::new(),
             densities: Vec::new(),
+            band_energy: Vec::new(),
             acc: Vec::new(),
             jets: Vec::new(),
             rests: Vec::new(),
@@ -289,7 +365,7 @@ impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
         fit(&mut self.nodes, len.nodes);
         fit(&mut self.ring, len.ring);
         fit(&mut self.values, len.values);
-        fit(&mut self.densities, DENSITY_CHUNK);
+        fit(&mut self.densities, len.densities);
         fit(&mut self.acc, len.acc);
         if self.jets.len() != BLOCK {
             self.jets = vec![Jet::zero(); BLOCK];
@@ -346,34 +422,42 @@ fn put_rest_block<T: Real, const M: usize, const N: usize>(
     }
 }
 
-/// The ring of transposed node rows as a site row reads it: node row `q` at ring row
-/// `q % ring_rows`, component `c` of ring row `k` at `(k * N + c) * row_len`.
+/// The window of transposed node rows a chunk's walk keeps: global node row `row` at window
+/// row `row - first_row`, each row padded as the site rings are (line `l` of a row from
+/// `Layout::line_pad_base[l]` on), so that a stencil tap is one fixed offset from a site's
+/// place and a run of sites over several rows reads every tap as one contiguous row.
+/// Component `c` of window place `k` is `data[c * comp_stride + k]`.
 struct NodeRows<'a, T> {
     data: &'a [T],
-    ring_rows: usize,
-    row_len: usize,
+    first_row: isize,
+    padded_row: usize,
+    comp_stride: usize,
 }
 
 impl<T> NodeRows<'_, T> {
-    /// Where, in `data`, component 0 of the node that `tap` reads for the site based at
-    /// in-row position `gi` of row `r` is; component `c` is `c * row_len` further.
+    /// The window place of padded in-row place `pad` of global row `row`.
     #[inline(always)]
-    fn tap_start<const N: usize>(&self, tap: &Tap, r: usize, gi: usize) -> usize {
-        let q = r.wrapping_add_signed(tap.row_delta) % self.ring_rows;
-        (q * N * self.row_len + gi).wrapping_add_signed(tap.in_row)
+    fn place(&self, row: usize, pad: usize) -> usize {
+        (row as isize - self.first_row) as usize * self.padded_row + pad
+    }
+
+    /// Where, in `data`, component 0 of the node that `tap` reads for the site based at window
+    /// place `at` is; component `c` is `c * comp_stride` further.
+    #[inline(always)]
+    fn tap_start(&self, tap: &Tap, at: usize) -> usize {
+        at.wrapping_add_signed(tap.offset)
     }
 }
 
-/// The values of one slot at `len` sites of node row `r` from in-row position `gi` on, from
-/// the ring of transposed node rows: component `c` into `out[c * stride ..][..len]`, each a
-/// straight pass of the slot's signed sum over node rows.
+/// The values of one slot at `len` sites from the site based at node-window place `at` on:
+/// component `c` into `out[c * stride ..][..len]`, each a straight pass of the slot's signed
+/// sum over node rows.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fill_slot<T: Real, const N: usize>(
     taps: &SignedSum<T, Tap>,
     nodes: &NodeRows<'_, T>,
-    r: usize,
-    gi: usize,
+    at: usize,
     len: usize,
     out: &mut [T],
     stride: usize,
@@ -382,9 +466,9 @@ fn fill_slot<T: Real, const N: usize>(
         len,
         components: N,
         out_stride: stride,
-        src_stride: nodes.row_len,
+        src_stride: nodes.comp_stride,
     };
-    let src = |tap: &Tap| -> &[T] { &nodes.data[nodes.tap_start::<N>(tap, r, gi)..] };
+    let src = |tap: &Tap| -> &[T] { &nodes.data[nodes.tap_start(tap, at)..] };
     combine_rows(taps, src, out, rows, true);
 }
 
@@ -673,7 +757,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             line_pad_base,
             node_lo: 0,
             node_hi: 0,
+            band: (BAND_SITES / padded_row).clamp(1, rows.max(1)),
+            windows: 3,
         };
+        if layout.band > 1 {
+            layout.windows = 2;
+        }
 
         // Group (term, assignment) pairs by staggered axes and stencil points.
         type Key<const M: usize> = ([bool; M], Vec<[isize; M]>);
@@ -758,12 +847,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                         SlotPlan {
                             key,
                             points: sum.map(linear),
-                            taps: sum.map(|o| {
-                                let row_delta = row_of(o);
-                                Tap {
-                                    row_delta,
-                                    in_row: linear(o) - row_delta * row_len as isize,
-                                }
+                            taps: sum.map(|o| Tap {
+                                offset: row_of(o) * padded_row as isize + pad_of(o),
                             }),
                         }
                     })
@@ -840,7 +925,28 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     .iter()
                     .map(move |run| (run.start - l * line_len, run.len))
             };
-            let same_lines = (1..line_runs.len() - 1).all(|l| in_line(l).eq(in_line(0)));
+            // The rows with sites, and whether all their lines have the same runs (the rows of
+            // edges and faces along the first axis stop one short of the grid's).
+            let lines = line_runs.len() - 1;
+            let has_runs = |l: usize| line_runs[l + 1] > line_runs[l];
+            let first_line = (0..lines).find(|&l| has_runs(l)).unwrap_or(0);
+            let last_line = (0..lines).rev().find(|&l| has_runs(l)).unwrap_or(0);
+            let site_rows = first_line / lines_per_row..last_line / lines_per_row + 1;
+            let same_lines = (site_rows.start * lines_per_row..site_rows.end * lines_per_row)
+                .all(|l| in_line(l).eq(in_line(first_line)));
+            let mut row_runs = Vec::new();
+            let mut gaps = Vec::new();
+            if same_lines {
+                let mut covered = 0;
+                for &base in &layout.line_pad_base {
+                    for (c0, len) in in_line(first_line) {
+                        gaps.extend(covered..base + c0);
+                        row_runs.push((base + c0, len));
+                        covered = base + c0 + len;
+                    }
+                }
+                gaps.extend(covered..padded_row);
+            }
             let row_lo = points.iter().map(row_of).min().unwrap_or(0);
             let row_hi = points.iter().map(row_of).max().unwrap_or(0);
             let n_body = body.len();
@@ -859,6 +965,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 runs,
                 line_runs,
                 same_lines,
+                site_rows,
+                row_runs,
+                gaps,
                 rest_data: Vec::new(),
                 cache_data: Vec::new(),
                 first_slot: ring_slots,
@@ -877,10 +986,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             .map(|k| k.row_hi.max(0) as usize)
             .max()
             .unwrap_or(0);
+        let band_places = layout.band * layout.padded_row;
         let scratch_len = ScratchLen {
-            nodes: layout.node_ring_rows() * N * layout.row_len,
-            ring: ring_slots * 3 * N * layout.padded_row,
+            nodes: layout.node_window_rows(layout.node_lo, layout.node_hi) * N * layout.padded_row,
+            ring: ring_slots * layout.windows * N * band_places,
             values: kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * N * BATCH,
+            densities: kinds.iter().map(|k| k.evals.len()).max().unwrap_or(0) * band_places,
             acc: N * layout.row_len,
         };
         let warm = rayon::current_num_threads().min(SCRATCH_SLOTS);
@@ -909,6 +1020,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// Stores the rest shape's slots at every site and, for batched kinds, every
     /// evaluation's rest cache ([`Potential::term_rest_block`]).
     fn set_rest<P: Potential<T, M, N>>(&mut self, p: &P, rest: &[[T; N]]) {
+        let cache_len = self.layout.cache_len();
+        let lay = &self.layout;
         for kind in &mut self.kinds {
             let Kind {
                 rest: rest_slots,
@@ -934,7 +1047,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
             let rows: usize = batch.iter().map(|b| b.cache_rows).sum();
             cache_data.clear();
-            cache_data.resize(rows * sites, T::ZERO);
+            cache_data.resize(rows * cache_len, T::ZERO);
             if batch.is_empty() || sites == 0 {
                 continue;
             }
@@ -951,7 +1064,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             }
                         }
                     }
-                    let site = run.rest_at + b0;
+                    let place = lay.cache_place(run.start) + b0;
                     for ((term, range), be) in evals.iter().zip(batch.iter()) {
                         let reads: Vec<&[T]> = be
                             .rest
@@ -960,10 +1073,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             .map(|at| &values[at..at + len])
                             .collect();
                         let rows = &mut cache_data
-                            [be.cache_at * sites..(be.cache_at + be.cache_rows) * sites];
+                            [be.cache_at * cache_len..(be.cache_at + be.cache_rows) * cache_len];
                         let mut cache: Vec<&mut [T]> = rows
-                            .chunks_mut(sites)
-                            .map(|row| &mut row[site..site + len])
+                            .chunks_mut(cache_len)
+                            .map(|row| &mut row[place..place + len])
                             .collect();
                         p.term_rest_block(*term, &indices[range.clone()], &reads, &mut cache, len)
                             .expect("a rest block kernel offered at set-up");
@@ -1019,194 +1132,322 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         total
     }
 
-    /// Jets and fluxes of every kind's site row `r` into the ring; returns the row's density
-    /// if `r` is one of the chunk's own rows. The node rows `r - node_lo ..= r + node_hi` are
-    /// in the ring of node rows.
-    fn site_row<P: Potential<T, M, N>>(
+    /// Site rows `b..e` (one band, at most [`Layout::band`] rows) of every kind into window `w`
+    /// of the site ring, from the node rows in `nodes`, and the densities of the chunk's own
+    /// rows among them into the plan's row energies.
+    ///
+    /// A batched kind whose lines all have the same runs covers the band's rows with one run
+    /// of block kernel calls from its first site to its last: the places between (paddings,
+    /// sites that do not exist) are computed too, from what the windows hold there, then
+    /// zeroed, and their densities are never summed. Other kinds run row by row and run by
+    /// run. Either way a row's density is summed evaluation by evaluation and run by run, so
+    /// it does not depend on how the rows were banded.
+    #[allow(clippy::too_many_arguments)]
+    fn site_band<P: Potential<T, M, N>>(
         &self,
         p: &P,
         t: T,
-        r: isize,
+        b: isize,
+        e: isize,
+        w: usize,
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
-    ) -> T {
+    ) {
         let lay = &self.layout;
         let pr = lay.padded_row;
-        let rr = (r + 3) as usize % 3;
-        let mut total = T::ZERO;
         let Scratch {
             ring,
             values,
             densities,
+            band_energy,
             jets,
             rests,
             fluxes,
             ..
         } = scratch;
-        let slot_row = |kind: &Kind<T, M, N>, s: usize, c: usize| {
-            (((kind.first_slot + s) * 3 + rr) * N + c) * pr
-        };
+        band_energy.clear();
+        band_energy.resize(lay.band, T::ZERO);
         for kind in &self.kinds {
-            if r < own.start as isize - kind.row_hi || r > own.end as isize - 1 - kind.row_lo {
-                continue;
-            }
-            if r < 0 || r as usize >= lay.rows {
-                for s in 0..kind.body.len() {
-                    let base = slot_row(kind, s, 0);
-                    ring[base..base + N * pr].fill(T::ZERO);
-                }
-                continue;
-            }
-            let r = r as usize;
-            let counted = own.contains(&r);
-            let zero = |ring: &mut [T], pad: usize, from: usize, to: usize| {
-                if from < to && !kind.same_lines {
+            // The site rows the gather of the chunk's own node rows reads.
+            let need = (own.start as isize - kind.row_hi)..(own.end as isize - kind.row_lo);
+            let here = b.max(need.start)..e.min(need.end);
+            // Rows the gather reads but where the kind has no sites read zero; with the same
+            // runs on every line, rows without sites are the ones outside `site_rows`.
+            let sites = if kind.same_lines {
+                kind.site_rows.clone()
+            } else {
+                0..lay.rows
+            };
+            for r in here.clone() {
+                if r < sites.start as isize || r >= sites.end as isize {
+                    let rho = (r - b) as usize;
                     for s in 0..kind.body.len() {
                         for c in 0..N {
-                            let base = slot_row(kind, s, c) + pad;
-                            ring[base + from..base + to].fill(T::ZERO);
+                            let base = lay.ring_row(kind.first_slot + s, c, w, rho, N);
+                            ring[base..base + pr].fill(T::ZERO);
                         }
                     }
                 }
-            };
-            let nr = kind.rest.len();
-            if kind.batch.is_empty() {
-                for jet in jets.iter_mut() {
-                    jet.t = t;
-                }
             }
-            for l in 0..lay.lines_per_row {
-                let line = r * lay.lines_per_row + l;
-                let first = line * lay.line_len;
-                let pad = lay.line_pad_base[l];
-                let mut cursor = 0;
-                for run in &kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]] {
-                    let c0 = run.start - first;
-                    zero(ring, pad, cursor, c0);
-                    // In-row position of the run's first base node.
-                    let gi0 = run.start - r * lay.row_len;
-                    if !kind.batch.is_empty() {
+            let valid = here.start.max(sites.start as isize) as usize
+                ..(here.end.max(0) as usize).min(sites.end);
+            if valid.is_empty() {
+                continue;
+            }
+            let band = Band { b, w, own };
+            if !kind.batch.is_empty() && kind.same_lines {
+                let bufs = BlockBuffers {
+                    ring,
+                    values,
+                    densities,
+                };
+                self.rows_batched(p, kind, &band, valid, nodes, bufs, band_energy);
+                continue;
+            }
+            for r in valid {
+                let rho = (r as isize - b) as usize;
+                let counted = own.contains(&r);
+                let zero = |ring: &mut [T], pad: usize, from: usize, to: usize| {
+                    if from < to && !kind.same_lines {
+                        for s in 0..kind.body.len() {
+                            for c in 0..N {
+                                let base = lay.ring_row(kind.first_slot + s, c, w, rho, N) + pad;
+                                ring[base + from..base + to].fill(T::ZERO);
+                            }
+                        }
+                    }
+                };
+                let nr = kind.rest.len();
+                if kind.batch.is_empty() {
+                    for jet in jets.iter_mut() {
+                        jet.t = t;
+                    }
+                }
+                for l in 0..lay.lines_per_row {
+                    let line = r * lay.lines_per_row + l;
+                    let first = line * lay.line_len;
+                    let pad = lay.line_pad_base[l];
+                    let mut cursor = 0;
+                    for run in &kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]] {
+                        let c0 = run.start - first;
+                        zero(ring, pad, cursor, c0);
+                        cursor = c0 + run.len;
+                        if !kind.batch.is_empty() {
+                            let mut b0 = 0;
+                            while b0 < run.len {
+                                let len = BATCH.min(run.len - b0);
+                                let place = pad + c0 + b0;
+                                let at = Block {
+                                    ring_at: rho * pr + place,
+                                    node_at: nodes.place(r, place),
+                                    cache_at: r * pr + place,
+                                    len,
+                                };
+                                let bufs = BlockBuffers {
+                                    ring,
+                                    values,
+                                    densities,
+                                };
+                                self.block_batched(p, kind, w, &at, nodes, bufs);
+                                b0 += len;
+                            }
+                            continue;
+                        }
                         let mut b0 = 0;
                         while b0 < run.len {
-                            let len = BATCH.min(run.len - b0);
-                            let at = Block {
-                                ring_at: pad + c0 + b0,
-                                row: r,
-                                in_row: gi0 + b0,
-                                site: run.rest_at + b0,
-                                len,
-                            };
-                            let bufs = BlockBuffers {
-                                ring,
-                                values,
-                                densities,
-                            };
-                            let dens = self.block_batched(p, kind, rr, &at, nodes, bufs);
+                            let len = BLOCK.min(run.len - b0);
+                            let g = run.start + b0;
+                            let node_at = nodes.place(r, pad + c0 + b0);
+                            let (jets, rests, fluxes) =
+                                (&mut jets[..len], &mut rests[..len], &mut fluxes[..len]);
+                            for sp in &kind.body {
+                                fill_slot::<T, N>(&sp.taps, nodes, node_at, len, values, BLOCK);
+                                put_block(jets, sp.key, values, BLOCK);
+                                clear_block(fluxes, sp.key);
+                            }
+                            if nr > 0 {
+                                for (s, sp) in kind.rest.iter().enumerate() {
+                                    let rd = &kind.rest_data[s * kind.sites + run.rest_at + b0..];
+                                    put_rest_block(rests, sp.key, rd[..len].iter().copied());
+                                }
+                            }
+                            if kind.uses_q {
+                                for (j, jet) in jets.iter_mut().enumerate() {
+                                    jet.q = self.site_q(kind, g + j);
+                                }
+                            }
+                            // Evaluation by evaluation, so that the term and its index are
+                            // invariant in the site loop and the inlined kernel's `match` and
+                            // index loads leave it.
+                            let mut dens = T::ZERO;
+                            for (term, range) in &kind.evals {
+                                let index = &kind.indices[range.clone()];
+                                for ((jet, rest), flux) in
+                                    jets.iter().zip(rests.iter()).zip(fluxes.iter_mut())
+                                {
+                                    dens += p.term_flux(*term, index, jet, rest, flux);
+                                }
+                            }
                             if counted {
-                                total += dens;
+                                band_energy[rho] += dens;
+                            }
+                            for (s, sp) in kind.body.iter().enumerate() {
+                                let base =
+                                    lay.ring_row(kind.first_slot + s, 0, w, rho, N) + pad + c0 + b0;
+                                take_block(fluxes, sp.key, &mut ring[base..], lay.band * pr);
                             }
                             b0 += len;
                         }
-                        cursor = c0 + run.len;
-                        continue;
                     }
-                    let mut b0 = 0;
-                    while b0 < run.len {
-                        let len = BLOCK.min(run.len - b0);
-                        let g = run.start + b0;
-                        let (jets, rests, fluxes) =
-                            (&mut jets[..len], &mut rests[..len], &mut fluxes[..len]);
-                        for sp in &kind.body {
-                            fill_slot::<T, N>(&sp.taps, nodes, r, gi0 + b0, len, values, BLOCK);
-                            put_block(jets, sp.key, values, BLOCK);
-                            clear_block(fluxes, sp.key);
-                        }
-                        if nr > 0 {
-                            for (s, sp) in kind.rest.iter().enumerate() {
-                                let rd = &kind.rest_data[s * kind.sites + run.rest_at + b0..];
-                                put_rest_block(rests, sp.key, rd[..len].iter().copied());
-                            }
-                        }
-                        if kind.uses_q {
-                            for (j, jet) in jets.iter_mut().enumerate() {
-                                jet.q = self.site_q(kind, g + j);
-                            }
-                        }
-                        // Evaluation by evaluation, so that the term and its index are
-                        // invariant in the site loop and the inlined kernel's `match` and
-                        // index loads leave it.
-                        let mut dens = T::ZERO;
-                        for (term, range) in &kind.evals {
-                            let index = &kind.indices[range.clone()];
-                            for ((jet, rest), flux) in
-                                jets.iter().zip(rests.iter()).zip(fluxes.iter_mut())
-                            {
-                                dens += p.term_flux(*term, index, jet, rest, flux);
-                            }
-                        }
-                        if counted {
-                            total += dens;
-                        }
-                        for (s, sp) in kind.body.iter().enumerate() {
-                            let base = slot_row(kind, s, 0) + pad + c0 + b0;
-                            take_block(fluxes, sp.key, &mut ring[base..], pr);
-                        }
-                        b0 += len;
-                    }
-                    cursor = c0 + run.len;
+                    zero(ring, pad, cursor, lay.line_len);
                 }
-                zero(ring, pad, cursor, lay.line_len);
+                if counted && !kind.batch.is_empty() {
+                    let bp = lay.band * pr;
+                    for k in 0..kind.evals.len() {
+                        for l in 0..lay.lines_per_row {
+                            let line = r * lay.lines_per_row + l;
+                            let (first, pad) = (line * lay.line_len, lay.line_pad_base[l]);
+                            for run in &kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]] {
+                                let at = k * bp + rho * pr + pad + run.start - first;
+                                band_energy[rho] += sum_in_lanes(&densities[at..at + run.len]);
+                            }
+                        }
+                    }
+                }
             }
         }
-        total
+        for (rho, r) in (b..e).enumerate() {
+            if r >= 0 && own.contains(&(r as usize)) {
+                self.set_row_energy(r as usize, band_energy[rho]);
+            }
+        }
     }
 
-    /// One block of sites of a batched kind: the flux rows no evaluation writes fresh zeroed
-    /// ([`cleared_slots`]), then one block kernel call per evaluation, the body slots formed
-    /// inside the kernel where the kind has a [`signed_shape`] and written to `values` first
-    /// otherwise; returns the block's density.
+    /// Rows `valid` of a band of a batched kind whose lines all have the same runs: block
+    /// kernel calls over one run of places from the first row's first site to the last row's
+    /// last, then the places between sites zeroed, then the densities of the chunk's own
+    /// rows summed into `band_energy`.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn block_batched<P: Potential<T, M, N>>(
+    fn rows_batched<P: Potential<T, M, N>>(
         &self,
         p: &P,
         kind: &Kind<T, M, N>,
-        rr: usize,
-        at: &Block,
+        band: &Band<'_>,
+        valid: Range<usize>,
         nodes: &NodeRows<'_, T>,
         bufs: BlockBuffers<'_, T>,
-    ) -> T {
+        band_energy: &mut [T],
+    ) {
+        let (Some(&(first_pad, _)), Some(&(last_pad, last_len))) =
+            (kind.row_runs.first(), kind.row_runs.last())
+        else {
+            return;
+        };
+        let lay = &self.layout;
+        let pr = lay.padded_row;
         let BlockBuffers {
             ring,
             values,
             densities,
         } = bufs;
-        let pr = self.layout.padded_row;
+        let rho0 = (valid.start as isize - band.b) as usize;
+        let rho1 = rho0 + valid.len();
+        let start = rho0 * pr + first_pad;
+        let end = (rho1 - 1) * pr + last_pad + last_len;
+        let node_start = nodes.place(valid.start, first_pad);
+        let cache_start = valid.start * pr + first_pad;
+        let mut o = start;
+        while o < end {
+            let len = BATCH.min(end - o);
+            let at = Block {
+                ring_at: o,
+                node_at: node_start + (o - start),
+                cache_at: cache_start + (o - start),
+                len,
+            };
+            let bufs = BlockBuffers {
+                ring,
+                values,
+                densities,
+            };
+            self.block_batched(p, kind, band.w, &at, nodes, bufs);
+            o += len;
+        }
+        // A few places a row, so stores one by one rather than fills.
+        for s in 0..kind.body.len() {
+            for c in 0..N {
+                let window = &mut ring[lay.ring_row(kind.first_slot + s, c, band.w, 0, N)..];
+                let window = &mut window[start..end];
+                for rho in rho0..rho1 {
+                    for &g in &kind.gaps {
+                        if let Some(v) = (rho * pr + g)
+                            .checked_sub(start)
+                            .and_then(|k| window.get_mut(k))
+                        {
+                            *v = T::ZERO;
+                        }
+                    }
+                }
+            }
+        }
+        let bp = lay.band * pr;
+        for (rho, r) in (rho0..rho1).zip(valid) {
+            if band.own.contains(&r) {
+                for k in 0..kind.evals.len() {
+                    for &(place, len) in &kind.row_runs {
+                        let at = k * bp + rho * pr + place;
+                        band_energy[rho] += sum_in_lanes(&densities[at..at + len]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// One block of sites of a batched kind: the flux rows no evaluation writes fresh zeroed
+    /// ([`cleared_slots`]), then one block kernel call per evaluation, the body slots formed
+    /// inside the kernel where the kind has a [`signed_shape`] and written to `values` first
+    /// otherwise; each evaluation's site densities into its row of `densities`.
+    #[inline(always)]
+    fn block_batched<P: Potential<T, M, N>>(
+        &self,
+        p: &P,
+        kind: &Kind<T, M, N>,
+        w: usize,
+        at: &Block,
+        nodes: &NodeRows<'_, T>,
+        bufs: BlockBuffers<'_, T>,
+    ) {
+        let BlockBuffers {
+            ring,
+            values,
+            densities,
+        } = bufs;
+        let lay = &self.layout;
         let len = at.len;
         for &s in &kind.cleared {
             for c in 0..N {
-                let base = (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
+                let base = lay.ring_row(kind.first_slot + s, c, w, 0, N) + at.ring_at;
                 ring[base..base + len].fill(T::ZERO);
             }
         }
+        let rows = BlockBuffers {
+            ring,
+            values: &mut [],
+            densities,
+        };
         match kind.signed {
-            Some((1, 1)) => {
-                self.evals_signed::<P, 1, 1>(p, kind, rr, at, nodes, ring, densities)
-            }
-            Some((1, 0)) => {
-                self.evals_signed::<P, 1, 0>(p, kind, rr, at, nodes, ring, densities)
-            }
-            Some((2, 0)) => {
-                self.evals_signed::<P, 2, 0>(p, kind, rr, at, nodes, ring, densities)
-            }
+            Some((1, 1)) => self.evals_signed::<P, 1, 1>(p, kind, w, at, nodes, rows),
+            Some((1, 0)) => self.evals_signed::<P, 1, 0>(p, kind, w, at, nodes, rows),
+            Some((2, 0)) => self.evals_signed::<P, 2, 0>(p, kind, w, at, nodes, rows),
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
                     let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
-                    fill_slot::<T, N>(&sp.taps, nodes, at.row, at.in_row, len, out, BATCH);
+                    fill_slot::<T, N>(&sp.taps, nodes, at.node_at, len, out, BATCH);
                 }
                 let values = &*values;
-                self.evals(p, kind, rr, at, ring, densities, |be| {
+                self.evals(p, kind, w, at, rows, |be| {
                     let mut rows: [&[T]; MAX_ROWS] = [&[]; MAX_ROWS];
                     for (k, &s) in be.body.iter().enumerate() {
                         for c in 0..N {
@@ -1229,18 +1470,17 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         &self,
         p: &K,
         kind: &Kind<T, M, N>,
-        rr: usize,
+        w: usize,
         at: &Block,
         nodes: &NodeRows<'_, T>,
-        ring: &mut [T],
-        densities: &mut [T],
-    ) -> T {
+        bufs: BlockBuffers<'_, T>,
+    ) {
         let len = at.len;
         let node_row = |tap: &Tap, c: usize| -> &[T] {
-            let start = nodes.tap_start::<N>(tap, at.row, at.in_row) + c * nodes.row_len;
+            let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
             &nodes.data[start..start + len]
         };
-        self.evals(p, kind, rr, at, ring, densities, |be| {
+        self.evals(p, kind, w, at, bufs, |be| {
             let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
             for (slot, &s) in slots.iter_mut().zip(&be.body) {
                 let taps = &kind.body[s].taps;
@@ -1263,77 +1503,84 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     }
 
     /// One block kernel call per evaluation of a batched kind, its body slots from
-    /// `source(evaluation)`, its fluxes added into the ring; returns the block's density.
+    /// `source(evaluation)`, its fluxes added into window `w` of the site ring, its site
+    /// densities into its row of `bufs.densities`.
     #[inline(always)]
     fn evals<'a, K: Potential<T, M, N>, S: SlotSource<'a, T, N>>(
         &self,
         p: &K,
         kind: &Kind<T, M, N>,
-        rr: usize,
+        w: usize,
         at: &Block,
-        ring: &mut [T],
-        densities: &mut [T],
+        bufs: BlockBuffers<'_, T>,
         mut source: impl FnMut(&BatchEval) -> S,
-    ) -> T {
-        let pr = self.layout.padded_row;
-        let len = at.len;
+    ) {
+        let lay = &self.layout;
+        let (len, cache_len) = (at.len, lay.cache_len());
+        let band_places = lay.band * lay.padded_row;
+        let BlockBuffers {
+            ring, densities, ..
+        } = bufs;
         let row_base =
-            |s: usize, c: usize| (((kind.first_slot + s) * 3 + rr) * N + c) * pr + at.ring_at;
+            |s: usize, c: usize| lay.ring_row(kind.first_slot + s, c, w, 0, N) + at.ring_at;
         let empty: &[T] = &[];
-        let mut dens = T::ZERO;
-        for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
+        for (k, ((term, range), be)) in kind.evals.iter().zip(&kind.batch).enumerate() {
             let index = &kind.indices[range.clone()];
             let nb = be.body.len() * N;
             let reads = source(be);
             let mut cache = [empty; MAX_ROWS];
-            for (k, row) in cache[..be.cache_rows].iter_mut().enumerate() {
-                *row = &kind.cache_data[(be.cache_at + k) * kind.sites + at.site..][..len];
+            for (j, row) in cache[..be.cache_rows].iter_mut().enumerate() {
+                *row = &kind.cache_data[(be.cache_at + j) * cache_len + at.cache_at..][..len];
             }
             // The flux rows, split off the ring in address order (distinct slots, so disjoint,
             // and a slot's components in order).
             let mut flux: [&mut [T]; MAX_ROWS] = core::array::from_fn(|_| Default::default());
             let mut tail: &mut [T] = ring;
             let mut done = 0;
-            for &(s, k) in &be.order {
+            for &(s, r) in &be.order {
                 for c in 0..N {
                     let base = row_base(s, c);
                     let (_, t) = std::mem::take(&mut tail).split_at_mut(base - done);
                     let (row, t) = t.split_at_mut(len);
-                    flux[k * N + c] = row;
+                    flux[r * N + c] = row;
                     tail = t;
                     done = base + len;
                 }
             }
             let (cache, flux) = (&cache[..be.cache_rows], &mut flux[..nb]);
+            let dens = &mut densities[k * band_places + at.ring_at..][..len];
             let d = if be.fresh {
-                p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, densities, len)
+                p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, dens, len)
             } else {
-                p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, densities, len)
+                p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, dens, len)
             };
-            dens += d.expect("a block kernel offered at set-up");
+            d.expect("a block kernel offered at set-up");
         }
-        dens
     }
 
-    /// Node row `i`'s force from the ring rows `i - 1 ..= i + 1`, coordinate-major into `acc`
-    /// (component `c` of the row's node `j` at `c * row_len + j`), each component summed from
-    /// contiguous ring rows; `first` overwrites `acc`, otherwise this adds to it.
-    fn gather_row(&self, i: usize, ring: &[T], acc: &mut [T], first: bool) {
+    /// Node row `i`'s force from the site rows `i - 1 ..= i + 1` (where `sites` says they
+    /// are), coordinate-major into `acc` (component `c` of the row's node `j` at
+    /// `c * row_len + j`), each component summed from contiguous ring rows; `first`
+    /// overwrites `acc`, otherwise this adds to it.
+    fn gather_row(&self, i: usize, sites: &SiteWindows, ring: &[T], acc: &mut [T], first: bool) {
         let lay = &self.layout;
         let (pr, len, row_len) = (lay.padded_row, lay.line_len, lay.row_len);
-        // Component `c` of a ring row is `pr` after component `c - 1`; of `acc`, `row_len`.
+        // Component `c` of a ring row is `band * pr` after component `c - 1`; of `acc`,
+        // `row_len`.
         let rows = Rows {
             len,
             components: N,
             out_stride: row_len,
-            src_stride: pr,
+            src_stride: lay.band * pr,
         };
+        // Where site rows `i + 1`, `i`, `i - 1` (row deltas -1, 0, 1) lie: window and row.
+        let around = [-1isize, 0, 1].map(|d| sites.of(i as isize - d));
         for l in 0..lay.lines_per_row {
             let pad = lay.line_pad_base[l];
             let src = |e: &GatherSource| -> &[T] {
-                let rr = (i as isize - e.row_delta + 3) as usize % 3;
-                let base =
-                    ((e.ring_slot * 3 + rr) * N * pr + pad).wrapping_add_signed(-e.pad_offset);
+                let (w, rho) = around[(e.row_delta + 1) as usize];
+                let base = (lay.ring_row(e.ring_slot, 0, w, rho, N) + pad)
+                    .wrapping_add_signed(-e.pad_offset);
                 &ring[base..]
             };
             combine_rows(&self.gather, src, &mut acc[l * len..], rows, first);
@@ -1410,15 +1657,18 @@ trait AssembledPotential<T: Real, const M: usize, const N: usize>: Send + Sync {
     fn name(&self) -> &'static str;
     fn plan(&self) -> &Plan<T, M, N>;
     fn set_rest(&mut self, rest: &[[T; N]]);
-    /// [`Plan::site_row`] with the concrete kernel, for a pass over several potentials.
-    fn site_row_dyn(
+    /// [`Plan::site_band`] with the concrete kernel, for a pass over several potentials.
+    #[allow(clippy::too_many_arguments)]
+    fn site_band_dyn(
         &self,
         t: T,
-        r: isize,
+        b: isize,
+        e: isize,
+        w: usize,
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
-    ) -> T;
+    );
     fn energy(&self, x: &[[T; N]], t: T) -> T;
     fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T;
 }
@@ -1443,16 +1693,18 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPo
         self.plan.set_rest(&self.potential, rest);
     }
 
-    fn site_row_dyn(
+    fn site_band_dyn(
         &self,
         t: T,
-        r: isize,
+        b: isize,
+        e: isize,
+        w: usize,
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
-    ) -> T {
+    ) {
         self.plan
-            .site_row(&self.potential, t, r, own, nodes, scratch)
+            .site_band(&self.potential, t, b, e, w, own, nodes, scratch)
     }
 
     fn energy(&self, x: &[[T; N]], t: T) -> T {
@@ -1585,24 +1837,33 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
 
 /// What a chunk's walk does at each row, for one potential or for all of a model's.
 trait RowWork<T: Real> {
-    /// Computes site row `r` into the site rings (and records its energy if it is one of
-    /// `own`).
-    fn site_row(&mut self, r: isize, own: &Range<usize>, nodes: &NodeRows<'_, T>);
+    /// Computes site rows `b..e` into window `w` of the site rings (and records the energies
+    /// of those that are among `own`).
+    fn site_band(
+        &mut self,
+        b: isize,
+        e: isize,
+        w: usize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+    );
     /// Gathers node row `i` into the coordinate-major `acc`, overwriting it if `first`.
-    fn gather_row(&mut self, i: usize, acc: &mut [T], first: bool);
+    fn gather_row(&mut self, i: usize, sites: &SiteWindows, acc: &mut [T], first: bool);
 }
 
-/// A chunk's own buffers: the ring of transposed node rows and the gather row.
+/// A chunk's own buffers: the window of transposed node rows and the gather row.
 struct ChunkBuffers<'a, T> {
     nodes: &'a mut [T],
     acc: &'a mut [T],
 }
 
-/// One chunk's walk over its rows `own`: transposes the node rows each site row reads into
-/// the ring (they reach `reach.0` rows below and `reach.1` above), computes site row `i + 1`,
-/// then gathers node row `i` and writes it into `force` (the chunk's rows), overwriting or
-/// adding. Adding starts from the force row itself, so that each entry of the sum is added to
-/// it in the same order whether the potentials run one by one or in one fused pass.
+/// One chunk's walk over its rows `own`, band by band: transposes the node rows a band's
+/// sites read into the node window (they reach `reach.0` rows below and `reach.1` above;
+/// when the window is full its last rows move to its front), computes the band's site rows,
+/// then gathers every node row whose site rows `i - 1 ..= i + 1` are all computed and writes
+/// it into `force` (the chunk's rows), overwriting or adding. Adding starts from the force
+/// row itself, so that each entry of the sum is added to it in the same order whether the
+/// potentials run one by one or in one fused pass.
 #[allow(clippy::too_many_arguments)]
 fn walk_chunk<T: Real, const N: usize>(
     lay: &Layout,
@@ -1615,38 +1876,69 @@ fn walk_chunk<T: Real, const N: usize>(
     work: &mut impl RowWork<T>,
 ) {
     let ChunkBuffers { nodes, acc } = buffers;
-    let (len, ring_rows) = (lay.row_len, reach.0 + reach.1 + 1);
-    let mut next = (own.start as isize - 1 - reach.0 as isize).max(0) as usize;
-    for r in own.start as isize - 1..=own.end as isize {
-        if r >= 0 && (r as usize) < lay.rows {
-            // Transpose node rows up to the highest this site row reads.
-            let upto = (r as usize + reach.1).min(lay.rows - 1);
-            while next <= upto {
-                let src = &x[next * len..(next + 1) * len];
-                let base = (next % ring_rows) * N * len;
-                for c in 0..N {
-                    let dst = &mut nodes[base + c * len..base + (c + 1) * len];
-                    dst.iter_mut().zip(src).for_each(|(d, v)| *d = v[c]);
-                }
-                next += 1;
+    let (pr, row_len, line_len) = (lay.padded_row, lay.row_len, lay.line_len);
+    let (lo, hi) = (reach.0 as isize, reach.1 as isize);
+    let capacity = lay.node_window_rows(reach.0, reach.1);
+    let comp_stride = capacity * pr;
+    let sites = SiteWindows {
+        first: own.start as isize - 1,
+        band: lay.band,
+        windows: lay.windows,
+    };
+    let end = own.end as isize + 1;
+    // The window holds node rows `first_row..filled`.
+    let mut first_row = sites.first - lo;
+    let mut filled = first_row;
+    let mut next = own.start;
+    let (mut b, mut k) = (sites.first, 0);
+    while b < end {
+        let e = (b + lay.band as isize).min(end);
+        if e + hi > first_row + capacity as isize {
+            let keep_from = b - lo;
+            let (shift, keep) = (
+                (keep_from - first_row) as usize,
+                (filled - keep_from) as usize,
+            );
+            for c in 0..N {
+                let base = c * comp_stride;
+                nodes.copy_within(base + shift * pr..base + (shift + keep) * pr, base);
             }
+            first_row = keep_from;
+        }
+        while filled < e + hi {
+            if filled >= 0 && (filled as usize) < lay.rows {
+                let q = filled as usize;
+                let src = &x[q * row_len..(q + 1) * row_len];
+                let at = (filled - first_row) as usize * pr;
+                for (l, &pad) in lay.line_pad_base.iter().enumerate() {
+                    let line = &src[l * line_len..(l + 1) * line_len];
+                    for c in 0..N {
+                        let dst = &mut nodes[c * comp_stride + at + pad..][..line_len];
+                        dst.iter_mut().zip(line).for_each(|(d, v)| *d = v[c]);
+                    }
+                }
+            }
+            filled += 1;
         }
         let view = NodeRows {
             data: nodes,
-            ring_rows,
-            row_len: len,
+            first_row,
+            padded_row: pr,
+            comp_stride,
         };
-        work.site_row(r, own, &view);
-        // Site rows up to `i + 1` are in the rings: node row `i = r - 1` is complete.
-        if r > own.start as isize {
-            let i = r as usize - 1;
-            let f = &mut force[(i - own.start) * len..][..len];
+        work.site_band(b, e, k % lay.windows, own, &view);
+        // Node row `i` is complete once site row `i + 1` is computed.
+        while next < own.end && next as isize + 2 <= e {
+            let f = &mut force[(next - own.start) * row_len..][..row_len];
             if !overwrite {
                 read_row(f, acc);
             }
-            work.gather_row(i, acc, overwrite);
+            work.gather_row(next, &sites, acc, overwrite);
             write_row(acc, f);
+            next += 1;
         }
+        b = e;
+        k += 1;
     }
 }
 
@@ -1661,17 +1953,21 @@ struct OnePotential<'a, T: Real, const M: usize, const N: usize, P> {
 impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
     for OnePotential<'_, T, M, N, P>
 {
-    fn site_row(&mut self, r: isize, own: &Range<usize>, nodes: &NodeRows<'_, T>) {
-        let e = self
-            .plan
-            .site_row(self.potential, self.t, r, own, nodes, self.scratch);
-        if own.contains(&(r as usize)) {
-            self.plan.set_row_energy(r as usize, e);
-        }
+    fn site_band(
+        &mut self,
+        b: isize,
+        e: isize,
+        w: usize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+    ) {
+        self.plan
+            .site_band(self.potential, self.t, b, e, w, own, nodes, self.scratch);
     }
 
-    fn gather_row(&mut self, i: usize, acc: &mut [T], first: bool) {
-        self.plan.gather_row(i, &self.scratch.ring, acc, first);
+    fn gather_row(&mut self, i: usize, sites: &SiteWindows, acc: &mut [T], first: bool) {
+        self.plan
+            .gather_row(i, sites, &self.scratch.ring, acc, first);
     }
 }
 
@@ -1683,20 +1979,26 @@ struct AllPotentials<'a, 'g, T: Real, const M: usize, const N: usize> {
 }
 
 impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '_, T, M, N> {
-    fn site_row(&mut self, r: isize, own: &Range<usize>, nodes: &NodeRows<'_, T>) {
+    fn site_band(
+        &mut self,
+        b: isize,
+        e: isize,
+        w: usize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+    ) {
         for (a, g) in self.assemblies.iter().zip(self.guards.iter_mut()) {
             let scratch = g.as_deref_mut().expect("locked for the chunk");
-            let e = a.inner.site_row_dyn(self.t, r, own, nodes, scratch);
-            if own.contains(&(r as usize)) {
-                a.inner.plan().set_row_energy(r as usize, e);
-            }
+            a.inner.site_band_dyn(self.t, b, e, w, own, nodes, scratch);
         }
     }
 
-    fn gather_row(&mut self, i: usize, acc: &mut [T], first: bool) {
+    fn gather_row(&mut self, i: usize, sites: &SiteWindows, acc: &mut [T], first: bool) {
         for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
             let ring = &g.as_deref().expect("locked for the chunk").ring;
-            a.inner.plan().gather_row(i, ring, acc, first && k == 0);
+            a.inner
+                .plan()
+                .gather_row(i, sites, ring, acc, first && k == 0);
         }
     }
 }
@@ -1712,7 +2014,7 @@ const MAX_FUSED: usize = 8;
 pub(crate) struct Fused<T: Real> {
     node_lo: usize,
     node_hi: usize,
-    /// Per worker: the ring of transposed node rows and the gather row.
+    /// Per worker: the window of transposed node rows and the gather row.
     scratch: Vec<Mutex<(Vec<T>, Vec<T>)>>,
 }
 
@@ -1727,7 +2029,7 @@ impl<T: Real> Fused<T> {
         }
         let lay = |a: &Assembly<T, M, N>| {
             let l = &a.inner.plan().layout;
-            (l.rows, l.row_len)
+            (l.rows, l.row_len, l.padded_row, l.band)
         };
         let first = lay(&assemblies[0]);
         if assemblies.iter().any(|a| lay(a) != first) {
@@ -1780,12 +2082,12 @@ impl<T: Real> Fused<T> {
         force: &mut [[T; N]],
     ) {
         let lay = &assemblies[0].inner.plan().layout;
-        let ring_rows = self.node_lo + self.node_hi + 1;
+        let window = lay.node_window_rows(self.node_lo, self.node_hi) * N * lay.padded_row;
         let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
         let mut mine = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
         let (nodes, acc) = &mut *mine;
-        if nodes.len() != ring_rows * N * lay.row_len {
-            *nodes = vec![T::ZERO; ring_rows * N * lay.row_len];
+        if nodes.len() != window {
+            *nodes = vec![T::ZERO; window];
         }
         if acc.len() != N * lay.row_len {
             *acc = vec![T::ZERO; N * lay.row_len];

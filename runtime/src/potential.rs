@@ -285,7 +285,8 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     ///   `reads[k]`, **added** (`+=`) to what it holds, as [`Potential::term_flux`] adds into a
     ///   [`Flux`].
     /// - The returned density is the sum over the sites, in an order fixed by `sites` alone
-    ///   (generated kernels: four interleaved partial sums per 64 sites), so it is
+    ///   (generated kernels: four interleaved partial sums per chunk of
+    ///   [`crate::kernel::DENSITY_CHUNK`] sites), so it is
     ///   deterministic but may differ from the site-order sum in the last bits.
     ///
     /// Every row is at least `sites` long; the slots of one call resolve to distinct jet
@@ -323,10 +324,11 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// held is never read: a discretisation whose first evaluation at a site writes a slot need
     /// not clear its rows first.
     ///
-    /// `densities` is scratch for the sites' densities, at least `sites` or
-    /// [`crate::kernel::DENSITY_CHUNK`] long, whichever is less; what it holds is never read
-    /// and is left unspecified. A discretisation keeps one such row, so that a call does not
-    /// clear a stack array of its own.
+    /// `densities` (at least `sites` long) receives each site's density, whatever it held:
+    /// a discretisation that keeps one such row needs no array cleared per call, and may sum
+    /// the sites of a call in any groups it likes (the rows of a grid, say). The returned sum
+    /// is over chunks of [`crate::kernel::DENSITY_CHUNK`] sites, each in interleaved partial
+    /// sums. Generated potentials' `term_flux_block` allocates this row.
     ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
