@@ -94,14 +94,15 @@ fn compare<const M: usize, const N: usize, G, H>(
 }
 
 /// The test grids, and for `M = 2` also grids whose rows are long enough that site rows are
-/// computed one (`520` nodes a row) or two (`400`) at a time (`Layout::band`) rather than many,
-/// so that the node window is compacted and every window arrangement of the site ring is met.
+/// computed one (`2100` nodes a row) or two (`700`) at a time rather than many (the
+/// assembly's bands of about 2048 places), so that the node window is compacted and both
+/// arrangements of the site ring (three windows of one row, two of a band) are met.
 fn test_grids<const M: usize>() -> Vec<(&'static str, Grid<f64, M>)> {
     let mut out = grids::<M>();
     if M == 2 {
         let long = [
-            ("long rows", "long rows, disc", 12, 520),
-            ("rows of 400", "rows of 400, disc", 14, 400),
+            ("long rows", "long rows, disc", 12, 2100),
+            ("rows of 700", "rows of 700, disc", 14, 700),
         ];
         for (label, disc_label, rows, row) in long {
             let hi = core::array::from_fn(|a| if a == 0 { 0.1 } else { 1.0 });

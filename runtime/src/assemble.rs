@@ -58,16 +58,19 @@
 //!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
 //!   evaluation by evaluation, so the term number and its index slice are invariant in it and
 //!   the inlined kernel's `match term` and index loads leave the loop.
-//! - The gather of node row `i` adds each slot's transposed stencil, `f += scale · (Σ s⁺ −
-//!   Σ s⁻)`, two slots of one shape per pass over a coordinate row, each source a contiguous
-//!   ring row, into one coordinate-major row that is interleaved into the force once.
+//! - The gather adds each slot's transposed stencil, `f += scale · (Σ s⁺ − Σ s⁻)`, two slots
+//!   of one shape per pass, each source a contiguous run of ring rows, into coordinate-major
+//!   rows that are interleaved into the force once. The node rows whose site rows all lie in
+//!   one window of the site ring (all of a band's but its first one or two) are one pass
+//!   over all their padded places.
 //! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
 //!   about `2 / chunk_rows` of the work.
 //!
 //! What is still paid: on the per-site path, the jet and flux are full structs in memory;
 //! slot values of wide stencils are stored in a block buffer between the stencil and the
 //! kernel; the gather multiplies once per slot where a hand-written kernel folds the scales
-//! into its fluxes, and runs row by row, so short rows still pay its set-up per row.
+//! into its fluxes; and the places between sites are computed and zeroed (about `2 / row` of
+//! the work on a band's runs).
 
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
@@ -207,14 +210,14 @@ struct Layout {
 }
 
 /// Sites a band of rows aims at (rows of at most this many padded places are banded).
-const BAND_SITES: usize = 1024;
+const BAND_SITES: usize = 2048;
 
 impl Layout {
     /// Rows of the window of transposed node rows for sites reaching `lo` rows below and
     /// `hi` above their own: a band and its reach, plus room for a few more bands before the
     /// window's last `lo + hi` rows are moved to its front.
     fn node_window_rows(&self, lo: usize, hi: usize) -> usize {
-        lo + hi + (4 * self.band).max(8)
+        lo + hi + (2 * self.band).max(8)
     }
 
     /// Places of a row of a kind's rest cache: every padded place of every row, so that the
@@ -472,27 +475,36 @@ fn fill_slot<T: Real, const N: usize>(
     combine_rows(taps, src, out, rows, true);
 }
 
-/// Interleaves a coordinate-major row `acc` (component `c` of node `j` at `c * len + j`) into
-/// `force`.
+/// Interleaves node rows from the coordinate-major, padded gather rows `acc` (component `c`
+/// of the group's row `g`, padded place `k` at `c * stride + g * padded_row + k`) into `force`
+/// (the group's rows, one after another).
 #[inline(always)]
-fn write_row<T: Real, const N: usize>(acc: &[T], force: &mut [[T; N]]) {
-    let len = force.len();
-    let acc = &acc[..N * len];
-    for (j, fj) in force.iter_mut().enumerate() {
-        for c in 0..N {
-            fj[c] = acc[c * len + j];
+fn write_rows<T: Real, const N: usize>(lay: &Layout, acc: &[T], force: &mut [[T; N]]) {
+    let (stride, pr, len) = (lay.band * lay.padded_row, lay.padded_row, lay.line_len);
+    for (g, row) in force.chunks_exact_mut(lay.row_len).enumerate() {
+        for (line, &pad) in row.chunks_exact_mut(len).zip(&lay.line_pad_base) {
+            for c in 0..N {
+                let src = &acc[c * stride + g * pr + pad..][..len];
+                for (f, &v) in line.iter_mut().zip(src) {
+                    f[c] = v;
+                }
+            }
         }
     }
 }
 
-/// The inverse of [`write_row`]: `force` into the coordinate-major `acc`.
+/// The inverse of [`write_rows`]: `force` into the gather rows `acc`.
 #[inline(always)]
-fn read_row<T: Real, const N: usize>(force: &[[T; N]], acc: &mut [T]) {
-    let len = force.len();
-    let acc = &mut acc[..N * len];
-    for (j, fj) in force.iter().enumerate() {
-        for c in 0..N {
-            acc[c * len + j] = fj[c];
+fn read_rows<T: Real, const N: usize>(lay: &Layout, force: &[[T; N]], acc: &mut [T]) {
+    let (stride, pr, len) = (lay.band * lay.padded_row, lay.padded_row, lay.line_len);
+    for (g, row) in force.chunks_exact(lay.row_len).enumerate() {
+        for (line, &pad) in row.chunks_exact(len).zip(&lay.line_pad_base) {
+            for c in 0..N {
+                let dst = &mut acc[c * stride + g * pr + pad..][..len];
+                for (d, f) in dst.iter_mut().zip(line) {
+                    *d = f[c];
+                }
+            }
         }
     }
 }
@@ -992,7 +1004,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             ring: ring_slots * layout.windows * N * band_places,
             values: kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * N * BATCH,
             densities: kinds.iter().map(|k| k.evals.len()).max().unwrap_or(0) * band_places,
-            acc: N * layout.row_len,
+            acc: N * band_places,
         };
         let warm = rayon::current_num_threads().min(SCRATCH_SLOTS);
         let scratch = (0..SCRATCH_SLOTS)
@@ -1558,33 +1570,40 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         }
     }
 
-    /// Node row `i`'s force from the site rows `i - 1 ..= i + 1` (where `sites` says they
-    /// are), coordinate-major into `acc` (component `c` of the row's node `j` at
-    /// `c * row_len + j`), each component summed from contiguous ring rows; `first`
-    /// overwrites `acc`, otherwise this adds to it.
-    fn gather_row(&self, i: usize, sites: &SiteWindows, ring: &[T], acc: &mut [T], first: bool) {
+    /// The force of node rows `i..i + rows` from the site rows `i - 1 ..= i + rows` (where
+    /// `sites` says they are; for more than one row all in one window), into the padded gather
+    /// rows `acc` (see [`write_rows`]): one pass per component and slot over every padded place
+    /// of the rows, each source a contiguous run of ring rows (the places between lines and
+    /// rows are summed too, from zeros, and not written out). `first` overwrites `acc`,
+    /// otherwise this adds to it.
+    fn gather_rows(
+        &self,
+        i: usize,
+        rows: usize,
+        sites: &SiteWindows,
+        ring: &[T],
+        acc: &mut [T],
+        first: bool,
+    ) {
         let lay = &self.layout;
-        let (pr, len, row_len) = (lay.padded_row, lay.line_len, lay.row_len);
-        // Component `c` of a ring row is `band * pr` after component `c - 1`; of `acc`,
-        // `row_len`.
-        let rows = Rows {
-            len,
+        let (pr, stride) = (lay.padded_row, lay.band * lay.padded_row);
+        let start = lay.line_pad_base[0];
+        let end = (rows - 1) * pr + lay.line_pad_base[lay.lines_per_row - 1] + lay.line_len;
+        let shape = Rows {
+            len: end - start,
             components: N,
-            out_stride: row_len,
-            src_stride: lay.band * pr,
+            out_stride: stride,
+            src_stride: stride,
         };
         // Where site rows `i + 1`, `i`, `i - 1` (row deltas -1, 0, 1) lie: window and row.
         let around = [-1isize, 0, 1].map(|d| sites.of(i as isize - d));
-        for l in 0..lay.lines_per_row {
-            let pad = lay.line_pad_base[l];
-            let src = |e: &GatherSource| -> &[T] {
-                let (w, rho) = around[(e.row_delta + 1) as usize];
-                let base = (lay.ring_row(e.ring_slot, 0, w, rho, N) + pad)
-                    .wrapping_add_signed(-e.pad_offset);
-                &ring[base..]
-            };
-            combine_rows(&self.gather, src, &mut acc[l * len..], rows, first);
-        }
+        let src = |e: &GatherSource| -> &[T] {
+            let (w, rho) = around[(e.row_delta + 1) as usize];
+            let base = (lay.ring_row(e.ring_slot, 0, w, rho, N) + start)
+                .wrapping_add_signed(-e.pad_offset);
+            &ring[base..]
+        };
+        combine_rows(&self.gather, src, &mut acc[start..], shape, first);
     }
 
     fn own_rows(&self, c: usize, chunk_rows: usize) -> Range<usize> {
@@ -1847,8 +1866,15 @@ trait RowWork<T: Real> {
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
     );
-    /// Gathers node row `i` into the coordinate-major `acc`, overwriting it if `first`.
-    fn gather_row(&mut self, i: usize, sites: &SiteWindows, acc: &mut [T], first: bool);
+    /// Gathers node rows `i..i + rows` into the gather rows `acc`, overwriting them if `first`.
+    fn gather_rows(
+        &mut self,
+        i: usize,
+        rows: usize,
+        sites: &SiteWindows,
+        acc: &mut [T],
+        first: bool,
+    );
 }
 
 /// A chunk's own buffers: the window of transposed node rows and the gather row.
@@ -1927,15 +1953,22 @@ fn walk_chunk<T: Real, const N: usize>(
             comp_stride,
         };
         work.site_band(b, e, k % lay.windows, own, &view);
-        // Node row `i` is complete once site row `i + 1` is computed.
+        // Node row `i` is complete once site row `i + 1` is computed. The rows whose site rows
+        // are all in this band's window are gathered together; the one or two before them
+        // read the previous window too, and are gathered one by one.
         while next < own.end && next as isize + 2 <= e {
-            let f = &mut force[(next - own.start) * row_len..][..row_len];
+            let rows = if next as isize > b {
+                ((e - 1) as usize - next).min(own.end - next)
+            } else {
+                1
+            };
+            let f = &mut force[(next - own.start) * row_len..][..rows * row_len];
             if !overwrite {
-                read_row(f, acc);
+                read_rows(lay, f, acc);
             }
-            work.gather_row(next, &sites, acc, overwrite);
-            write_row(acc, f);
-            next += 1;
+            work.gather_rows(next, rows, &sites, acc, overwrite);
+            write_rows(lay, acc, f);
+            next += rows;
         }
         b = e;
         k += 1;
@@ -1965,9 +1998,16 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
             .site_band(self.potential, self.t, b, e, w, own, nodes, self.scratch);
     }
 
-    fn gather_row(&mut self, i: usize, sites: &SiteWindows, acc: &mut [T], first: bool) {
+    fn gather_rows(
+        &mut self,
+        i: usize,
+        rows: usize,
+        sites: &SiteWindows,
+        acc: &mut [T],
+        first: bool,
+    ) {
         self.plan
-            .gather_row(i, sites, &self.scratch.ring, acc, first);
+            .gather_rows(i, rows, sites, &self.scratch.ring, acc, first);
     }
 }
 
@@ -1993,12 +2033,19 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         }
     }
 
-    fn gather_row(&mut self, i: usize, sites: &SiteWindows, acc: &mut [T], first: bool) {
+    fn gather_rows(
+        &mut self,
+        i: usize,
+        rows: usize,
+        sites: &SiteWindows,
+        acc: &mut [T],
+        first: bool,
+    ) {
         for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
             let ring = &g.as_deref().expect("locked for the chunk").ring;
             a.inner
                 .plan()
-                .gather_row(i, sites, ring, acc, first && k == 0);
+                .gather_rows(i, rows, sites, ring, acc, first && k == 0);
         }
     }
 }
@@ -2089,8 +2136,8 @@ impl<T: Real> Fused<T> {
         if nodes.len() != window {
             *nodes = vec![T::ZERO; window];
         }
-        if acc.len() != N * lay.row_len {
-            *acc = vec![T::ZERO; N * lay.row_len];
+        if acc.len() != N * lay.band * lay.padded_row {
+            *acc = vec![T::ZERO; N * lay.band * lay.padded_row];
         }
         let mut guards: [Option<MutexGuard<'_, Scratch<T, M, N>>>; MAX_FUSED] = Default::default();
         for (g, a) in guards.iter_mut().zip(assemblies) {
