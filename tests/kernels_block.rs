@@ -12,7 +12,7 @@ mod common;
 use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
 use common::jets::{jet_pair, Rng, SHAPES};
 use common::{bending, shear, stretch};
-use frechet::kernel::RowSlots;
+use frechet::kernel::{sum_in_lanes, RowSlots};
 use frechet::{Axis, Flux, Jet, Potential, Slot};
 
 fn axis(a: Axis, index: &[usize]) -> usize {
@@ -97,7 +97,7 @@ const UNWRITTEN: u64 = 0x7ff4_dead_beef_0001;
 /// Checks every term of `p` on `SITES` random sites; returns how many (term, assignment)
 /// pairs ran as blocks.
 fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u64) -> usize {
-    // More than one chunk of `DENSITY_CHUNK` sites, and not a multiple of the vector width.
+    // Not a multiple of the vector width, so the loops' remainders run too.
     const SITES: usize = 301;
     let mut pairs: Vec<(Jet<f64, M, N>, Jet<f64, M, N>)> = (0..SITES)
         .map(|i| jet_pair::<M, N>(SHAPES[i % SHAPES.len()], seed * 1000 + i as u64))
@@ -206,24 +206,23 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             );
 
             // `FRESH`: every flux row is written, whatever it held, with what `term_flux` adds
-            // to a zero `Flux`; the density is the block's own.
+            // to a zero `Flux`; every site's density is written over what its row held, and
+            // they sum to the block's density.
             let mut fresh = vec![vec![f64::from_bits(UNWRITTEN); SITES]; info.reads.len() * N];
             let mut fresh_out: Vec<&mut [f64]> = fresh.iter_mut().map(Vec::as_mut_slice).collect();
             let source = RowSlots::new(&read_refs);
-            // Every site's density is written over what the row held.
             let mut densities = vec![f64::NAN; SITES];
-            let fresh_density = p
-                .term_flux_block_from::<_, true>(
-                    term,
-                    &index,
-                    &source,
-                    &cache_refs,
-                    &mut fresh_out,
-                    &mut densities,
-                    SITES,
-                )
-                .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
-            assert_eq!(fresh_density.to_bits(), density.to_bits());
+            p.term_flux_block_from::<_, true>(
+                term,
+                &index,
+                &source,
+                &cache_refs,
+                &mut fresh_out,
+                &mut densities,
+                SITES,
+            )
+            .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            assert_eq!(sum_in_lanes(&densities).to_bits(), density.to_bits());
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
                 let site_density = p.term_flux(term, &index, jet, rest, &mut flux);

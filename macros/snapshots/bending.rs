@@ -206,6 +206,7 @@ for Bending<T, M> {
             _,
             false,
         >(self, term, index, &reads, cache, flux, &mut densities, sites)
+            .map(|()| ::frechet::kernel::sum_in_lanes(&densities))
     }
     #[inline]
     fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
@@ -217,7 +218,7 @@ for Bending<T, M> {
         flux: &mut [&mut [T]],
         densities: &mut [T],
         sites: usize,
-    ) -> ::core::option::Option<T> {
+    ) -> ::core::option::Option<()> {
         match term {
             0 => {
                 let ix_j_0: usize = index[0];
@@ -247,48 +248,35 @@ for Bending<T, M> {
                     &mut flux_rows,
                     sites,
                 );
-                const CHUNK: usize = ::frechet::kernel::DENSITY_CHUNK;
                 if densities.len() < sites {
                     ::core::panic!(
                         "term {} takes a `densities` row of {} sites, but it has {}", 0,
                         sites, densities.len()
                     );
                 }
-                let mut density: T = T::ZERO;
-                let mut start: usize = 0;
-                while start < sites {
-                    let len: usize = if sites - start < CHUNK {
-                        sites - start
+                let densities: &mut [T] = &mut densities[..sites];
+                for i in 0..sites {
+                    let x0: T = self.c[ix_j_0];
+                    let x1: [T; N] = ::frechet::SlotRows::<T, N>::at(&r0, i);
+                    let x2: T = ::frechet::kernel::norm(x1);
+                    let x3: T = cs0[i];
+                    let x4: T = x2 - x3;
+                    let x5: T = x4 * x4;
+                    let x6: T = x0 * x5;
+                    let mut a0: [T; N] = if FRESH {
+                        [T::ZERO; N]
                     } else {
-                        CHUNK
+                        ::core::array::from_fn(|c| f0[c][i])
                     };
-                    let chunk: &mut [T] = &mut densities[start..start + len];
-                    for at in 0..len {
-                        let i: usize = start + at;
-                        let x0: T = self.c[ix_j_0];
-                        let x1: [T; N] = ::frechet::SlotRows::<T, N>::at(&r0, i);
-                        let x2: T = ::frechet::kernel::norm(x1);
-                        let x3: T = cs0[i];
-                        let x4: T = x2 - x3;
-                        let x5: T = x4 * x4;
-                        let x6: T = x0 * x5;
-                        let mut a0: [T; N] = if FRESH {
-                            [T::ZERO; N]
-                        } else {
-                            ::core::array::from_fn(|c| f0[c][i])
-                        };
-                        let x7: T = x0 * x4;
-                        let x8: T = T::TWO * x7;
-                        ::frechet::kernel::axpy_unit(&mut a0, x8, x1, x2);
-                        for c in 0..N {
-                            f0[c][i] = a0[c];
-                        }
-                        chunk[at] = x6;
+                    let x7: T = x0 * x4;
+                    let x8: T = T::TWO * x7;
+                    ::frechet::kernel::axpy_unit(&mut a0, x8, x1, x2);
+                    for c in 0..N {
+                        f0[c][i] = a0[c];
                     }
-                    density += ::frechet::kernel::sum_in_lanes(chunk);
-                    start += len;
+                    densities[i] = x6;
                 }
-                ::core::option::Option::Some(density)
+                ::core::option::Option::Some(())
             }
             _ => {
                 ::core::panic!(

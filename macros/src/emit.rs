@@ -425,30 +425,20 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
             let mut flux_rows = flux.iter_mut();
             #(let #f: [&mut [T]; N] = ::frechet::kernel::take_rows(&mut flux_rows, sites);)*
-            // The sites' densities are summed after each chunk, in interleaved partial sums,
-            // rather than in the site loop: a running sum there would keep the loop from
-            // being vectorised, and a serial one after it would bound its speed.
-            const CHUNK: usize = ::frechet::kernel::DENSITY_CHUNK;
+            // Each site's density goes to its place in a row and the caller sums the row as it
+            // needs: a running sum here would keep the loop from being vectorised.
             if densities.len() < sites {
                 ::core::panic!(
                     "term {} takes a `densities` row of {} sites, but it has {}",
                     #i, sites, densities.len()
                 );
             }
-            let mut density: T = T::ZERO;
-            let mut start: usize = 0;
-            while start < sites {
-                let len: usize = if sites - start < CHUNK { sites - start } else { CHUNK };
-                let chunk: &mut [T] = &mut densities[start..start + len];
-                for at in 0..len {
-                    let i: usize = start + at;
-                    #(#stmts)*
-                    chunk[at] = #value;
-                }
-                density += ::frechet::kernel::sum_in_lanes(chunk);
-                start += len;
+            let densities: &mut [T] = &mut densities[..sites];
+            for i in 0..sites {
+                #(#stmts)*
+                densities[i] = #value;
             }
-            ::core::option::Option::Some(density)
+            ::core::option::Option::Some(())
         }
     })
 }
@@ -596,6 +586,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
                     self, term, index, &reads, cache, flux, &mut densities, sites,
                 )
+                .map(|()| ::frechet::kernel::sum_in_lanes(&densities))
             }
 
             #[inline]
@@ -608,7 +599,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut [&mut [T]],
                 densities: &mut [T],
                 sites: usize,
-            ) -> ::core::option::Option<T> {
+            ) -> ::core::option::Option<()> {
                 #block
             }
 

@@ -48,9 +48,9 @@
 //!   the same runs, one run of blocks covers a band's rows from its first site to its last:
 //!   rows are padded alike in the node window, the site ring and the rest caches, so every
 //!   stencil tap is one fixed offset, and the places between sites are computed as well and
-//!   zeroed afterwards (their densities are never summed). Slots with a two-point
-//!   stencil (edges) are formed inside the kernel's loop from the node window; wider ones
-//!   (faces, second differences) first fill `N` rows of slot values. The flux rows are the
+//!   zeroed afterwards (their densities are never summed). Slots with two-point stencils
+//!   (edges) and second differences are formed inside the kernel's loop from the node
+//!   window; the two slots of a face first fill `N` rows of slot values each. The flux rows are the
 //!   block's rows of the site ring itself, written by the first evaluation that reads a slot
 //!   (`FRESH`) and added to by later ones; the rest shape enters only through the cached rows.
 //! - Otherwise sites are processed in blocks of [`BLOCK`] along a run, stage by stage: slot
@@ -606,11 +606,11 @@ fn cleared_slots(slots: usize, batch: &[BatchEval]) -> Vec<usize> {
 
 /// The stencil shapes a block kernel call forms inside its site loop (monomorphised in
 /// [`Plan::block_batched`]), as `(positive, negative)` node rows per component: edges and
-/// central differences `(1, 1)`, values `(1, 0)` and midpoints `(2, 0)`. Wider stencils
-/// (faces, second differences) are written to slot rows first: with four rows or more per
-/// component, forming them in the kernel measured no faster, and for the two slots of a face it
-/// keeps the kernel's loop from being vectorised.
-const SIGNED_SHAPES: [(usize, usize); 3] = [(1, 1), (1, 0), (2, 0)];
+/// central differences `(1, 1)`, values `(1, 0)`, midpoints `(2, 0)`, and second differences
+/// `(2, 2)` (the centre listed twice) where each evaluation reads one slot. The two slots of
+/// a face are written to slot rows first: formed in the kernel, eight rows a component (or
+/// four corner rows shared by both) keep its loop from being vectorised.
+const SIGNED_SHAPES: [(usize, usize); 4] = [(1, 1), (1, 0), (2, 0), (2, 2)];
 
 /// The common signed-sum shape of a batched kind's body slots, where there is one in
 /// [`SIGNED_SHAPES`] and no evaluation reads more than [`MAX_SIGNED_READS`] slots.
@@ -623,7 +623,9 @@ fn signed_shape<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<(u
         _ => None,
     };
     let first = shape(body.first()?)?;
-    (SIGNED_SHAPES.contains(&first) && body.iter().all(|sp| shape(sp) == Some(first)))
+    // Four rows a component only for one slot a kernel.
+    let narrow = first.0 + first.1 <= 2 || batch.iter().all(|b| b.body.len() == 1);
+    (narrow && SIGNED_SHAPES.contains(&first) && body.iter().all(|sp| shape(sp) == Some(first)))
         .then_some(first)
 }
 
@@ -1453,6 +1455,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             Some((1, 1)) => self.evals_signed::<P, 1, 1>(p, kind, w, at, nodes, rows),
             Some((1, 0)) => self.evals_signed::<P, 1, 0>(p, kind, w, at, nodes, rows),
             Some((2, 0)) => self.evals_signed::<P, 2, 0>(p, kind, w, at, nodes, rows),
+            Some((2, 2)) => self.evals_signed::<P, 2, 2>(p, kind, w, at, nodes, rows),
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
                     let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
@@ -1561,12 +1564,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
             let (cache, flux) = (&cache[..be.cache_rows], &mut flux[..nb]);
             let dens = &mut densities[k * band_places + at.ring_at..][..len];
-            let d = if be.fresh {
+            let offered = if be.fresh {
                 p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, dens, len)
             } else {
                 p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, dens, len)
             };
-            d.expect("a block kernel offered at set-up");
+            offered.expect("a block kernel offered at set-up");
         }
     }
 

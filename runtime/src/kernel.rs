@@ -144,11 +144,6 @@ pub fn rows<'a, T, const D: usize>(rows: &[&'a [T]], first: usize, sites: usize)
     core::array::from_fn(|c| &rows[first + c][..sites])
 }
 
-/// Sites per chunk of a generated block kernel's density sum: the sites' densities are
-/// written to the caller's row (see [`crate::Potential::term_flux_block_from`]) and summed
-/// after each chunk of this many.
-pub const DENSITY_CHUNK: usize = 256;
-
 /// Rows of slot values as a [`SlotSource`]: read `k` is `rows[k * N .. (k + 1) * N]`, the
 /// layout of [`crate::Potential::term_flux_block`].
 #[derive(Clone, Copy)]

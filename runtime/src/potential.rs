@@ -285,9 +285,8 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     ///   `reads[k]`, **added** (`+=`) to what it holds, as [`Potential::term_flux`] adds into a
     ///   [`Flux`].
     /// - The returned density is the sum over the sites, in an order fixed by `sites` alone
-    ///   (generated kernels: four interleaved partial sums per chunk of
-    ///   [`crate::kernel::DENSITY_CHUNK`] sites), so it is
-    ///   deterministic but may differ from the site-order sum in the last bits.
+    ///   (generated kernels: [`crate::kernel::sum_in_lanes`]), so it is deterministic but may
+    ///   differ from the site-order sum in the last bits.
     ///
     /// Every row is at least `sites` long; the slots of one call resolve to distinct jet
     /// entries (`d(r, j, k)` and `d(r, k, j)` count as one), so the flux rows are disjoint.
@@ -324,11 +323,11 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// held is never read: a discretisation whose first evaluation at a site writes a slot need
     /// not clear its rows first.
     ///
-    /// `densities` (at least `sites` long) receives each site's density, whatever it held:
-    /// a discretisation that keeps one such row needs no array cleared per call, and may sum
-    /// the sites of a call in any groups it likes (the rows of a grid, say). The returned sum
-    /// is over chunks of [`crate::kernel::DENSITY_CHUNK`] sites, each in interleaved partial
-    /// sums. Generated potentials' `term_flux_block` allocates this row.
+    /// Instead of returning the summed density, it writes each site's density into
+    /// `densities` (at least `sites` long), whatever that held, and answers `Some(())`: a
+    /// discretisation keeps one such row and sums the sites in the groups it needs (the rows
+    /// of a grid, say). Generated potentials' `term_flux_block` allocates this row and sums
+    /// it with [`crate::kernel::sum_in_lanes`].
     ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
@@ -341,7 +340,7 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         flux: &mut [&mut [T]],
         densities: &mut [T],
         sites: usize,
-    ) -> Option<T>
+    ) -> Option<()>
     where
         Self: Sized,
     {
