@@ -301,6 +301,13 @@ struct BlockBuffers<'a, T> {
     densities: &'a mut [T],
 }
 
+/// What the block-kernel calls of one block write: the site ring's flux rows and each
+/// evaluation's row of site densities.
+struct KernelOut<'a, T> {
+    ring: &'a mut [T],
+    densities: &'a mut [T],
+}
+
 /// Worker buffers per plan, indexed by rayon thread index modulo this: more than any pool
 /// here has threads, so no two workers share one (buffers are allocated on first use).
 const SCRATCH_SLOTS: usize = 64;
@@ -1446,11 +1453,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 ring[base..base + len].fill(T::ZERO);
             }
         }
-        let rows = BlockBuffers {
-            ring,
-            values: &mut [],
-            densities,
-        };
+        let rows = KernelOut { ring, densities };
         match kind.signed {
             Some((1, 1)) => self.evals_signed::<P, 1, 1>(p, kind, w, at, nodes, rows),
             Some((1, 0)) => self.evals_signed::<P, 1, 0>(p, kind, w, at, nodes, rows),
@@ -1488,14 +1491,14 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         w: usize,
         at: &Block,
         nodes: &NodeRows<'_, T>,
-        bufs: BlockBuffers<'_, T>,
+        out: KernelOut<'_, T>,
     ) {
         let len = at.len;
         let node_row = |tap: &Tap, c: usize| -> &[T] {
             let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
             &nodes.data[start..start + len]
         };
-        self.evals(p, kind, w, at, bufs, |be| {
+        self.evals(p, kind, w, at, out, |be| {
             let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
             for (slot, &s) in slots.iter_mut().zip(&be.body) {
                 let taps = &kind.body[s].taps;
@@ -1519,7 +1522,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
 
     /// One block kernel call per evaluation of a batched kind, its body slots from
     /// `source(evaluation)`, its fluxes added into window `w` of the site ring, its site
-    /// densities into its row of `bufs.densities`.
+    /// densities into its row of `out.densities`.
     #[inline(always)]
     fn evals<'a, K: Potential<T, M, N>, S: SlotSource<'a, T, N>>(
         &self,
@@ -1527,15 +1530,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         kind: &Kind<T, M, N>,
         w: usize,
         at: &Block,
-        bufs: BlockBuffers<'_, T>,
+        out: KernelOut<'_, T>,
         mut source: impl FnMut(&BatchEval) -> S,
     ) {
         let lay = &self.layout;
         let (len, cache_len) = (at.len, lay.cache_len());
         let band_places = lay.band * lay.padded_row;
-        let BlockBuffers {
-            ring, densities, ..
-        } = bufs;
+        let KernelOut { ring, densities } = out;
         let row_base =
             |s: usize, c: usize| lay.ring_row(kind.first_slot + s, c, w, 0, N) + at.ring_at;
         let empty: &[T] = &[];
