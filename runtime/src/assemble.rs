@@ -769,6 +769,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     .sum::<usize>()
             })
             .collect();
+        let band = (BAND_SITES / padded_row).clamp(1, rows.max(1));
         let mut layout = Layout {
             rows,
             row_len,
@@ -778,12 +779,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             line_pad_base,
             node_lo: 0,
             node_hi: 0,
-            band: (BAND_SITES / padded_row).clamp(1, rows.max(1)),
-            windows: 3,
+            band,
+            windows: if band == 1 { 3 } else { 2 },
         };
-        if layout.band > 1 {
-            layout.windows = 2;
-        }
 
         // Group (term, assignment) pairs by staggered axes and stencil points.
         type Key<const M: usize> = ([bool; M], Vec<[isize; M]>);
@@ -1202,13 +1200,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             };
             for r in here.clone() {
                 if r < sites.start as isize || r >= sites.end as isize {
-                    let rho = (r - b) as usize;
-                    for s in 0..kind.body.len() {
-                        for c in 0..N {
-                            let base = lay.ring_row(kind.first_slot + s, c, w, rho, N);
-                            ring[base..base + pr].fill(T::ZERO);
-                        }
-                    }
+                    self.zero_places(kind, ring, w, (r - b) as usize, 0..pr);
                 }
             }
             let valid = here.start.max(sites.start as isize) as usize
@@ -1231,12 +1223,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 let counted = own.contains(&r);
                 let zero = |ring: &mut [T], pad: usize, from: usize, to: usize| {
                     if from < to && !kind.same_lines {
-                        for s in 0..kind.body.len() {
-                            for c in 0..N {
-                                let base = lay.ring_row(kind.first_slot + s, c, w, rho, N) + pad;
-                                ring[base + from..base + to].fill(T::ZERO);
-                            }
-                        }
+                        self.zero_places(kind, ring, w, rho, pad + from..pad + to);
                     }
                 };
                 let nr = kind.rest.len();
@@ -1324,23 +1311,62 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     zero(ring, pad, cursor, lay.line_len);
                 }
                 if counted && !kind.batch.is_empty() {
-                    let bp = lay.band * pr;
-                    for k in 0..kind.evals.len() {
-                        for l in 0..lay.lines_per_row {
-                            let line = r * lay.lines_per_row + l;
-                            let (first, pad) = (line * lay.line_len, lay.line_pad_base[l]);
-                            for run in &kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]] {
-                                let at = k * bp + rho * pr + pad + run.start - first;
-                                band_energy[rho] += sum_in_lanes(&densities[at..at + run.len]);
-                            }
-                        }
-                    }
+                    let runs = (0..lay.lines_per_row).flat_map(|l| {
+                        let line = r * lay.lines_per_row + l;
+                        let (first, pad) = (line * lay.line_len, lay.line_pad_base[l]);
+                        kind.runs[kind.line_runs[line]..kind.line_runs[line + 1]]
+                            .iter()
+                            .map(move |run| (pad + run.start - first, run.len))
+                    });
+                    self.add_row_density(kind, densities, rho, runs, &mut band_energy[rho]);
                 }
             }
         }
         for (rho, r) in (b..e).enumerate() {
             if r >= 0 && own.contains(&(r as usize)) {
                 self.set_row_energy(r as usize, band_energy[rho]);
+            }
+        }
+    }
+
+    /// Zeroes padded in-row places `places` of site row `rho` of window `w`, for every body
+    /// slot and component of `kind`: places the gather reads where no site is.
+    fn zero_places(
+        &self,
+        kind: &Kind<T, M, N>,
+        ring: &mut [T],
+        w: usize,
+        rho: usize,
+        places: Range<usize>,
+    ) {
+        for s in 0..kind.body.len() {
+            for c in 0..N {
+                let base = self.layout.ring_row(kind.first_slot + s, c, w, rho, N);
+                ring[base + places.start..base + places.end].fill(T::ZERO);
+            }
+        }
+    }
+
+    /// Adds the density of site row `rho` of a band of a batched kind to `energy`: every
+    /// evaluation's site densities over the row's `runs` (padded in-row place, length), one
+    /// sum per evaluation and run in that order, so a row's energy does not depend on how the
+    /// rows were banded.
+    fn add_row_density(
+        &self,
+        kind: &Kind<T, M, N>,
+        densities: &[T],
+        rho: usize,
+        runs: impl Iterator<Item = (usize, usize)> + Clone,
+        energy: &mut T,
+    ) {
+        let (pr, band_places) = (
+            self.layout.padded_row,
+            self.layout.band * self.layout.padded_row,
+        );
+        for k in 0..kind.evals.len() {
+            for (place, len) in runs.clone() {
+                let at = k * band_places + rho * pr + place;
+                *energy += sum_in_lanes(&densities[at..at + len]);
             }
         }
     }
@@ -1413,15 +1439,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
         }
-        let bp = lay.band * pr;
         for (rho, r) in (rho0..rho1).zip(valid) {
             if band.own.contains(&r) {
-                for k in 0..kind.evals.len() {
-                    for &(place, len) in &kind.row_runs {
-                        let at = k * bp + rho * pr + place;
-                        band_energy[rho] += sum_in_lanes(&densities[at..at + len]);
-                    }
-                }
+                let runs = kind.row_runs.iter().copied();
+                self.add_row_density(kind, densities, rho, runs, &mut band_energy[rho]);
             }
         }
     }
