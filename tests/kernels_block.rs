@@ -59,7 +59,8 @@ fn flux_of<const M: usize, const N: usize>(
 }
 
 /// Panics unless site `i` of the coordinate-major flux `rows` (row `k * N + c`: component `c`
-/// of read `k`) is bitwise the `flux` of every read slot.
+/// of read `k`) is bitwise the `flux` of every read slot; with `any_zero`, a zero may carry
+/// either sign (a fresh row starts from no term, `term_flux` from `+0`).
 fn rows_equal_flux<const M: usize, const N: usize>(
     what: &str,
     rows: &[Vec<f64>],
@@ -67,12 +68,15 @@ fn rows_equal_flux<const M: usize, const N: usize>(
     flux: &Flux<f64, M, N>,
     reads: &[Slot],
     index: &[usize],
+    any_zero: bool,
 ) {
     for (k, &s) in reads.iter().enumerate() {
         let a: [f64; N] = std::array::from_fn(|c| rows[k * N + c][i]);
         let b = flux_of(flux, s, index);
         assert!(
-            a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            a.iter()
+                .zip(&b)
+                .all(|(x, y)| x.to_bits() == y.to_bits() || (any_zero && *x == 0.0 && *y == 0.0)),
             "{what}, slot {s:?}: {a:?} != {b:?}"
         );
     }
@@ -195,7 +199,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 want += d;
                 scale += d.abs();
                 let what = format!("{}: term {term} {index:?}, site {i}", p.name());
-                rows_equal_flux(&what, &fluxes, i, &flux, info.reads, &index);
+                rows_equal_flux(&what, &fluxes, i, &flux, info.reads, &index, false);
             }
             // The block sums its sites in a fixed order of its own: the two sums agree to a
             // few roundings of the sum of magnitudes.
@@ -206,10 +210,15 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             );
 
             // `FRESH`: every flux row is written, whatever it held, with what `term_flux` adds
-            // to a zero `Flux`; every site's density is written over what its row held, and
-            // they sum to the block's density.
-            let mut fresh = vec![vec![f64::from_bits(UNWRITTEN); SITES]; info.reads.len() * N];
-            let mut fresh_out: Vec<&mut [f64]> = fresh.iter_mut().map(Vec::as_mut_slice).collect();
+            // to a zero `Flux` (up to the sign of a zero); every site's density is written over
+            // what its row held, and they sum to the block's density. The rows lie in one
+            // buffer, last row first, with a gap before each that the kernel must leave alone.
+            let rows = info.reads.len() * N;
+            let gap = 3;
+            let mut buffer = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
+            let flux_at: Vec<usize> = (0..rows)
+                .map(|k| (rows - 1 - k) * (SITES + gap) + gap)
+                .collect();
             let source = RowSlots::new(&read_refs);
             let mut densities = vec![f64::NAN; SITES];
             p.term_flux_block_from::<_, true>(
@@ -217,17 +226,30 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 &index,
                 &source,
                 &cache_refs,
-                &mut fresh_out,
+                &mut buffer,
+                &flux_at,
                 &mut densities,
                 SITES,
             )
             .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            for k in 0..rows {
+                let before = &buffer[flux_at[k] - gap..flux_at[k]];
+                assert!(
+                    before.iter().all(|v| v.to_bits() == UNWRITTEN),
+                    "{}: term {term} wrote outside its flux rows",
+                    p.name()
+                );
+            }
+            let fresh: Vec<Vec<f64>> = flux_at
+                .iter()
+                .map(|&at| buffer[at..at + SITES].to_vec())
+                .collect();
             assert_eq!(sum_in_lanes(&densities).to_bits(), density.to_bits());
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
                 let site_density = p.term_flux(term, &index, jet, rest, &mut flux);
                 let what = format!("{}: term {term} {index:?}, site {i}, fresh", p.name());
-                rows_equal_flux(&what, &fresh, i, &flux, info.reads, &index);
+                rows_equal_flux(&what, &fresh, i, &flux, info.reads, &index, true);
                 assert_eq!(
                     densities[i].to_bits(),
                     site_density.to_bits(),

@@ -198,15 +198,17 @@ for Bending<T, M> {
     ) -> ::core::option::Option<T> {
         let reads = ::frechet::kernel::RowSlots::new(reads);
         let mut densities = ::std::vec![T::ZERO; sites];
-        <Self as ::frechet::Potential<
+        let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
+        let done = <Self as ::frechet::Potential<
             T,
             M,
             N,
         >>::term_flux_block_from::<
             _,
             false,
-        >(self, term, index, &reads, cache, flux, &mut densities, sites)
-            .map(|()| ::frechet::kernel::sum_in_lanes(&densities))
+        >(self, term, index, &reads, cache, &mut buffer, &at, &mut densities, sites);
+        ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
+        done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
     }
     #[inline]
     fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
@@ -215,7 +217,8 @@ for Bending<T, M> {
         index: &[usize],
         reads: &S,
         cache: &[&[T]],
-        flux: &mut [&mut [T]],
+        flux: &mut [T],
+        flux_at: &[usize],
         densities: &mut [T],
         sites: usize,
     ) -> ::core::option::Option<()> {
@@ -229,10 +232,10 @@ for Bending<T, M> {
                         given
                     );
                 }
-                if flux.len() != 1 * N {
+                if flux_at.len() != 1 * N {
                     ::core::panic!(
-                        "term {} takes {} `flux` rows, but {} were given", 0, 1 * N, flux
-                        .len()
+                        "term {} takes {} `flux_at` rows, but {} were given", 0, 1 * N,
+                        flux_at.len()
                     );
                 }
                 if cache.len() != 1 + 0 * N {
@@ -243,9 +246,10 @@ for Bending<T, M> {
                 }
                 let r0 = ::frechet::SlotSource::<'a, T, N>::rows(reads, 0, sites);
                 let cs0: &[T] = &cache[0][..sites];
-                let mut flux_rows = flux.iter_mut();
-                let f0: [&mut [T]; N] = ::frechet::kernel::take_rows(
-                    &mut flux_rows,
+                let f0: [usize; N] = ::frechet::kernel::flux_starts(
+                    flux.len(),
+                    flux_at,
+                    0,
                     sites,
                 );
                 if densities.len() < sites {
@@ -264,15 +268,15 @@ for Bending<T, M> {
                     let x5: T = x4 * x4;
                     let x6: T = x0 * x5;
                     let mut a0: [T; N] = if FRESH {
-                        [T::ZERO; N]
+                        [-T::ZERO; N]
                     } else {
-                        ::core::array::from_fn(|c| f0[c][i])
+                        ::core::array::from_fn(|c| flux[f0[c] + i])
                     };
                     let x7: T = x0 * x4;
                     let x8: T = T::TWO * x7;
                     ::frechet::kernel::axpy_unit(&mut a0, x8, x1, x2);
                     for c in 0..N {
-                        f0[c][i] = a0[c];
+                        flux[f0[c] + i] = a0[c];
                     }
                     densities[i] = x6;
                 }

@@ -402,19 +402,21 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let mut g = Gen::new_block(&ct.dag, coeffs, t, Some(cache));
         let value = g.value(ct.density);
         g.push(quote!(#(
+            // `-0 + x` is `x` for every `x`, so a fresh sum starts from its first term with
+            // no addition; from `+0` it would add, to turn a `-0` term into `+0`.
             let mut #a: [T; N] = if FRESH {
-                [T::ZERO; N]
+                [-T::ZERO; N]
             } else {
-                ::core::array::from_fn(|c| #fw[c][i])
+                ::core::array::from_fn(|c| flux[#fw[c] + i])
             };
         )*));
         g.accumulate(&ct.plan);
-        g.push(quote!(#(for c in 0..N { #fw[c][i] = #a[c]; })*));
-        g.push(quote!(#(if FRESH { for c in 0..N { #unwritten[c][i] = T::ZERO; } })*));
+        g.push(quote!(#(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*));
+        g.push(quote!(#(if FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*));
         let stmts = g.finish();
         let nrl = Literal::usize_unsuffixed(nr);
         let check_reads = row_count_of(i, "reads", quote!(#nrl * N));
-        let check_flux = row_count(i, "flux", quote!(#nrl * N));
+        let check_flux = row_count(i, "flux_at", quote!(#nrl * N));
         let check_cache = row_count(i, "cache", cache_rows(cache));
         quote! {
             #check_reads
@@ -423,8 +425,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             #(let #r = ::frechet::SlotSource::<'a, T, N>::rows(reads, #r_at, sites);)*
             #(let #cs: &[T] = &cache[#cs_at][..sites];)*
             #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
-            let mut flux_rows = flux.iter_mut();
-            #(let #f: [&mut [T]; N] = ::frechet::kernel::take_rows(&mut flux_rows, sites);)*
+            #(let #f: [usize; N] = ::frechet::kernel::flux_starts(flux.len(), flux_at, #r_at, sites);)*
             // Each site's density goes to its place in a row and the caller sums the row as it
             // needs: a running sum here would keep the loop from being vectorised.
             if densities.len() < sites {
@@ -583,10 +584,12 @@ pub fn potential(c: &Compiled) -> TokenStream {
             ) -> ::core::option::Option<T> {
                 let reads = ::frechet::kernel::RowSlots::new(reads);
                 let mut densities = ::std::vec![T::ZERO; sites];
-                <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
-                    self, term, index, &reads, cache, flux, &mut densities, sites,
-                )
-                .map(|()| ::frechet::kernel::sum_in_lanes(&densities))
+                let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
+                let done = <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
+                    self, term, index, &reads, cache, &mut buffer, &at, &mut densities, sites,
+                );
+                ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
+                done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
             }
 
             #[inline]
@@ -596,7 +599,8 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 index: &[usize],
                 reads: &S,
                 cache: &[&[T]],
-                flux: &mut [&mut [T]],
+                flux: &mut [T],
+                flux_at: &[usize],
                 densities: &mut [T],
                 sites: usize,
             ) -> ::core::option::Option<()> {

@@ -84,7 +84,8 @@ use crate::kernel::{sum_in_lanes, RowSlots};
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
-    combine_points, combine_rows, Rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
+    combine_points, combine_rows, CentredSlot, CentredSlots, CornerSlots, Rows, SignedSlot,
+    SignedSlots, SignedSum, MAX_SIGNED_READS,
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
@@ -157,10 +158,9 @@ struct Kind<T, const M: usize, const N: usize> {
     /// One entry per evaluation where every evaluation runs as a block kernel
     /// ([`Potential::term_flux_block_from`]); empty where the kind runs site by site.
     batch: Vec<BatchEval>,
-    /// Where every body slot's stencil is one signed sum of the same shape, `(positive,
-    /// negative)` rows, among the shapes [`Plan::block_batched`] forms inside the kernel
-    /// ([`SignedSlot`]); `None` where the slot values are written to rows first.
-    signed: Option<(usize, usize)>,
+    /// How [`Plan::block_batched`] forms the body slots inside the kernel, where it can;
+    /// `None` where the slot values are written to rows first.
+    in_kernel: Option<InKernel>,
     /// For a batched kind, the body slots whose flux rows are cleared before each block
     /// ([`cleared_slots`]).
     cleared: Vec<usize>,
@@ -563,7 +563,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
         let reads = vec![empty; b.len() * N];
         let rests = vec![empty; r.len() * N];
         let cache = vec![empty; cache_rows];
-        let mut fluxes: Vec<&mut [T]> = (0..b.len() * N).map(|_| Default::default()).collect();
+        let flux_at = vec![0; b.len() * N];
         let mut cache_out: Vec<&mut [T]> = (0..cache_rows).map(|_| Default::default()).collect();
         let offered = potential
             .term_rest_block(*term, index, &rests, &mut cache_out, 0)
@@ -574,7 +574,8 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
                     index,
                     &RowSlots::new(&reads),
                     &cache,
-                    &mut fluxes,
+                    &mut [],
+                    &flux_at,
                     &mut [],
                     0,
                 )
@@ -613,10 +614,10 @@ fn cleared_slots(slots: usize, batch: &[BatchEval]) -> Vec<usize> {
 
 /// The stencil shapes a block kernel call forms inside its site loop (monomorphised in
 /// [`Plan::block_batched`]), as `(positive, negative)` node rows per component: edges and
-/// central differences `(1, 1)`, values `(1, 0)`, midpoints `(2, 0)`, and second differences
-/// `(2, 2)` (the centre listed twice) where each evaluation reads one slot. The two slots of
-/// a face are written to slot rows first: formed in the kernel, eight rows a component (or
-/// four corner rows shared by both) keep its loop from being vectorised.
+/// central differences `(1, 1)`, values `(1, 0)`, midpoints `(2, 0)`, and `(2, 2)` where each
+/// evaluation reads one slot (second differences list their centre twice). The two slots of
+/// a face, eight rows a component as signed sums, share four corner rows instead
+/// ([`InKernel::Corners`]).
 const SIGNED_SHAPES: [(usize, usize); 4] = [(1, 1), (1, 0), (2, 0), (2, 2)];
 
 /// The common signed-sum shape of a batched kind's body slots, where there is one in
@@ -634,6 +635,72 @@ fn signed_shape<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<(u
     let narrow = first.0 + first.1 <= 2 || batch.iter().all(|b| b.body.len() == 1);
     (narrow && SIGNED_SHAPES.contains(&first) && body.iter().all(|sp| shape(sp) == Some(first)))
         .then_some(first)
+}
+
+/// How a batched kind's body slots are formed inside its block kernels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum InKernel {
+    /// Every slot one signed sum of this `(positive, negative)` shape ([`SignedSlot`]).
+    Signed(usize, usize),
+    /// Every slot a second difference, shape `(2, 2)` with its negative taps one node, the
+    /// centre ([`CentredSlot`]).
+    Centred,
+    /// Two slots over the same four corners ([`CornerSlots`]): the slots of a face.
+    Corners,
+}
+
+/// [`signed_shape`], or [`InKernel::Corners`] where the kind has two body slots, each one
+/// group of two positive and two negative taps over the same four distinct corners, split
+/// crosswise (each of one slot's sides holds one corner of each of the other's).
+fn in_kernel<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<InKernel> {
+    if let Some((p, q)) = signed_shape(body, batch) {
+        let centred = body.iter().all(|sp| {
+            let neg = &sp.taps.sources[p..];
+            neg.iter().all(|t| t.offset == neg[0].offset)
+        });
+        return Some(if (p, q) == (2, 2) && centred {
+            InKernel::Centred
+        } else {
+            InKernel::Signed(p, q)
+        });
+    }
+    let [a, b] = body else { return None };
+    let sides = |sp: &SlotPlan<T>| -> Option<([isize; 2], [isize; 2])> {
+        match sp.taps.groups[..] {
+            [g] if (g.pos, g.neg) == (2, 2) => {
+                let o = |k: usize| sp.taps.sources[k].offset;
+                Some(([o(0), o(1)], [o(2), o(3)]))
+            }
+            _ => None,
+        }
+    };
+    let ((ap, an), (bp, bn)) = (sides(a)?, sides(b)?);
+    let mut all = [ap[0], ap[1], an[0], an[1]];
+    all.sort();
+    let mut other = [bp[0], bp[1], bn[0], bn[1]];
+    other.sort();
+    let distinct = all.windows(2).all(|w| w[0] != w[1]);
+    let crosswise = ap.iter().filter(|o| bp.contains(o)).count() == 1;
+    (!batch.is_empty() && distinct && all == other && crosswise).then_some(InKernel::Corners)
+}
+
+/// The corner taps of a [`InKernel::Corners`] kind for an evaluation reading slots `first`
+/// and then `second` (if any), in [`CornerSlots`] order: `first` is `(c0 + c1) − (c2 + c3)`,
+/// `second` `(c0 + c2) − (c1 + c3)`.
+fn corner_order<T: Real>(first: &SlotPlan<T>, second: Option<&SlotPlan<T>>) -> [Tap; 4] {
+    let t = |k: usize| first.taps.sources[k];
+    let Some(second) = second else {
+        return [t(0), t(1), t(2), t(3)];
+    };
+    let second_pos = |tap: &Tap| {
+        second.taps.sources[..2]
+            .iter()
+            .any(|s| s.offset == tap.offset)
+    };
+    let ([p0, p1], [n0, n1]) = ([t(0), t(1)], [t(2), t(3)]);
+    let (c0, c1) = if second_pos(&p0) { (p0, p1) } else { (p1, p0) };
+    let (c2, c3) = if second_pos(&n0) { (n0, n1) } else { (n1, n0) };
+    [c0, c1, c2, c3]
 }
 
 /// Rows of slot values as a [`SlotSource`]: read `k` is `rows[k * N .. (k + 1) * N]`.
@@ -893,7 +960,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
             let mut indices = Vec::new();
             let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
-            let signed = signed_shape(&body, &batch);
+            let in_kernel = in_kernel(&body, &batch);
             let cleared = cleared_slots(body.len(), &batch);
             let evals = proto
                 .evals
@@ -978,7 +1045,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 evals,
                 indices,
                 batch,
-                signed,
+                in_kernel,
                 cleared,
                 uses_q: proto.uses_q,
                 runs,
@@ -1475,11 +1542,21 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
         }
         let rows = KernelOut { ring, densities };
-        match kind.signed {
-            Some((1, 1)) => self.evals_signed::<P, 1, 1>(p, kind, w, at, nodes, rows),
-            Some((1, 0)) => self.evals_signed::<P, 1, 0>(p, kind, w, at, nodes, rows),
-            Some((2, 0)) => self.evals_signed::<P, 2, 0>(p, kind, w, at, nodes, rows),
-            Some((2, 2)) => self.evals_signed::<P, 2, 2>(p, kind, w, at, nodes, rows),
+        match kind.in_kernel {
+            Some(InKernel::Signed(1, 1)) => {
+                self.evals_signed::<P, 1, 1>(p, kind, w, at, nodes, rows)
+            }
+            Some(InKernel::Signed(1, 0)) => {
+                self.evals_signed::<P, 1, 0>(p, kind, w, at, nodes, rows)
+            }
+            Some(InKernel::Signed(2, 0)) => {
+                self.evals_signed::<P, 2, 0>(p, kind, w, at, nodes, rows)
+            }
+            Some(InKernel::Signed(2, 2)) => {
+                self.evals_signed::<P, 2, 2>(p, kind, w, at, nodes, rows)
+            }
+            Some(InKernel::Centred) => self.evals_centred(p, kind, w, at, nodes, rows),
+            Some(InKernel::Corners) => self.evals_corners(p, kind, w, at, nodes, rows),
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
                     let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
@@ -1541,6 +1618,74 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         })
     }
 
+    /// [`Plan::evals`] with every body slot a second difference formed inside the kernel.
+    #[inline(always)]
+    fn evals_centred<K: Potential<T, M, N>>(
+        &self,
+        p: &K,
+        kind: &Kind<T, M, N>,
+        w: usize,
+        at: &Block,
+        nodes: &NodeRows<'_, T>,
+        out: KernelOut<'_, T>,
+    ) {
+        let len = at.len;
+        let node_row = |tap: &Tap, c: usize| -> &[T] {
+            let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
+            &nodes.data[start..start + len]
+        };
+        self.evals(p, kind, w, at, out, |be| {
+            let mut slots = [CentredSlot::<T, N>::empty(); MAX_SIGNED_READS];
+            for (slot, &s) in slots.iter_mut().zip(&be.body) {
+                let taps = &kind.body[s].taps;
+                slot.scale = taps.groups[0].scale;
+                for c in 0..N {
+                    slot.outer[c] = [node_row(&taps.sources[0], c), node_row(&taps.sources[1], c)];
+                    slot.centre[c] = node_row(&taps.sources[2], c);
+                }
+            }
+            CentredSlots {
+                slots,
+                count: be.body.len(),
+            }
+        })
+    }
+
+    /// [`Plan::evals`] with the face slots formed inside the kernel from shared corner rows.
+    #[inline(always)]
+    fn evals_corners<K: Potential<T, M, N>>(
+        &self,
+        p: &K,
+        kind: &Kind<T, M, N>,
+        w: usize,
+        at: &Block,
+        nodes: &NodeRows<'_, T>,
+        out: KernelOut<'_, T>,
+    ) {
+        let len = at.len;
+        let node_row = |tap: &Tap, c: usize| -> &[T] {
+            let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
+            &nodes.data[start..start + len]
+        };
+        self.evals(p, kind, w, at, out, |be| {
+            let first = &kind.body[be.body[0]];
+            let second = be.body.get(1).map(|&s| &kind.body[s]);
+            let taps = corner_order(first, second);
+            let mut corners = [[&[] as &[T]; 4]; N];
+            for (c, row) in corners.iter_mut().enumerate() {
+                for (k, tap) in taps.iter().enumerate() {
+                    row[k] = node_row(tap, c);
+                }
+            }
+            let scale = |sp: &SlotPlan<T>| sp.taps.groups[0].scale;
+            CornerSlots {
+                scales: [scale(first), second.map_or(T::ZERO, scale)],
+                corners,
+                count: be.body.len(),
+            }
+        })
+    }
+
     /// One block kernel call per evaluation of a batched kind, its body slots from
     /// `source(evaluation)`, its fluxes added into window `w` of the site ring, its site
     /// densities into its row of `out.densities`.
@@ -1569,27 +1714,22 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             for (j, row) in cache[..be.cache_rows].iter_mut().enumerate() {
                 *row = &kind.cache_data[(be.cache_at + j) * cache_len + at.cache_at..][..len];
             }
-            // The flux rows, split off the ring in address order (distinct slots, so disjoint,
-            // and a slot's components in order).
-            let mut flux: [&mut [T]; MAX_ROWS] = core::array::from_fn(|_| Default::default());
-            let mut tail: &mut [T] = ring;
-            let mut done = 0;
+            let mut flux_at = [0usize; MAX_ROWS];
             for &(s, r) in &be.order {
                 for c in 0..N {
-                    let base = row_base(s, c);
-                    let (_, t) = std::mem::take(&mut tail).split_at_mut(base - done);
-                    let (row, t) = t.split_at_mut(len);
-                    flux[r * N + c] = row;
-                    tail = t;
-                    done = base + len;
+                    flux_at[r * N + c] = row_base(s, c);
                 }
             }
-            let (cache, flux) = (&cache[..be.cache_rows], &mut flux[..nb]);
+            let (cache, flux_at) = (&cache[..be.cache_rows], &flux_at[..nb]);
             let dens = &mut densities[k * band_places + at.ring_at..][..len];
             let offered = if be.fresh {
-                p.term_flux_block_from::<S, true>(*term, index, &reads, cache, flux, dens, len)
+                p.term_flux_block_from::<S, true>(
+                    *term, index, &reads, cache, ring, flux_at, dens, len,
+                )
             } else {
-                p.term_flux_block_from::<S, false>(*term, index, &reads, cache, flux, dens, len)
+                p.term_flux_block_from::<S, false>(
+                    *term, index, &reads, cache, ring, flux_at, dens, len,
+                )
             };
             offered.expect("a block kernel offered at set-up");
         }
@@ -2196,4 +2336,97 @@ pub(crate) fn check_positions<T: Real, const M: usize, const N: usize>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A face's slot over corners at node offsets `r00, r10, r01, r11` (one step along the
+    /// last axis is one place): `∂_0` or `∂_1` with spacing 1.
+    fn face_slot(axis: usize, corners: [isize; 4]) -> SlotPlan<f64> {
+        let w = if axis == 0 {
+            [-0.5, 0.5, -0.5, 0.5]
+        } else {
+            [-0.5, -0.5, 0.5, 0.5]
+        };
+        let points: Vec<(isize, f64)> = corners.into_iter().zip(w).collect();
+        let points = SignedSum::factorise(&points);
+        SlotPlan {
+            key: SlotAt::D1(axis),
+            taps: points.map(|&offset| Tap { offset }),
+            points,
+        }
+    }
+
+    fn eval(body: Vec<usize>) -> BatchEval {
+        let mut order: Vec<(usize, usize)> =
+            body.iter().enumerate().map(|(k, &s)| (s, k)).collect();
+        order.sort();
+        BatchEval {
+            rest: body.clone(),
+            body,
+            order,
+            cache_at: 0,
+            cache_rows: 0,
+            fresh: true,
+        }
+    }
+
+    /// The two slots of a face share their corners, whichever is read first; a second
+    /// difference is formed with its centre once; other shapes keep their signed sums.
+    #[test]
+    fn kinds_form_their_slots_inside_the_kernel() {
+        let corners = [0, 10, 1, 11];
+        let face = [face_slot(0, corners), face_slot(1, corners)];
+        assert_eq!(
+            in_kernel(&face, &[eval(vec![0, 1])]),
+            Some(InKernel::Corners)
+        );
+        assert_eq!(
+            in_kernel(&face, &[eval(vec![1, 0]), eval(vec![0])]),
+            Some(InKernel::Corners)
+        );
+        for (first, second) in [(0, 1), (1, 0)] {
+            let (a, b) = (&face[first], &face[second]);
+            let c = corner_order(a, Some(b)).map(|t| t.offset);
+            let sign = |sp: &SlotPlan<f64>, o: isize| {
+                let k = sp.taps.sources.iter().position(|t| t.offset == o).unwrap();
+                if k < sp.taps.groups[0].pos {
+                    1
+                } else {
+                    -1
+                }
+            };
+            assert_eq!(c.map(|o| sign(a, o)), [1, 1, -1, -1], "first read");
+            assert_eq!(c.map(|o| sign(b, o)), [1, -1, 1, -1], "second read");
+        }
+        // Two slots over different corners are no face.
+        let apart = [face_slot(0, corners), face_slot(1, [0, 10, 2, 12])];
+        assert_eq!(in_kernel(&apart, &[eval(vec![0, 1])]), None);
+
+        let second = |offsets: [isize; 3]| {
+            let points =
+                SignedSum::factorise(&[(offsets[0], 1.0), (offsets[1], -2.0), (offsets[2], 1.0)]);
+            SlotPlan {
+                key: SlotAt::D2(0, 0),
+                taps: points.map(|&offset| Tap { offset }),
+                points,
+            }
+        };
+        let bends = [second([-10, 0, 10])];
+        assert_eq!(in_kernel(&bends, &[eval(vec![0])]), Some(InKernel::Centred));
+        let edge = |a: isize| {
+            let points = SignedSum::factorise(&[(a, -1.0), (a + 1, 1.0)]);
+            SlotPlan {
+                key: SlotAt::D1(1),
+                taps: points.map(|&offset| Tap { offset }),
+                points,
+            }
+        };
+        assert_eq!(
+            in_kernel(&[edge(0)], &[eval(vec![0])]),
+            Some(InKernel::Signed(1, 1))
+        );
+    }
 }

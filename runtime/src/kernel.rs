@@ -217,3 +217,42 @@ pub fn sum_in_lanes<T: Real>(values: &[T]) -> T {
     }
     (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
 }
+
+/// Where the `D` flux rows of read `read` start in a block kernel's flux buffer of `len`
+/// values (`at[read * D + c]`), each checked to hold `sites` values, so that the kernel's loop
+/// indexes the buffer without bounds checks.
+#[inline(always)]
+pub fn flux_starts<const D: usize>(
+    len: usize,
+    at: &[usize],
+    read: usize,
+    sites: usize,
+) -> [usize; D] {
+    core::array::from_fn(|c| {
+        let start = at[read * D + c];
+        if start > len || sites > len - start {
+            panic!(
+                "flux row {c} of read {read} ({sites} sites from {start}) ends past its buffer \
+                 of {len}"
+            );
+        }
+        start
+    })
+}
+
+/// The rows `flux`, each cut to `sites`, one after another in one buffer, and where each
+/// starts: the flux buffer of `term_flux_block_from` for a caller that holds separate rows.
+pub fn flux_rows_to_buffer<T: Copy>(flux: &[&mut [T]], sites: usize) -> (Vec<T>, Vec<usize>) {
+    let mut buffer = Vec::with_capacity(flux.len() * sites);
+    for row in flux {
+        buffer.extend_from_slice(&row[..sites]);
+    }
+    (buffer, (0..flux.len()).map(|k| k * sites).collect())
+}
+
+/// The inverse of [`flux_rows_to_buffer`]: the buffer's rows back into `flux`.
+pub fn flux_buffer_to_rows<T: Copy>(buffer: &[T], flux: &mut [&mut [T]], sites: usize) {
+    for (k, row) in flux.iter_mut().enumerate() {
+        row[..sites].copy_from_slice(&buffer[k * sites..(k + 1) * sites]);
+    }
+}

@@ -321,7 +321,12 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     ///
     /// With `FRESH = true` the flux rows are written (`=`) instead of added to, and what they
     /// held is never read: a discretisation whose first evaluation at a site writes a slot need
-    /// not clear its rows first.
+    /// not clear its rows first. A fresh row holds the sum of the site's terms alone, so where
+    /// that is a zero its sign may differ from `term_flux`'s, which adds to `+0`.
+    ///
+    /// The flux rows lie in one buffer, `flux`: row `k * N + c` (component `c` of read `k`) is
+    /// `flux[flux_at[k * N + c]..][..sites]`, the rows disjoint. One buffer rather than a slice
+    /// of rows, so that the optimiser knows the kernel's stores alias none of its loads.
     ///
     /// Instead of returning the summed density, it writes each site's density into
     /// `densities` (at least `sites` long), whatever that held, and answers `Some(())`: a
@@ -337,14 +342,15 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         index: &[usize],
         reads: &S,
         cache: &[&[T]],
-        flux: &mut [&mut [T]],
+        flux: &mut [T],
+        flux_at: &[usize],
         densities: &mut [T],
         sites: usize,
     ) -> Option<()>
     where
         Self: Sized,
     {
-        let _ = (term, index, reads, cache, flux, densities, sites);
+        let _ = (term, index, reads, cache, flux, flux_at, densities, sites);
         None
     }
 

@@ -270,6 +270,7 @@ fn run_pass<'a, T: Real, E>(
                         pos[g] = sources.rows(at, row, n);
                         neg[g] = sources.rows(at + $p, row, n);
                     }
+                    let doubled = one_negative_row(&neg);
                     for c in 0..rows.components {
                         let mut pos_c: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
                         let mut neg_c: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
@@ -279,7 +280,11 @@ fn run_pass<'a, T: Real, E>(
                         }
                         let (pos, neg) = (pos_c, neg_c);
                         let out = &mut out[c * rows.out_stride..][..rows.len];
-                        run_of::<T, $p, $q, $g>(scales, pos, neg, out, overwrite);
+                        if doubled {
+                            run_of::<T, $p, $q, $g, true>(scales, pos, neg, out, overwrite);
+                        } else {
+                            run_of::<T, $p, $q, $g, false>(scales, pos, neg, out, overwrite);
+                        }
                     }
                     true
                 })*
@@ -291,9 +296,10 @@ fn run_pass<'a, T: Real, E>(
 }
 
 /// `out (=|+=) v_0, += v_1, …` for `G` groups of `P` positive and `Q` negative rows, in one
-/// pass.
+/// pass. `DOUBLED`: every group's negative rows are one row (a second difference's centre),
+/// loaded once and added to itself, which is what adding the same row twice gives.
 #[inline(always)]
-fn run_of<T: Real, const P: usize, const Q: usize, const G: usize>(
+fn run_of<T: Real, const P: usize, const Q: usize, const G: usize, const DOUBLED: bool>(
     scales: [T; G],
     pos: [[&[T]; P]; G],
     neg: [[&[T]; Q]; G],
@@ -311,11 +317,18 @@ fn run_of<T: Real, const P: usize, const Q: usize, const G: usize>(
             neg[g][k] = &neg[g][k][..n];
         }
     }
+    let value = |g: usize, i: usize| {
+        if DOUBLED {
+            doubled_at(scales[g], &pos[g], neg[g][0], i)
+        } else {
+            signed_at(scales[g], &pos[g], &neg[g], i)
+        }
+    };
     if overwrite {
         for i in 0..n {
-            let mut a = signed_at(scales[0], &pos[0], &neg[0], i);
+            let mut a = value(0, i);
             for g in 1..G {
-                a += signed_at(scales[g], &pos[g], &neg[g], i);
+                a += value(g, i);
             }
             out[i] = a;
         }
@@ -323,11 +336,30 @@ fn run_of<T: Real, const P: usize, const Q: usize, const G: usize>(
         for i in 0..n {
             let mut a = out[i];
             for g in 0..G {
-                a += signed_at(scales[g], &pos[g], &neg[g], i);
+                a += value(g, i);
             }
             out[i] = a;
         }
     }
+}
+
+/// Whether every group's negative side is two listings of one row.
+fn one_negative_row<T, const Q: usize>(neg: &[[&[T]; Q]]) -> bool {
+    Q == 2
+        && neg
+            .iter()
+            .all(|n| n.windows(2).all(|w| w[0].as_ptr() == w[1].as_ptr()))
+}
+
+/// [`signed_at`] with two negative rows that are both `centre`.
+#[inline(always)]
+fn doubled_at<T: Real, const P: usize>(scale: T, pos: &[&[T]; P], centre: &[T], i: usize) -> T {
+    let mut p = pos[0][i];
+    for r in &pos[1..] {
+        p += r[i];
+    }
+    let c = centre[i];
+    scale * (p - (c + c))
 }
 
 /// Dispatches one group to its monomorphised pass.
@@ -529,6 +561,129 @@ impl<'a, T: Real, const N: usize, const P: usize, const Q: usize> SlotSource<'a,
     }
 }
 
+/// A second difference formed inside a block kernel's site loop, `scale · ((o0 + o1) −
+/// (c + c))`: a [`SignedSlot`] of shape (2, 2) whose negative rows are one row, the centre,
+/// which is loaded once a site.
+#[derive(Clone, Copy)]
+pub(crate) struct CentredSlot<'a, T, const N: usize> {
+    pub(crate) scale: T,
+    pub(crate) outer: [[&'a [T]; 2]; N],
+    pub(crate) centre: [&'a [T]; N],
+}
+
+impl<T: Real, const N: usize> CentredSlot<'_, T, N> {
+    pub(crate) fn empty() -> Self {
+        Self {
+            scale: T::ZERO,
+            outer: [[&[]; 2]; N],
+            centre: [&[]; N],
+        }
+    }
+}
+
+impl<T: Real, const N: usize> SlotRows<T, N> for CentredSlot<'_, T, N> {
+    #[inline(always)]
+    fn at(&self, i: usize) -> [T; N] {
+        let mut v = [T::ZERO; N];
+        for c in 0..N {
+            v[c] = doubled_at(self.scale, &self.outer[c], self.centre[c], i);
+        }
+        v
+    }
+}
+
+/// The body slots of one block-kernel call as [`CentredSlot`]s, read `k` at `slots[k]`.
+pub(crate) struct CentredSlots<'a, T, const N: usize> {
+    pub(crate) slots: [CentredSlot<'a, T, N>; MAX_SIGNED_READS],
+    pub(crate) count: usize,
+}
+
+impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for CentredSlots<'a, T, N> {
+    type Rows = CentredSlot<'a, T, N>;
+
+    #[inline(always)]
+    fn rows(&self, read: usize, sites: usize) -> Self::Rows {
+        let s = &self.slots[..self.count][read];
+        let mut out = *s;
+        for c in 0..N {
+            for t in 0..2 {
+                out.outer[c][t] = &s.outer[c][t][..sites];
+            }
+            out.centre[c] = &s.centre[c][..sites];
+        }
+        out
+    }
+
+    fn row_count(&self) -> usize {
+        self.count * N
+    }
+}
+
+/// The two slots of a face formed inside a block kernel's site loop from the face's four
+/// corner rows, which both read: with the corners ordered so that the first read is
+/// `(c0 + c1) − (c2 + c3)` and the second `(c0 + c2) − (c1 + c3)`, each corner is loaded
+/// once a site for both. Each side's sum equals its [`combine_points`] sum bit for bit
+/// (floating-point addition commutes), so the slots are those [`combine_rows`] would write.
+#[derive(Clone, Copy)]
+pub(crate) struct CornerSlot<'a, T, const N: usize> {
+    scale: T,
+    corners: [[&'a [T]; 4]; N],
+    second: bool,
+}
+
+impl<T: Real, const N: usize> SlotRows<T, N> for CornerSlot<'_, T, N> {
+    #[inline(always)]
+    fn at(&self, i: usize) -> [T; N] {
+        let mut v = [T::ZERO; N];
+        for c in 0..N {
+            let k = &self.corners[c];
+            let (p, q) = if self.second {
+                (k[0][i] + k[2][i], k[1][i] + k[3][i])
+            } else {
+                (k[0][i] + k[1][i], k[2][i] + k[3][i])
+            };
+            v[c] = self.scale * (p - q);
+        }
+        v
+    }
+}
+
+/// The one or two face slots of one block-kernel call over shared corner rows (see
+/// [`CornerSlot`]): read 0 is the first pattern, read 1 the second.
+pub(crate) struct CornerSlots<'a, T, const N: usize> {
+    pub(crate) scales: [T; 2],
+    pub(crate) corners: [[&'a [T]; 4]; N],
+    pub(crate) count: usize,
+}
+
+impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for CornerSlots<'a, T, N> {
+    type Rows = CornerSlot<'a, T, N>;
+
+    #[inline(always)]
+    fn rows(&self, read: usize, sites: usize) -> Self::Rows {
+        assert!(
+            read < self.count,
+            "read {read} of {} face slots",
+            self.count
+        );
+        let mut corners = self.corners;
+        for c in 0..N {
+            for k in 0..4 {
+                corners[c][k] = &self.corners[c][k][..sites];
+            }
+        }
+        CornerSlot {
+            scale: self.scales[read],
+            corners,
+            second: read == 1,
+        }
+    }
+
+    fn row_count(&self) -> usize {
+        self.count * N
+    }
+}
+
 /// `scale · (Σ pos − Σ neg)`, each sum in order (`scale · Σ pos` or `scale · (−Σ neg)` where
 /// one side is empty): the one formula rows and points share.
 #[inline(always)]
@@ -664,6 +819,77 @@ mod tests {
                 want[1][i].to_bits(),
                 "midpoint at {i}"
             );
+        }
+    }
+
+    /// A second difference with its centre loaded once, and a face's two slots from four
+    /// shared corners (either slot read first), equal the row passes bit for bit; and a run
+    /// of two second differences (negative rows one row each) equals them one by one.
+    #[test]
+    fn centred_and_corner_slots_equal_the_rows() {
+        let n = 23;
+        let data = rows_of_values(7, n, (13, 7, 11), 0.31, 1.7);
+        let row = |k: &usize| &data[*k][..];
+        let pass = |sum: &SignedSum<f64, usize>| {
+            let mut out = vec![0.0; n];
+            combine_rows(sum, row, &mut out, Rows::one(n), true);
+            out
+        };
+        let second = SignedSum::factorise(&[(0usize, 4.0), (1, -8.0), (2, 4.0)]);
+        assert_eq!((second.sources[2], second.sources[3]), (1, 1));
+        let mut slots = [CentredSlot::<f64, 1>::empty(); MAX_SIGNED_READS];
+        slots[0].scale = second.groups[0].scale;
+        slots[0].outer = [[row(&0), row(&2)]];
+        slots[0].centre = [row(&1)];
+        let centred = CentredSlots { slots, count: 1 }.rows(0, n);
+        let want = pass(&second);
+        for (i, w) in want.iter().enumerate() {
+            assert_eq!(
+                centred.at(i)[0].to_bits(),
+                w.to_bits(),
+                "second difference at {i}"
+            );
+        }
+
+        let (a, b) = (1.0 / 0.6, 1.0 / 0.8);
+        // Corners r00, r10, r01, r11 in rows 3, 4, 5, 6.
+        let d0 = SignedSum::factorise(&[(3usize, -a), (4, a), (5, -a), (6, a)]);
+        let d1 = SignedSum::factorise(&[(3usize, -b), (4, -b), (5, b), (6, b)]);
+        let (w0, w1) = (pass(&d0), pass(&d1));
+        // Read 0 is `(c0 + c1) − (c2 + c3)`, read 1 `(c0 + c2) − (c1 + c3)`.
+        for (corners, scales, wants) in [
+            ([6usize, 4, 5, 3], [a, b], [&w0, &w1]),
+            ([6usize, 5, 4, 3], [b, a], [&w1, &w0]),
+        ] {
+            let source = CornerSlots {
+                scales,
+                corners: [corners.map(|k| &data[k][..])],
+                count: 2,
+            };
+            let (first, second) = (source.rows(0, n), source.rows(1, n));
+            for i in 0..n {
+                assert_eq!(
+                    first.at(i)[0].to_bits(),
+                    wants[0][i].to_bits(),
+                    "read 0 at {i}"
+                );
+                assert_eq!(
+                    second.at(i)[0].to_bits(),
+                    wants[1][i].to_bits(),
+                    "read 1 at {i}"
+                );
+            }
+        }
+
+        let mut two = second.clone();
+        two.extend(SignedSum::factorise(&[(3usize, 2.0), (4, -4.0), (5, 2.0)]));
+        let mut together = vec![0.0; n];
+        combine_rows(&two, row, &mut together, Rows::one(n), true);
+        let mut apart = want.clone();
+        let later = SignedSum::factorise(&[(3usize, 2.0), (4, -4.0), (5, 2.0)]);
+        combine_rows(&later, row, &mut apart, Rows::one(n), false);
+        for i in 0..n {
+            assert_eq!(together[i].to_bits(), apart[i].to_bits(), "run at {i}");
         }
     }
 
