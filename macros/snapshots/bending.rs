@@ -157,15 +157,14 @@ for Bending<T, M> {
             0 => {
                 let ix_j_0: usize = index[0];
                 if rest.len() != 1 * N {
-                    ::core::panic!(
-                        "term {} takes {} `rest` rows, but {} were given", 0, 1 * N, rest
-                        .len()
-                    );
+                    ::frechet::kernel::wrong_row_count(0, "rest", 1 * N, rest.len());
                 }
                 if cache.len() != 1 + 0 * N {
-                    ::core::panic!(
-                        "term {} takes {} `cache` rows, but {} were given", 0, 1 + 0 * N,
-                        cache.len()
+                    ::frechet::kernel::wrong_row_count(
+                        0,
+                        "cache",
+                        1 + 0 * N,
+                        cache.len(),
                     );
                 }
                 let s0: [&[T]; N] = ::frechet::kernel::rows(rest, 0 * N, sites);
@@ -227,21 +226,22 @@ for Bending<T, M> {
                 let ix_j_0: usize = index[0];
                 let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(reads);
                 if given != 1 * N {
-                    ::core::panic!(
-                        "term {} takes {} `reads` rows, but {} were given", 0, 1 * N,
-                        given
-                    );
+                    ::frechet::kernel::wrong_row_count(0, "reads", 1 * N, given);
                 }
                 if flux_at.len() != 1 * N {
-                    ::core::panic!(
-                        "term {} takes {} `flux_at` rows, but {} were given", 0, 1 * N,
-                        flux_at.len()
+                    ::frechet::kernel::wrong_row_count(
+                        0,
+                        "flux_at",
+                        1 * N,
+                        flux_at.len(),
                     );
                 }
                 if cache.len() != 1 + 0 * N {
-                    ::core::panic!(
-                        "term {} takes {} `cache` rows, but {} were given", 0, 1 + 0 * N,
-                        cache.len()
+                    ::frechet::kernel::wrong_row_count(
+                        0,
+                        "cache",
+                        1 + 0 * N,
+                        cache.len(),
                     );
                 }
                 let r0 = ::frechet::SlotSource::<'a, T, N>::rows(reads, 0, sites);
@@ -253,10 +253,7 @@ for Bending<T, M> {
                     sites,
                 );
                 if densities.len() < sites {
-                    ::core::panic!(
-                        "term {} takes a `densities` row of {} sites, but it has {}", 0,
-                        sites, densities.len()
-                    );
+                    ::frechet::kernel::short_density_row(0, sites, densities.len());
                 }
                 let densities: &mut [T] = &mut densities[..sites];
                 for i in 0..sites {

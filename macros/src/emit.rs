@@ -256,10 +256,9 @@ fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> Token
 /// `TermInfo` implies.
 fn row_count(term: &Literal, rows: &str, count: TokenStream) -> TokenStream {
     let ident = format_ident!("{}", rows);
-    let message = format!("term {{}} takes {{}} `{rows}` rows, but {{}} were given");
     quote! {
         if #ident.len() != #count {
-            ::core::panic!(#message, #term, #count, #ident.len());
+            ::frechet::kernel::wrong_row_count(#term, #rows, #count, #ident.len());
         }
     }
 }
@@ -267,11 +266,10 @@ fn row_count(term: &Literal, rows: &str, count: TokenStream) -> TokenStream {
 /// [`row_count`] for a [`SlotSource`](frechet::SlotSource) named `rows`.
 fn row_count_of(term: &Literal, rows: &str, count: TokenStream) -> TokenStream {
     let ident = format_ident!("{}", rows);
-    let message = format!("term {{}} takes {{}} `{rows}` rows, but {{}} were given");
     quote! {
         let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(#ident);
         if given != #count {
-            ::core::panic!(#message, #term, #count, given);
+            ::frechet::kernel::wrong_row_count(#term, #rows, #count, given);
         }
     }
 }
@@ -429,10 +427,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             // Each site's density goes to its place in a row and the caller sums the row as it
             // needs: a running sum here would keep the loop from being vectorised.
             if densities.len() < sites {
-                ::core::panic!(
-                    "term {} takes a `densities` row of {} sites, but it has {}",
-                    #i, sites, densities.len()
-                );
+                ::frechet::kernel::short_density_row(#i, sites, densities.len());
             }
             let densities: &mut [T] = &mut densities[..sites];
             for i in 0..sites {

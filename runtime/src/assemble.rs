@@ -315,7 +315,7 @@ const SCRATCH_SLOTS: usize = 64;
 /// Sites per block-kernel call: as long as a band, so that a call's set-up (slicing rows, the
 /// vectoriser's overlap checks, the scalar remainder) is a small share; a block's slot and
 /// flux rows still stay in the second-level cache.
-const BATCH: usize = 1024;
+const BATCH: usize = 2048;
 
 /// One worker's buffers, all structure-of-arrays (component `c` of a row is a contiguous run):
 /// the window of transposed node rows, the ring of site-row fluxes, a block of slot values,
@@ -482,6 +482,41 @@ fn fill_slot<T: Real, const N: usize>(
     combine_rows(taps, src, out, rows, true);
 }
 
+/// [`Plan::gather_rows`] for any transposed stencils `gather` whose sources `source` places
+/// in a site ring (several potentials' rings, for a fused pass).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn gather_sum<'r, T: Real, E, const N: usize>(
+    lay: &Layout,
+    gather: &SignedSum<T, E>,
+    source: impl Fn(&E) -> (&'r [T], GatherSource),
+    i: usize,
+    rows: usize,
+    sites: &SiteWindows,
+    acc: &mut [T],
+    first: bool,
+) {
+    let (pr, stride) = (lay.padded_row, lay.band * lay.padded_row);
+    let start = lay.line_pad_base[0];
+    let end = (rows - 1) * pr + lay.line_pad_base[lay.lines_per_row - 1] + lay.line_len;
+    let shape = Rows {
+        len: end - start,
+        components: N,
+        out_stride: stride,
+        src_stride: stride,
+    };
+    // Where site rows `i + 1`, `i`, `i - 1` (row deltas -1, 0, 1) lie: window and row.
+    let around = [-1isize, 0, 1].map(|d| sites.of(i as isize - d));
+    let src = |e: &E| -> &'r [T] {
+        let (ring, e) = source(e);
+        let (w, rho) = around[(e.row_delta + 1) as usize];
+        let base =
+            (lay.ring_row(e.ring_slot, 0, w, rho, N) + start).wrapping_add_signed(-e.pad_offset);
+        &ring[base..]
+    };
+    combine_rows(gather, src, &mut acc[start..], shape, first);
+}
+
 /// Interleaves node rows from the coordinate-major, padded gather rows `acc` (component `c`
 /// of the group's row `g`, padded place `k` at `c * stride + g * padded_row + k`) into `force`
 /// (the group's rows, one after another).
@@ -490,10 +525,12 @@ fn write_rows<T: Real, const N: usize>(lay: &Layout, acc: &[T], force: &mut [[T;
     let (stride, pr, len) = (lay.band * lay.padded_row, lay.padded_row, lay.line_len);
     for (g, row) in force.chunks_exact_mut(lay.row_len).enumerate() {
         for (line, &pad) in row.chunks_exact_mut(len).zip(&lay.line_pad_base) {
-            for c in 0..N {
-                let src = &acc[c * stride + g * pr + pad..][..len];
-                for (f, &v) in line.iter_mut().zip(src) {
-                    f[c] = v;
+            // All components of a node at once: one pass, each store a whole node.
+            let at = g * pr + pad;
+            let src: [&[T]; N] = core::array::from_fn(|c| &acc[c * stride + at..][..len]);
+            for (j, f) in line.iter_mut().enumerate() {
+                for c in 0..N {
+                    f[c] = src[c][j];
                 }
             }
         }
@@ -506,8 +543,9 @@ fn read_rows<T: Real, const N: usize>(lay: &Layout, force: &[[T; N]], acc: &mut 
     let (stride, pr, len) = (lay.band * lay.padded_row, lay.padded_row, lay.line_len);
     for (g, row) in force.chunks_exact(lay.row_len).enumerate() {
         for (line, &pad) in row.chunks_exact(len).zip(&lay.line_pad_base) {
+            let at = g * pr + pad;
             for c in 0..N {
-                let dst = &mut acc[c * stride + g * pr + pad..][..len];
+                let dst = &mut acc[c * stride + at..][..len];
                 for (d, f) in dst.iter_mut().zip(line) {
                     *d = f[c];
                 }
@@ -1750,25 +1788,17 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         acc: &mut [T],
         first: bool,
     ) {
-        let lay = &self.layout;
-        let (pr, stride) = (lay.padded_row, lay.band * lay.padded_row);
-        let start = lay.line_pad_base[0];
-        let end = (rows - 1) * pr + lay.line_pad_base[lay.lines_per_row - 1] + lay.line_len;
-        let shape = Rows {
-            len: end - start,
-            components: N,
-            out_stride: stride,
-            src_stride: stride,
-        };
-        // Where site rows `i + 1`, `i`, `i - 1` (row deltas -1, 0, 1) lie: window and row.
-        let around = [-1isize, 0, 1].map(|d| sites.of(i as isize - d));
-        let src = |e: &GatherSource| -> &[T] {
-            let (w, rho) = around[(e.row_delta + 1) as usize];
-            let base = (lay.ring_row(e.ring_slot, 0, w, rho, N) + start)
-                .wrapping_add_signed(-e.pad_offset);
-            &ring[base..]
-        };
-        combine_rows(&self.gather, src, &mut acc[start..], shape, first);
+        let source = |e: &GatherSource| (ring, *e);
+        gather_sum::<T, GatherSource, N>(
+            &self.layout,
+            &self.gather,
+            source,
+            i,
+            rows,
+            sites,
+            acc,
+            first,
+        );
     }
 
     fn own_rows(&self, c: usize, chunk_rows: usize) -> Range<usize> {
@@ -2103,9 +2133,16 @@ fn walk_chunk<T: Real, const N: usize>(
                 let at = (filled - first_row) as usize * pr;
                 for (l, &pad) in lay.line_pad_base.iter().enumerate() {
                     let line = &src[l * line_len..(l + 1) * line_len];
-                    for c in 0..N {
-                        let dst = &mut nodes[c * comp_stride + at + pad..][..line_len];
-                        dst.iter_mut().zip(line).for_each(|(d, v)| *d = v[c]);
+                    // All components of a node at once: one pass, each load a whole node.
+                    let mut comps = nodes.chunks_exact_mut(comp_stride);
+                    let dst: [&mut [T]; N] = core::array::from_fn(|_| {
+                        let comp = comps.next().expect("one part of the window a component");
+                        &mut comp[at + pad..][..line_len]
+                    });
+                    for (j, v) in line.iter().enumerate() {
+                        for c in 0..N {
+                            dst[c][j] = v[c];
+                        }
                     }
                 }
             }
@@ -2180,6 +2217,8 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
 struct AllPotentials<'a, 'g, T: Real, const M: usize, const N: usize> {
     assemblies: &'a [Assembly<T, M, N>],
     guards: &'a mut [Option<MutexGuard<'g, Scratch<T, M, N>>>; MAX_FUSED],
+    /// [`Fused::gather`].
+    gather: Option<&'a SignedSum<T, (usize, GatherSource)>>,
     t: T,
 }
 
@@ -2206,12 +2245,27 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         acc: &mut [T],
         first: bool,
     ) {
-        for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
-            let ring = &g.as_deref().expect("locked for the chunk").ring;
-            a.inner
-                .plan()
-                .gather_rows(i, rows, sites, ring, acc, first && k == 0);
+        fn ring<'r, T: Real, const M: usize, const N: usize>(
+            g: &'r Option<MutexGuard<'_, Scratch<T, M, N>>>,
+        ) -> &'r [T] {
+            &g.as_deref().expect("locked for the chunk").ring
         }
+        let Some(gather) = self.gather else {
+            for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
+                let plan = a.inner.plan();
+                plan.gather_rows(i, rows, sites, ring(g), acc, first && k == 0);
+            }
+            return;
+        };
+        let mut rings: [&[T]; MAX_FUSED] = [&[]; MAX_FUSED];
+        for (r, g) in rings.iter_mut().zip(self.guards.iter()) {
+            if g.is_some() {
+                *r = ring(g);
+            }
+        }
+        let lay = &self.assemblies[0].inner.plan().layout;
+        let source = |e: &(usize, GatherSource)| (rings[e.0], e.1);
+        gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, acc, first);
     }
 }
 
@@ -2226,6 +2280,11 @@ const MAX_FUSED: usize = 8;
 pub(crate) struct Fused<T: Real> {
     node_lo: usize,
     node_hi: usize,
+    /// Every potential's transposed stencils, in order, each source tagged with its
+    /// potential: one gather for all, so that adjacent runs of different potentials share a
+    /// pass over the force rows. `None` where the first potential gathers nothing (its gather
+    /// clears the rows, which the others' first group would not).
+    gather: Option<SignedSum<T, (usize, GatherSource)>>,
     /// Per worker: the window of transposed node rows and the gather row.
     scratch: Vec<Mutex<(Vec<T>, Vec<T>)>>,
 }
@@ -2253,9 +2312,24 @@ impl<T: Real> Fused<T> {
         let scratch = (0..SCRATCH_SLOTS)
             .map(|_| Mutex::new((Vec::new(), Vec::new())))
             .collect();
+        let plans = || assemblies.iter().map(|a| a.inner.plan());
+        let gather = plans()
+            .next()
+            .filter(|p| !p.gather.groups.is_empty())
+            .map(|_| {
+                let mut all = SignedSum {
+                    groups: Vec::new(),
+                    sources: Vec::new(),
+                };
+                for (k, plan) in plans().enumerate() {
+                    all.extend(plan.gather.map(|&e| (k, e)));
+                }
+                all
+            });
         Some(Self {
             node_lo,
             node_hi,
+            gather,
             scratch,
         })
     }
@@ -2311,6 +2385,7 @@ impl<T: Real> Fused<T> {
         let mut all = AllPotentials {
             assemblies,
             guards: &mut guards,
+            gather: self.gather.as_ref(),
             t,
         };
         let buffers = ChunkBuffers { nodes, acc };

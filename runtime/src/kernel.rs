@@ -200,22 +200,26 @@ pub fn take_rows<'a, 'b: 'a, T, const D: usize>(
     core::array::from_fn(|_| take_row(rows, sites))
 }
 
-/// The sum of `values` in four interleaved partial sums (`values[i]` into lane `i % 4`), then
-/// `(lane 0 + lane 1) + (lane 2 + lane 3)`: a fixed order, so deterministic, without the
-/// serial dependency of a sum in site order, which would bound a block kernel's speed.
+/// The sum of `values` in eight interleaved partial sums (`values[i]` into lane `i % 8`),
+/// then pairwise, `((l0 + l1) + (l2 + l3)) + ((l4 + l5) + (l6 + l7))`: a fixed order, so
+/// deterministic, without the serial dependency of a sum in site order, which would bound a
+/// block kernel's speed. Eight lanes are four vectors of f64 even on SSE2, enough to hide the
+/// latency of an addition.
 #[inline(always)]
 pub fn sum_in_lanes<T: Real>(values: &[T]) -> T {
-    let mut lanes = [T::ZERO; 4];
-    let mut chunks = values.chunks_exact(4);
+    const LANES: usize = 8;
+    let mut lanes = [T::ZERO; LANES];
+    let mut chunks = values.chunks_exact(LANES);
     for c in &mut chunks {
-        for k in 0..4 {
+        for k in 0..LANES {
             lanes[k] += c[k];
         }
     }
     for (k, &v) in chunks.remainder().iter().enumerate() {
         lanes[k] += v;
     }
-    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+    let l = lanes;
+    ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]))
 }
 
 /// Where the `D` flux rows of read `read` start in a block kernel's flux buffer of `len`
@@ -231,13 +235,33 @@ pub fn flux_starts<const D: usize>(
     core::array::from_fn(|c| {
         let start = at[read * D + c];
         if start > len || sites > len - start {
-            panic!(
-                "flux row {c} of read {read} ({sites} sites from {start}) ends past its buffer \
-                 of {len}"
-            );
+            flux_row_past_end(c, read)
         }
         start
     })
+}
+
+// The panics of block kernels' checks are out of line: formatting a message inline, even on
+// a branch never taken, keeps its arguments alive and costs the kernel's loop registers.
+
+#[cold]
+#[inline(never)]
+fn flux_row_past_end(c: usize, read: usize) -> ! {
+    panic!("flux row {c} of read {read} of a block kernel ends past its buffer")
+}
+
+/// A block kernel's term was given `given` rows of `rows` where it takes `want`.
+#[cold]
+#[inline(never)]
+pub fn wrong_row_count(term: usize, rows: &str, want: usize, given: usize) -> ! {
+    panic!("term {term} takes {want} `{rows}` rows, but {given} were given")
+}
+
+/// A block kernel's term was given a densities row shorter than its `sites`.
+#[cold]
+#[inline(never)]
+pub fn short_density_row(term: usize, sites: usize, len: usize) -> ! {
+    panic!("term {term} takes a `densities` row of {sites} sites, but it has {len}")
 }
 
 /// The rows `flux`, each cut to `sites`, one after another in one buffer, and where each

@@ -158,7 +158,34 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
             all: &sum.sources,
             at,
         };
-        if run < 2 || !run_pass(&groups[g..g + run], sources, &mut row, out, rows, first) {
+        // The run after this one, to share its pass where both fit one.
+        let (next_g, next_at) = (g + run, at + run * k);
+        let next_run = groups.get(next_g).map_or(0, |n| {
+            groups[next_g..]
+                .iter()
+                .take(MAX_RUN)
+                .take_while(|h| (h.pos, h.neg) == (n.pos, n.neg))
+                .count()
+        });
+        let next = Sources {
+            all: &sum.sources,
+            at: next_at,
+        };
+        if run >= 2
+            && next_run >= 2
+            && two_runs_pass(
+                (&groups[g..next_g], sources),
+                (&groups[next_g..next_g + next_run], next),
+                &mut row,
+                out,
+                rows,
+                first,
+            )
+        {
+            let k2 = groups[next_g].pos + groups[next_g].neg;
+            g = next_g + next_run;
+            at = next_at + next_run * k2;
+        } else if run < 2 || !run_pass(&groups[g..g + run], sources, &mut row, out, rows, first) {
             group_pass(&groups[g], sources, &mut row, out, rows, first);
             g += 1;
             at += k;
@@ -168,6 +195,11 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
         }
     }
 }
+
+/// The most rows one pass of [`combine_rows`] reads, per component: more would not stay in
+/// registers (x86-64 has sixteen, and the pass needs three more for its output, index and
+/// length).
+const MAX_PASS_ROWS: usize = 12;
 
 /// The most groups one pass of [`combine_rows`] takes: more measured no faster.
 const MAX_RUN: usize = 2;
@@ -293,6 +325,170 @@ fn run_pass<'a, T: Real, E>(
         };
     }
     arms!((1, 1, 2), (2, 2, 2), (2, 0, 2))
+}
+
+/// Two consecutive runs (each a shape [`run_pass`] takes) in one pass over `out`, adding
+/// their values in order as two passes would (so the result is the same); `false` where a
+/// shape has no monomorphised pass or their rows together exceed [`MAX_PASS_ROWS`].
+#[inline(always)]
+fn two_runs_pass<'a, T: Real, E>(
+    first: (&[Group<T>], Sources<'_, E>),
+    second: (&[Group<T>], Sources<'_, E>),
+    row: &mut impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) -> bool {
+    let n = rows.span();
+    let shape = |g: &[Group<T>]| (g[0].pos, g[0].neg, g.len());
+    let (a, b) = (shape(first.0), shape(second.0));
+    // Rows a run reads: a doubled negative side is one row.
+    let reads =
+        |(p, q, g): (usize, usize, usize), doubled: bool| g * (p + if doubled { 1 } else { q });
+    macro_rules! resolve {
+        ($groups:expr, $sources:expr, $p:literal, $q:literal, $g:literal) => {{
+            let mut scales = [T::ZERO; $g];
+            let mut pos: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
+            let mut neg: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
+            for g in 0..$g {
+                let at = g * ($p + $q);
+                scales[g] = $groups[g].scale;
+                pos[g] = $sources.rows(at, row, n);
+                neg[g] = $sources.rows(at + $p, row, n);
+            }
+            (scales, pos, neg)
+        }};
+    }
+    macro_rules! arms {
+        ($((($p1:literal, $q1:literal, $g1:literal), ($p2:literal, $q2:literal, $g2:literal))),*) => {
+            match (a, b) {
+                $((($p1, $q1, $g1), ($p2, $q2, $g2)) => {
+                    let (s1, pos1, neg1) = resolve!(first.0, first.1, $p1, $q1, $g1);
+                    let (s2, pos2, neg2) = resolve!(second.0, second.1, $p2, $q2, $g2);
+                    let (d1, d2) = (one_negative_row(&neg1), one_negative_row(&neg2));
+                    if reads(a, d1) + reads(b, d2) > MAX_PASS_ROWS {
+                        return false;
+                    }
+                    for c in 0..rows.components {
+                        let mut pc1: [[&[T]; $p1]; $g1] = [[&[]; $p1]; $g1];
+                        let mut nc1: [[&[T]; $q1]; $g1] = [[&[]; $q1]; $g1];
+                        for g in 0..$g1 {
+                            pc1[g] = rows.of(&pos1[g], c);
+                            nc1[g] = rows.of(&neg1[g], c);
+                        }
+                        let mut pc2: [[&[T]; $p2]; $g2] = [[&[]; $p2]; $g2];
+                        let mut nc2: [[&[T]; $q2]; $g2] = [[&[]; $q2]; $g2];
+                        for g in 0..$g2 {
+                            pc2[g] = rows.of(&pos2[g], c);
+                            nc2[g] = rows.of(&neg2[g], c);
+                        }
+                        let out = &mut out[c * rows.out_stride..][..rows.len];
+                        let (r1, r2) = ((s1, pc1, nc1), (s2, pc2, nc2));
+                        match (d1, d2) {
+                            (false, false) => two_runs_of::<T, $p1, $q1, $g1, false, $p2, $q2, $g2, false>(r1, r2, out, overwrite),
+                            (true, false) => two_runs_of::<T, $p1, $q1, $g1, true, $p2, $q2, $g2, false>(r1, r2, out, overwrite),
+                            (false, true) => two_runs_of::<T, $p1, $q1, $g1, false, $p2, $q2, $g2, true>(r1, r2, out, overwrite),
+                            (true, true) => two_runs_of::<T, $p1, $q1, $g1, true, $p2, $q2, $g2, true>(r1, r2, out, overwrite),
+                        }
+                    }
+                    true
+                })*
+                _ => false,
+            }
+        };
+    }
+    arms!(
+        ((1, 1, 2), (1, 1, 2)),
+        ((1, 1, 2), (2, 2, 2)),
+        ((1, 1, 2), (2, 0, 2)),
+        ((2, 2, 2), (1, 1, 2)),
+        ((2, 2, 2), (2, 2, 2)),
+        ((2, 2, 2), (2, 0, 2)),
+        ((2, 0, 2), (1, 1, 2)),
+        ((2, 0, 2), (2, 2, 2)),
+        ((2, 0, 2), (2, 0, 2))
+    )
+}
+
+/// The rows of one run of [`two_runs_of`]: scales, positive and negative rows per group.
+type RunRows<'a, T, const P: usize, const Q: usize, const G: usize> =
+    ([T; G], [[&'a [T]; P]; G], [[&'a [T]; Q]; G]);
+
+/// [`run_of`] for two runs in one pass: the first's values, then the second's, added in order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn two_runs_of<
+    T: Real,
+    const P1: usize,
+    const Q1: usize,
+    const G1: usize,
+    const D1: bool,
+    const P2: usize,
+    const Q2: usize,
+    const G2: usize,
+    const D2: bool,
+>(
+    first: RunRows<'_, T, P1, Q1, G1>,
+    second: RunRows<'_, T, P2, Q2, G2>,
+    out: &mut [T],
+    overwrite: bool,
+) {
+    let n = out.len();
+    let (s1, mut p1, mut n1) = first;
+    let (s2, mut p2, mut n2) = second;
+    for g in 0..G1 {
+        for k in 0..P1 {
+            p1[g][k] = &p1[g][k][..n];
+        }
+        for k in 0..Q1 {
+            n1[g][k] = &n1[g][k][..n];
+        }
+    }
+    for g in 0..G2 {
+        for k in 0..P2 {
+            p2[g][k] = &p2[g][k][..n];
+        }
+        for k in 0..Q2 {
+            n2[g][k] = &n2[g][k][..n];
+        }
+    }
+    let v1 = |g: usize, i: usize| {
+        if D1 {
+            doubled_at(s1[g], &p1[g], n1[g][0], i)
+        } else {
+            signed_at(s1[g], &p1[g], &n1[g], i)
+        }
+    };
+    let v2 = |g: usize, i: usize| {
+        if D2 {
+            doubled_at(s2[g], &p2[g], n2[g][0], i)
+        } else {
+            signed_at(s2[g], &p2[g], &n2[g], i)
+        }
+    };
+    if overwrite {
+        for i in 0..n {
+            let mut a = v1(0, i);
+            for g in 1..G1 {
+                a += v1(g, i);
+            }
+            for g in 0..G2 {
+                a += v2(g, i);
+            }
+            out[i] = a;
+        }
+    } else {
+        for i in 0..n {
+            let mut a = out[i];
+            for g in 0..G1 {
+                a += v1(g, i);
+            }
+            for g in 0..G2 {
+                a += v2(g, i);
+            }
+            out[i] = a;
+        }
+    }
 }
 
 /// `out (=|+=) v_0, += v_1, …` for `G` groups of `P` positive and `Q` negative rows, in one
@@ -890,6 +1086,57 @@ mod tests {
         combine_rows(&later, row, &mut apart, Rows::one(n), false);
         for i in 0..n {
             assert_eq!(together[i].to_bits(), apart[i].to_bits(), "run at {i}");
+        }
+    }
+
+    /// Groups of several shapes, whose runs the row passes pair up (two runs a pass, a
+    /// doubled centre loaded once), give bitwise what one pass per group gives and what the
+    /// point sums give, over several components, overwriting or adding.
+    #[test]
+    fn shared_passes_equal_one_pass_a_group() {
+        let (n, components) = (29, 3);
+        let data = rows_of_values(12, components * n, (7, 5, 13), 0.41, 2.3);
+        let groups: [&[(usize, f64)]; 8] = [
+            &[(0, -1.5), (1, 1.5)],
+            &[(2, -2.5), (3, 2.5)],
+            &[(4, 0.5), (5, -0.5), (6, 0.5), (7, -0.5)],
+            &[(4, 0.25), (8, -0.25), (6, -0.25), (9, 0.25)],
+            &[(0, 3.0), (1, -6.0), (2, 3.0)],
+            &[(3, 1.0), (4, -2.0), (5, 1.0)],
+            &[(10, 0.5), (11, 0.5)],
+            &[(9, 0.5), (8, 0.5)],
+        ];
+        let mut all = SignedSum::factorise(groups[0]);
+        for g in &groups[1..] {
+            all.extend(SignedSum::factorise(g));
+        }
+        let rows = Rows {
+            len: n,
+            components,
+            out_stride: n,
+            src_stride: n,
+        };
+        let row = |k: &usize| &data[*k][..];
+        for overwrite in [true, false] {
+            let start: Vec<f64> = (0..components * n).map(|i| i as f64 * 0.5).collect();
+            let mut together = start.clone();
+            combine_rows(&all, row, &mut together, rows, overwrite);
+            let mut apart = start.clone();
+            for (k, g) in groups.iter().enumerate() {
+                let one = SignedSum::factorise(g);
+                combine_rows(&one, row, &mut apart, rows, overwrite && k == 0);
+            }
+            for i in 0..components * n {
+                assert_eq!(together[i].to_bits(), apart[i].to_bits(), "element {i}");
+            }
+            if overwrite {
+                for c in 0..components {
+                    for i in 0..n {
+                        let p = combine_points::<f64, usize, 1>(&all, |&k| [data[k][c * n + i]]);
+                        assert_eq!(together[c * n + i].to_bits(), p[0].to_bits());
+                    }
+                }
+            }
         }
     }
 
