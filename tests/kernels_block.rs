@@ -286,3 +286,28 @@ fn blocks_equal_sites_bitwise() {
         assert!(suite::<3, 3>(100 * seed + 30) > 0);
     }
 }
+
+/// A block kernel given the wrong number of flux rows stops with a message naming the term
+/// and the rows, before it touches any.
+#[test]
+#[should_panic(expected = "term 0 takes 3 `flux_at` rows, but 2 were given")]
+fn wrong_flux_row_count_is_named() {
+    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
+    let sites = 4;
+    let read = vec![0.5; sites];
+    let reads = [&read[..]; 3];
+    let cache = [&read[..]];
+    let mut buffer = vec![0.0; 3 * sites];
+    let mut densities = vec![0.0; sites];
+    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true>(
+        &p,
+        0,
+        &[0],
+        &RowSlots::new(&reads),
+        &cache,
+        &mut buffer,
+        &[0, sites],
+        &mut densities,
+        sites,
+    );
+}
