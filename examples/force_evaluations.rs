@@ -55,6 +55,9 @@ fn main() {
     }
 }
 
+/// One side's evaluation: writes the force, returns the energy.
+type Evaluation<T> = dyn FnMut(&mut [[T; 3]]) -> T + Send;
+
 fn run<T: Real>(generated: bool, n: usize, evaluations: usize) {
     let t = T::from_f64;
     let grid = Grid::<T, 2>::from_box([T::ZERO; 2], [T::ONE; 2], [n - 1, n - 1])
@@ -83,7 +86,7 @@ fn run<T: Real>(generated: bool, n: usize, evaluations: usize) {
         shear: [t(0.5), t(0.5)],
         bending: [t(0.01), t(0.02)],
     };
-    let mut evaluate: Box<dyn FnMut(&mut [[T; 3]]) -> T + Send> = if generated {
+    let mut evaluate: Box<Evaluation<T>> = if generated {
         let model = Model::builder(grid.clone())
             .rest_positions(rest.clone())
             .potential(Stretch::new(c.stretch))
