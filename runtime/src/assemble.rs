@@ -459,6 +459,96 @@ impl<T> NodeRows<'_, T> {
     }
 }
 
+/// The node rows of one block: component `c` of the node row a tap reads, over the block's
+/// `len` sites from the site based at window place `at`; and from them, an evaluation's body
+/// slots formed inside its kernel, in each [`InKernel`] form.
+struct BlockRows<'n, 'd, T> {
+    nodes: &'n NodeRows<'d, T>,
+    at: usize,
+    len: usize,
+}
+
+impl<'d, T: Real> BlockRows<'_, 'd, T> {
+    #[inline(always)]
+    fn row(&self, tap: &Tap, c: usize) -> &'d [T] {
+        let start = self.nodes.tap_start(tap, self.at) + c * self.nodes.comp_stride;
+        &self.nodes.data[start..start + self.len]
+    }
+
+    /// Every slot one signed sum of `P` positive and `Q` negative taps.
+    #[inline(always)]
+    fn signed<const P: usize, const Q: usize, const N: usize>(
+        &self,
+        body: &[SlotPlan<T>],
+        be: &BatchEval,
+    ) -> SignedSlots<'d, T, N, P, Q> {
+        let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
+        for (slot, &s) in slots.iter_mut().zip(&be.body) {
+            let taps = &body[s].taps;
+            let (pos, neg) = taps.sources.split_at(P);
+            slot.scale = taps.groups[0].scale;
+            for c in 0..N {
+                for t in 0..P {
+                    slot.pos[c][t] = self.row(&pos[t], c);
+                }
+                for t in 0..Q {
+                    slot.neg[c][t] = self.row(&neg[t], c);
+                }
+            }
+        }
+        SignedSlots {
+            slots,
+            count: be.body.len(),
+        }
+    }
+
+    /// Every slot a second difference, its centre once.
+    #[inline(always)]
+    fn centred<const N: usize>(
+        &self,
+        body: &[SlotPlan<T>],
+        be: &BatchEval,
+    ) -> CentredSlots<'d, T, N> {
+        let mut slots = [CentredSlot::<T, N>::empty(); MAX_SIGNED_READS];
+        for (slot, &s) in slots.iter_mut().zip(&be.body) {
+            let taps = &body[s].taps;
+            slot.scale = taps.groups[0].scale;
+            for c in 0..N {
+                slot.outer[c] = [self.row(&taps.sources[0], c), self.row(&taps.sources[1], c)];
+                slot.centre[c] = self.row(&taps.sources[2], c);
+            }
+        }
+        CentredSlots {
+            slots,
+            count: be.body.len(),
+        }
+    }
+
+    /// A face's slots from its four shared corners.
+    #[inline(always)]
+    fn corners<const N: usize>(
+        &self,
+        body: &[SlotPlan<T>],
+        be: &BatchEval,
+    ) -> CornerSlots<'d, T, N> {
+        let first = &body[be.body[0]];
+        let second = be.body.get(1).map(|&s| &body[s]);
+        let taps = corner_order(first, second);
+        let mut corners = [[&[] as &[T]; 4]; N];
+        for (c, row) in corners.iter_mut().enumerate() {
+            for (k, tap) in taps.iter().enumerate() {
+                row[k] = self.row(tap, c);
+            }
+        }
+        let scale = |sp: &SlotPlan<T>| sp.taps.groups[0].scale;
+        CornerSlots {
+            scales: [scale(first), second.map_or(T::ZERO, scale)],
+            corners,
+            count: be.body.len(),
+        }
+    }
+}
+
 /// The values of one slot at `len` sites from the site based at node-window place `at` on:
 /// component `c` into `out[c * stride ..][..len]`, each a straight pass of the slot's signed
 /// sum over node rows.
@@ -1580,21 +1670,31 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
         }
         let rows = KernelOut { ring, densities };
+        let block = BlockRows {
+            nodes,
+            at: at.node_at,
+            len,
+        };
+        let body = &kind.body;
         match kind.in_kernel {
             Some(InKernel::Signed(1, 1)) => {
-                self.evals_signed::<P, 1, 1>(p, kind, w, at, nodes, rows)
+                self.evals(p, kind, w, at, rows, |be| block.signed::<1, 1, N>(body, be))
             }
             Some(InKernel::Signed(1, 0)) => {
-                self.evals_signed::<P, 1, 0>(p, kind, w, at, nodes, rows)
+                self.evals(p, kind, w, at, rows, |be| block.signed::<1, 0, N>(body, be))
             }
             Some(InKernel::Signed(2, 0)) => {
-                self.evals_signed::<P, 2, 0>(p, kind, w, at, nodes, rows)
+                self.evals(p, kind, w, at, rows, |be| block.signed::<2, 0, N>(body, be))
             }
             Some(InKernel::Signed(2, 2)) => {
-                self.evals_signed::<P, 2, 2>(p, kind, w, at, nodes, rows)
+                self.evals(p, kind, w, at, rows, |be| block.signed::<2, 2, N>(body, be))
             }
-            Some(InKernel::Centred) => self.evals_centred(p, kind, w, at, nodes, rows),
-            Some(InKernel::Corners) => self.evals_corners(p, kind, w, at, nodes, rows),
+            Some(InKernel::Centred) => {
+                self.evals(p, kind, w, at, rows, |be| block.centred::<N>(body, be))
+            }
+            Some(InKernel::Corners) => {
+                self.evals(p, kind, w, at, rows, |be| block.corners::<N>(body, be))
+            }
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
                     let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
@@ -1615,113 +1715,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 })
             }
         }
-    }
-
-    /// [`Plan::evals`] with every body slot formed inside the kernel from the node rows, as
-    /// `P` positive and `Q` negative taps.
-    #[inline(always)]
-    fn evals_signed<K: Potential<T, M, N>, const P: usize, const Q: usize>(
-        &self,
-        p: &K,
-        kind: &Kind<T, M, N>,
-        w: usize,
-        at: &Block,
-        nodes: &NodeRows<'_, T>,
-        out: KernelOut<'_, T>,
-    ) {
-        let len = at.len;
-        let node_row = |tap: &Tap, c: usize| -> &[T] {
-            let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
-            &nodes.data[start..start + len]
-        };
-        self.evals(p, kind, w, at, out, |be| {
-            let mut slots = [SignedSlot::<T, N, P, Q>::empty(); MAX_SIGNED_READS];
-            for (slot, &s) in slots.iter_mut().zip(&be.body) {
-                let taps = &kind.body[s].taps;
-                let (pos, neg) = taps.sources.split_at(P);
-                slot.scale = taps.groups[0].scale;
-                for c in 0..N {
-                    for t in 0..P {
-                        slot.pos[c][t] = node_row(&pos[t], c);
-                    }
-                    for t in 0..Q {
-                        slot.neg[c][t] = node_row(&neg[t], c);
-                    }
-                }
-            }
-            SignedSlots {
-                slots,
-                count: be.body.len(),
-            }
-        })
-    }
-
-    /// [`Plan::evals`] with every body slot a second difference formed inside the kernel.
-    #[inline(always)]
-    fn evals_centred<K: Potential<T, M, N>>(
-        &self,
-        p: &K,
-        kind: &Kind<T, M, N>,
-        w: usize,
-        at: &Block,
-        nodes: &NodeRows<'_, T>,
-        out: KernelOut<'_, T>,
-    ) {
-        let len = at.len;
-        let node_row = |tap: &Tap, c: usize| -> &[T] {
-            let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
-            &nodes.data[start..start + len]
-        };
-        self.evals(p, kind, w, at, out, |be| {
-            let mut slots = [CentredSlot::<T, N>::empty(); MAX_SIGNED_READS];
-            for (slot, &s) in slots.iter_mut().zip(&be.body) {
-                let taps = &kind.body[s].taps;
-                slot.scale = taps.groups[0].scale;
-                for c in 0..N {
-                    slot.outer[c] = [node_row(&taps.sources[0], c), node_row(&taps.sources[1], c)];
-                    slot.centre[c] = node_row(&taps.sources[2], c);
-                }
-            }
-            CentredSlots {
-                slots,
-                count: be.body.len(),
-            }
-        })
-    }
-
-    /// [`Plan::evals`] with the face slots formed inside the kernel from shared corner rows.
-    #[inline(always)]
-    fn evals_corners<K: Potential<T, M, N>>(
-        &self,
-        p: &K,
-        kind: &Kind<T, M, N>,
-        w: usize,
-        at: &Block,
-        nodes: &NodeRows<'_, T>,
-        out: KernelOut<'_, T>,
-    ) {
-        let len = at.len;
-        let node_row = |tap: &Tap, c: usize| -> &[T] {
-            let start = nodes.tap_start(tap, at.node_at) + c * nodes.comp_stride;
-            &nodes.data[start..start + len]
-        };
-        self.evals(p, kind, w, at, out, |be| {
-            let first = &kind.body[be.body[0]];
-            let second = be.body.get(1).map(|&s| &kind.body[s]);
-            let taps = corner_order(first, second);
-            let mut corners = [[&[] as &[T]; 4]; N];
-            for (c, row) in corners.iter_mut().enumerate() {
-                for (k, tap) in taps.iter().enumerate() {
-                    row[k] = node_row(tap, c);
-                }
-            }
-            let scale = |sp: &SlotPlan<T>| sp.taps.groups[0].scale;
-            CornerSlots {
-                scales: [scale(first), second.map_or(T::ZERO, scale)],
-                corners,
-                count: be.body.len(),
-            }
-        })
     }
 
     /// One block kernel call per evaluation of a batched kind, its body slots from

@@ -288,35 +288,19 @@ fn run_pass<'a, T: Real, E>(
     overwrite: bool,
 ) -> bool {
     let n = rows.span();
-    let (p, q) = (groups[0].pos, groups[0].neg);
+    let key = (
+        (groups[0].pos, groups[0].neg, groups.len()),
+        doubled(groups, sources, row),
+    );
     macro_rules! arms {
-        ($(($p:literal, $q:literal, $g:literal)),*) => {
-            match (p, q, groups.len()) {
-                $(($p, $q, $g) => {
-                    let mut scales = [T::ZERO; $g];
-                    let mut pos: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
-                    let mut neg: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
-                    for g in 0..$g {
-                        let at = g * ($p + $q);
-                        scales[g] = groups[g].scale;
-                        pos[g] = sources.rows(at, row, n);
-                        neg[g] = sources.rows(at + $p, row, n);
-                    }
-                    let doubled = one_negative_row(&neg);
+        ($((($p:literal, $q:literal, $g:literal), $d:literal)),*) => {
+            match key {
+                $((($p, $q, $g), $d) => {
+                    let run = run_rows::<T, E, $p, $q, $g>(groups, sources, row, n);
                     for c in 0..rows.components {
-                        let mut pos_c: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
-                        let mut neg_c: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
-                        for g in 0..$g {
-                            pos_c[g] = rows.of(&pos[g], c);
-                            neg_c[g] = rows.of(&neg[g], c);
-                        }
-                        let (pos, neg) = (pos_c, neg_c);
+                        let r = component_rows(&run, rows, c);
                         let out = &mut out[c * rows.out_stride..][..rows.len];
-                        if doubled {
-                            run_of::<T, $p, $q, $g, true>(scales, pos, neg, out, overwrite);
-                        } else {
-                            run_of::<T, $p, $q, $g, false>(scales, pos, neg, out, overwrite);
-                        }
+                        two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false>(r, no_run(), out, overwrite);
                     }
                     true
                 })*
@@ -324,7 +308,54 @@ fn run_pass<'a, T: Real, E>(
             }
         };
     }
-    arms!((1, 1, 2), (2, 2, 2), (2, 0, 2))
+    arms!(
+        ((1, 1, 2), false),
+        ((2, 2, 2), false),
+        ((2, 2, 2), true),
+        ((2, 0, 2), false)
+    )
+}
+
+/// The scales and rows of a run of `G` groups of one shape, each row cut to `n`.
+#[inline(always)]
+fn run_rows<'a, T: Real, E, const P: usize, const Q: usize, const G: usize>(
+    groups: &[Group<T>],
+    sources: Sources<'_, E>,
+    row: &mut impl FnMut(&E) -> &'a [T],
+    n: usize,
+) -> RunRows<'a, T, P, Q, G> {
+    let mut scales = [T::ZERO; G];
+    let mut pos: [[&[T]; P]; G] = [[&[]; P]; G];
+    let mut neg: [[&[T]; Q]; G] = [[&[]; Q]; G];
+    for g in 0..G {
+        let at = g * (P + Q);
+        scales[g] = groups[g].scale;
+        pos[g] = sources.rows(at, row, n);
+        neg[g] = sources.rows(at + P, row, n);
+    }
+    (scales, pos, neg)
+}
+
+/// Component `c`'s rows of a run.
+#[inline(always)]
+fn component_rows<'a, T: Copy, const P: usize, const Q: usize, const G: usize>(
+    run: &RunRows<'a, T, P, Q, G>,
+    rows: Rows,
+    c: usize,
+) -> RunRows<'a, T, P, Q, G> {
+    let mut pos: [[&[T]; P]; G] = [[&[]; P]; G];
+    let mut neg: [[&[T]; Q]; G] = [[&[]; Q]; G];
+    for g in 0..G {
+        pos[g] = rows.of(&run.1[g], c);
+        neg[g] = rows.of(&run.2[g], c);
+    }
+    (run.0, pos, neg)
+}
+
+/// A run of no groups, the second run of a pass that has one.
+#[inline(always)]
+fn no_run<'a, T>() -> RunRows<'a, T, 0, 0, 0> {
+    ([], [], [])
 }
 
 /// Two consecutive runs (each a shape [`run_pass`] takes) in one pass over `out`, adding
@@ -341,55 +372,23 @@ fn two_runs_pass<'a, T: Real, E>(
 ) -> bool {
     let n = rows.span();
     let shape = |g: &[Group<T>]| (g[0].pos, g[0].neg, g.len());
-    let (a, b) = (shape(first.0), shape(second.0));
-    // Rows a run reads: a doubled negative side is one row.
-    let reads =
-        |(p, q, g): (usize, usize, usize), doubled: bool| g * (p + if doubled { 1 } else { q });
-    macro_rules! resolve {
-        ($groups:expr, $sources:expr, $p:literal, $q:literal, $g:literal) => {{
-            let mut scales = [T::ZERO; $g];
-            let mut pos: [[&[T]; $p]; $g] = [[&[]; $p]; $g];
-            let mut neg: [[&[T]; $q]; $g] = [[&[]; $q]; $g];
-            for g in 0..$g {
-                let at = g * ($p + $q);
-                scales[g] = $groups[g].scale;
-                pos[g] = $sources.rows(at, row, n);
-                neg[g] = $sources.rows(at + $p, row, n);
-            }
-            (scales, pos, neg)
-        }};
-    }
+    let a = (shape(first.0), doubled(first.0, first.1, row));
+    let b = (shape(second.0), doubled(second.0, second.1, row));
+    // Only the pairs that read at most `MAX_PASS_ROWS` rows (a doubled side is one row) are
+    // monomorphised: each arm is compiled for every scalar and caller.
     macro_rules! arms {
-        ($((($p1:literal, $q1:literal, $g1:literal), ($p2:literal, $q2:literal, $g2:literal))),*) => {
+        ($(((($p1:literal, $q1:literal, $g1:literal), $d1:literal), (($p2:literal, $q2:literal, $g2:literal), $d2:literal))),*) => {
             match (a, b) {
-                $((($p1, $q1, $g1), ($p2, $q2, $g2)) => {
-                    let (s1, pos1, neg1) = resolve!(first.0, first.1, $p1, $q1, $g1);
-                    let (s2, pos2, neg2) = resolve!(second.0, second.1, $p2, $q2, $g2);
-                    let (d1, d2) = (one_negative_row(&neg1), one_negative_row(&neg2));
-                    if reads(a, d1) + reads(b, d2) > MAX_PASS_ROWS {
-                        return false;
-                    }
+                $(((($p1, $q1, $g1), $d1), (($p2, $q2, $g2), $d2)) => {
+                    const READS: usize = $g1 * ($p1 + if $d1 { 1 } else { $q1 })
+                        + $g2 * ($p2 + if $d2 { 1 } else { $q2 });
+                    const { assert!(READS <= MAX_PASS_ROWS) };
+                    let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.0, first.1, row, n);
+                    let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.0, second.1, row, n);
                     for c in 0..rows.components {
-                        let mut pc1: [[&[T]; $p1]; $g1] = [[&[]; $p1]; $g1];
-                        let mut nc1: [[&[T]; $q1]; $g1] = [[&[]; $q1]; $g1];
-                        for g in 0..$g1 {
-                            pc1[g] = rows.of(&pos1[g], c);
-                            nc1[g] = rows.of(&neg1[g], c);
-                        }
-                        let mut pc2: [[&[T]; $p2]; $g2] = [[&[]; $p2]; $g2];
-                        let mut nc2: [[&[T]; $q2]; $g2] = [[&[]; $q2]; $g2];
-                        for g in 0..$g2 {
-                            pc2[g] = rows.of(&pos2[g], c);
-                            nc2[g] = rows.of(&neg2[g], c);
-                        }
+                        let (r1, r2) = (component_rows(&run1, rows, c), component_rows(&run2, rows, c));
                         let out = &mut out[c * rows.out_stride..][..rows.len];
-                        let (r1, r2) = ((s1, pc1, nc1), (s2, pc2, nc2));
-                        match (d1, d2) {
-                            (false, false) => two_runs_of::<T, $p1, $q1, $g1, false, $p2, $q2, $g2, false>(r1, r2, out, overwrite),
-                            (true, false) => two_runs_of::<T, $p1, $q1, $g1, true, $p2, $q2, $g2, false>(r1, r2, out, overwrite),
-                            (false, true) => two_runs_of::<T, $p1, $q1, $g1, false, $p2, $q2, $g2, true>(r1, r2, out, overwrite),
-                            (true, true) => two_runs_of::<T, $p1, $q1, $g1, true, $p2, $q2, $g2, true>(r1, r2, out, overwrite),
-                        }
+                        two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2>(r1, r2, out, overwrite);
                     }
                     true
                 })*
@@ -398,23 +397,40 @@ fn two_runs_pass<'a, T: Real, E>(
         };
     }
     arms!(
-        ((1, 1, 2), (1, 1, 2)),
-        ((1, 1, 2), (2, 2, 2)),
-        ((1, 1, 2), (2, 0, 2)),
-        ((2, 2, 2), (1, 1, 2)),
-        ((2, 2, 2), (2, 2, 2)),
-        ((2, 2, 2), (2, 0, 2)),
-        ((2, 0, 2), (1, 1, 2)),
-        ((2, 0, 2), (2, 2, 2)),
-        ((2, 0, 2), (2, 0, 2))
+        (((1, 1, 2), false), ((1, 1, 2), false)),
+        (((1, 1, 2), false), ((2, 2, 2), false)),
+        (((1, 1, 2), false), ((2, 2, 2), true)),
+        (((2, 2, 2), false), ((1, 1, 2), false)),
+        (((2, 2, 2), true), ((1, 1, 2), false)),
+        (((2, 2, 2), true), ((2, 2, 2), true))
     )
+}
+
+/// Whether every group of a run lists one row twice as its negative side (a second
+/// difference's centre), so that a pass may load it once.
+#[inline(always)]
+fn doubled<'a, T: Real, E>(
+    groups: &[Group<T>],
+    sources: Sources<'_, E>,
+    row: &mut impl FnMut(&E) -> &'a [T],
+) -> bool {
+    let mut at = sources.at;
+    groups.iter().all(|g| {
+        let neg = &sources.all[at + g.pos..at + g.pos + g.neg];
+        at += g.pos + g.neg;
+        g.neg == 2 && row(&neg[0]).as_ptr() == row(&neg[1]).as_ptr()
+    })
 }
 
 /// The rows of one run of [`two_runs_of`]: scales, positive and negative rows per group.
 type RunRows<'a, T, const P: usize, const Q: usize, const G: usize> =
     ([T; G], [[&'a [T]; P]; G], [[&'a [T]; Q]; G]);
 
-/// [`run_of`] for two runs in one pass: the first's values, then the second's, added in order.
+/// `out (=|+=) v_0, += v_1, …` over two runs in one pass, the first's values, then the
+/// second's, each of `G` groups of `P` positive and `Q` negative rows (a second run of no
+/// groups, [`no_run`], for one run alone). `D`: every group's negative rows are one row (a
+/// second difference's centre), loaded once and added to itself, which is what adding the
+/// same row twice gives.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn two_runs_of<
@@ -489,62 +505,6 @@ fn two_runs_of<
             out[i] = a;
         }
     }
-}
-
-/// `out (=|+=) v_0, += v_1, …` for `G` groups of `P` positive and `Q` negative rows, in one
-/// pass. `DOUBLED`: every group's negative rows are one row (a second difference's centre),
-/// loaded once and added to itself, which is what adding the same row twice gives.
-#[inline(always)]
-fn run_of<T: Real, const P: usize, const Q: usize, const G: usize, const DOUBLED: bool>(
-    scales: [T; G],
-    pos: [[&[T]; P]; G],
-    neg: [[&[T]; Q]; G],
-    out: &mut [T],
-    overwrite: bool,
-) {
-    // Cut to `out.len()`, so that the loop needs no bounds checks.
-    let n = out.len();
-    let (mut pos, mut neg) = (pos, neg);
-    for g in 0..G {
-        for k in 0..P {
-            pos[g][k] = &pos[g][k][..n];
-        }
-        for k in 0..Q {
-            neg[g][k] = &neg[g][k][..n];
-        }
-    }
-    let value = |g: usize, i: usize| {
-        if DOUBLED {
-            doubled_at(scales[g], &pos[g], neg[g][0], i)
-        } else {
-            signed_at(scales[g], &pos[g], &neg[g], i)
-        }
-    };
-    if overwrite {
-        for i in 0..n {
-            let mut a = value(0, i);
-            for g in 1..G {
-                a += value(g, i);
-            }
-            out[i] = a;
-        }
-    } else {
-        for i in 0..n {
-            let mut a = out[i];
-            for g in 0..G {
-                a += value(g, i);
-            }
-            out[i] = a;
-        }
-    }
-}
-
-/// Whether every group's negative side is two listings of one row.
-fn one_negative_row<T, const Q: usize>(neg: &[[&[T]; Q]]) -> bool {
-    Q == 2
-        && neg
-            .iter()
-            .all(|n| n.windows(2).all(|w| w[0].as_ptr() == w[1].as_ptr()))
 }
 
 /// [`signed_at`] with two negative rows that are both `centre`.
