@@ -509,18 +509,10 @@ impl<'d, T: Real> BlockRows<'_, 'd, T> {
         body: &[SlotPlan<T>],
         be: &BatchEval,
     ) -> CentredSlots<'d, T, N> {
-        let mut slots = [CentredSlot::<T, N>::empty(); MAX_SIGNED_READS];
-        for (slot, &s) in slots.iter_mut().zip(&be.body) {
-            let taps = &body[s].taps;
-            slot.scale = taps.groups[0].scale;
-            for c in 0..N {
-                slot.outer[c] = [self.row(&taps.sources[0], c), self.row(&taps.sources[1], c)];
-                slot.centre[c] = self.row(&taps.sources[2], c);
-            }
-        }
+        let signed = self.signed::<2, 2, N>(body, be);
         CentredSlots {
-            slots,
-            count: be.body.len(),
+            slots: signed.slots.map(CentredSlot::from),
+            count: signed.count,
         }
     }
 

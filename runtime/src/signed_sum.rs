@@ -727,12 +727,17 @@ pub(crate) struct CentredSlot<'a, T, const N: usize> {
     pub(crate) centre: [&'a [T]; N],
 }
 
-impl<T: Real, const N: usize> CentredSlot<'_, T, N> {
-    pub(crate) fn empty() -> Self {
+impl<'a, T: Real, const N: usize> From<SignedSlot<'a, T, N, 2, 2>> for CentredSlot<'a, T, N> {
+    /// A second difference listed as a signed sum, its negative rows the centre twice.
+    fn from(s: SignedSlot<'a, T, N, 2, 2>) -> Self {
+        let mut centre: [&[T]; N] = [&[]; N];
+        for (c, row) in centre.iter_mut().enumerate() {
+            *row = s.neg[c][0];
+        }
         Self {
-            scale: T::ZERO,
-            outer: [[&[]; 2]; N],
-            centre: [&[]; N],
+            scale: s.scale,
+            outer: s.pos,
+            centre,
         }
     }
 }
@@ -993,10 +998,11 @@ mod tests {
         };
         let second = SignedSum::factorise(&[(0usize, 4.0), (1, -8.0), (2, 4.0)]);
         assert_eq!((second.sources[2], second.sources[3]), (1, 1));
-        let mut slots = [CentredSlot::<f64, 1>::empty(); MAX_SIGNED_READS];
-        slots[0].scale = second.groups[0].scale;
-        slots[0].outer = [[row(&0), row(&2)]];
-        slots[0].centre = [row(&1)];
+        let mut listed = [SignedSlot::<f64, 1, 2, 2>::empty(); MAX_SIGNED_READS];
+        listed[0].scale = second.groups[0].scale;
+        listed[0].pos = [[row(&0), row(&2)]];
+        listed[0].neg = [[row(&1), row(&1)]];
+        let slots = listed.map(CentredSlot::from);
         let centred = CentredSlots { slots, count: 1 }.rows(0, n);
         let want = pass(&second);
         for (i, w) in want.iter().enumerate() {
