@@ -128,7 +128,8 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
 /// `len`: row `c` of the output at `out[c * out_stride ..]`, of each source at
 /// `row(source)[c * src_stride ..]`. Each group is one straight pass per component,
 /// monomorphised for up to four positive and four negative rows, two groups of one shape
-/// sharing a pass; the sources are found once for all components. `overwrite` writes the
+/// sharing a pass (a run), and two runs sharing one where their rows fit
+/// [`MAX_PASS_ROWS`]; the sources are found once for all components. `overwrite` writes the
 /// first group's value; otherwise every group is added to `out` in turn.
 #[inline]
 pub(crate) fn combine_rows<'a, T: Real, E>(
@@ -145,14 +146,8 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
     }
     let (groups, mut at, mut g) = (&sum.groups[..], 0, 0);
     while g < groups.len() {
-        let (pos, neg) = (groups[g].pos, groups[g].neg);
-        let k = pos + neg;
-        // A run of up to four groups of one shape shares one pass over `out`.
-        let run = groups[g..]
-            .iter()
-            .take(MAX_RUN)
-            .take_while(|h| (h.pos, h.neg) == (pos, neg))
-            .count();
+        let k = groups[g].pos + groups[g].neg;
+        let run = run_len(&groups[g..]);
         let first = overwrite && g == 0;
         let sources = Sources {
             all: &sum.sources,
@@ -160,13 +155,7 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
         };
         // The run after this one, to share its pass where both fit one.
         let (next_g, next_at) = (g + run, at + run * k);
-        let next_run = groups.get(next_g).map_or(0, |n| {
-            groups[next_g..]
-                .iter()
-                .take(MAX_RUN)
-                .take_while(|h| (h.pos, h.neg) == (n.pos, n.neg))
-                .count()
-        });
+        let next_run = run_len(&groups[next_g..]);
         let next = Sources {
             all: &sum.sources,
             at: next_at,
@@ -201,8 +190,20 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
 /// length).
 const MAX_PASS_ROWS: usize = 12;
 
-/// The most groups one pass of [`combine_rows`] takes: more measured no faster.
+/// The most groups of one shape a run of [`combine_rows`] takes: more measured no faster.
 const MAX_RUN: usize = 2;
+
+/// How many of the first groups of `groups` (at most [`MAX_RUN`]) have the first one's shape:
+/// a run, which shares one pass over the output; zero where there are none.
+fn run_len<T>(groups: &[Group<T>]) -> usize {
+    groups.first().map_or(0, |first| {
+        groups
+            .iter()
+            .take(MAX_RUN)
+            .take_while(|h| (h.pos, h.neg) == (first.pos, first.neg))
+            .count()
+    })
+}
 
 /// The shape of a [`combine_rows`] call: `components` rows of `len`, each `out_stride` apart in
 /// the output and `src_stride` apart in every source.
