@@ -4,8 +4,8 @@
 //! `term_flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
 //! as `term_flux` site by site and returns the same density as their sum, up to the order of
 //! summation; `term_flux_block_from` with `FRESH` writes every flux row instead (what it held
-//! is never read); terms with inner sums or reading `q` or `t` are not offered and have no
-//! rest cache.
+//! is never read), and scales each read's fluxes by its `flux_scale`; terms with inner sums or
+//! reading `q` or `t` are not offered and have no rest cache.
 
 mod common;
 
@@ -221,6 +221,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .collect();
             let source = RowSlots::new(&read_refs);
             let mut densities = vec![f64::NAN; SITES];
+            let ones = vec![1.0; info.reads.len()];
             p.term_flux_block_from::<_, true>(
                 term,
                 &index,
@@ -228,6 +229,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 &cache_refs,
                 &mut buffer,
                 &flux_at,
+                &ones,
                 &mut densities,
                 SITES,
             )
@@ -245,6 +247,42 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .map(|&at| buffer[at..at + SITES].to_vec())
                 .collect();
             assert_eq!(sum_in_lanes(&densities).to_bits(), density.to_bits());
+
+            // Scaled fluxes: read `k`'s rows come out times its scale. Powers of two (of
+            // either sign) scale every rounding exactly, so the rows are bitwise the scale
+            // times the unscaled ones; the densities are not scaled.
+            let scales: Vec<f64> = (0..info.reads.len())
+                .map(|k| [-0.5, 4.0, 0.125, -2.0][k % 4])
+                .collect();
+            let mut scaled = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
+            let mut scaled_densities = vec![f64::NAN; SITES];
+            p.term_flux_block_from::<_, true>(
+                term,
+                &index,
+                &source,
+                &cache_refs,
+                &mut scaled,
+                &flux_at,
+                &scales,
+                &mut scaled_densities,
+                SITES,
+            )
+            .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            for k in 0..rows {
+                for i in 0..SITES {
+                    let (got, unscaled) = (scaled[flux_at[k] + i], buffer[flux_at[k] + i]);
+                    let want = scales[k / N] * unscaled;
+                    assert!(
+                        got.to_bits() == want.to_bits() || (got == 0.0 && want == 0.0),
+                        "{}: term {term} {index:?}, row {k}, site {i}: scaled flux {got} != {want}",
+                        p.name()
+                    );
+                }
+            }
+            assert!(scaled_densities
+                .iter()
+                .zip(&densities)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
                 let site_density = p.term_flux(term, &index, jet, rest, &mut flux);
@@ -307,6 +345,33 @@ fn wrong_flux_row_count_is_named() {
         &cache,
         &mut buffer,
         &[0, sites],
+        &[1.0],
+        &mut densities,
+        sites,
+    );
+}
+
+/// A block kernel given the wrong number of flux scales stops with a message naming the
+/// term, before it touches any row.
+#[test]
+#[should_panic(expected = "term 0 takes 1 `flux_scale` values (one a read), but 2 were given")]
+fn wrong_flux_scale_count_is_named() {
+    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
+    let sites = 4;
+    let read = vec![0.5; sites];
+    let reads = [&read[..]; 3];
+    let cache = [&read[..]];
+    let mut buffer = vec![0.0; 3 * sites];
+    let mut densities = vec![0.0; sites];
+    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true>(
+        &p,
+        0,
+        &[0],
+        &RowSlots::new(&reads),
+        &cache,
+        &mut buffer,
+        &[0, sites, 2 * sites],
+        &[1.0, 1.0],
         &mut densities,
         sites,
     );

@@ -195,6 +195,7 @@ for Bending<T, M> {
         flux: &mut [&mut [T]],
         sites: usize,
     ) -> ::core::option::Option<T> {
+        let ones = ::std::vec![T::ONE; reads.len() / N.max(1)];
         let reads = ::frechet::kernel::RowSlots::new(reads);
         let mut densities = ::std::vec![T::ZERO; sites];
         let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
@@ -205,7 +206,18 @@ for Bending<T, M> {
         >>::term_flux_block_from::<
             _,
             false,
-        >(self, term, index, &reads, cache, &mut buffer, &at, &mut densities, sites);
+        >(
+            self,
+            term,
+            index,
+            &reads,
+            cache,
+            &mut buffer,
+            &at,
+            &ones,
+            &mut densities,
+            sites,
+        );
         ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
         done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
     }
@@ -218,6 +230,7 @@ for Bending<T, M> {
         cache: &[&[T]],
         flux: &mut [T],
         flux_at: &[usize],
+        flux_scale: &[T],
         densities: &mut [T],
         sites: usize,
     ) -> ::core::option::Option<()> {
@@ -236,6 +249,9 @@ for Bending<T, M> {
                         flux_at.len(),
                     );
                 }
+                if flux_scale.len() != 1 {
+                    ::frechet::kernel::wrong_scale_count(0, 1, flux_scale.len());
+                }
                 if cache.len() != 1 + 0 * N {
                     ::frechet::kernel::wrong_row_count(
                         0,
@@ -244,6 +260,7 @@ for Bending<T, M> {
                         cache.len(),
                     );
                 }
+                let sc0: T = flux_scale[0];
                 let r0 = ::frechet::SlotSource::<'a, T, N>::rows(reads, 0, sites);
                 let cs0: &[T] = &cache[0][..sites];
                 let f0: [usize; N] = ::frechet::kernel::flux_starts(
@@ -271,7 +288,7 @@ for Bending<T, M> {
                     };
                     let x7: T = x0 * x4;
                     let x8: T = T::TWO * x7;
-                    ::frechet::kernel::axpy_unit(&mut a0, x8, x1, x2);
+                    ::frechet::kernel::axpy_unit(&mut a0, sc0 * x8, x1, x2);
                     for c in 0..N {
                         flux[f0[c] + i] = a0[c];
                     }

@@ -458,7 +458,8 @@ impl<'a> Gen<'a> {
             match a {
                 Accum::Slot { slot, adj } => {
                     let target = self.slot_of(Body::R, *slot, true);
-                    self.add_into(&target, *adj);
+                    let scale = self.flux_scale_of(*slot);
+                    self.add_into(&target, scale.as_ref(), *adj);
                 }
                 Accum::Loop { sum, body } => {
                     let def = self.dag.sum_def(*sum).clone();
@@ -479,27 +480,44 @@ impl<'a> Gen<'a> {
         }
     }
 
-    /// `target += value of adj`, spelled to avoid building vectors that are only added.
-    fn add_into(&mut self, target: &TokenStream, adj: Id) {
+    /// The scale a block kernel's fluxes of `slot` come out times (`flux_scale[k]` of its
+    /// read `k`, bound before the site loop as `sc{k}`); `None` outside block kernels.
+    fn flux_scale_of(&self, slot: SlotKey) -> Option<TokenStream> {
+        let b = self.block.as_ref()?;
+        let k = b.reads.iter().position(|x| *x == slot)?;
+        Some(block_row("sc", k).into_token_stream())
+    }
+
+    /// `target += scale · value of adj`, spelled to avoid building vectors that are only
+    /// added; the scale (where there is one) multiplies each part's scalar factor, so a part
+    /// `s · v` costs one multiplication more, not `N`.
+    fn add_into(&mut self, target: &TokenStream, scale: Option<&TokenStream>, adj: Id) {
         let k = quote!(::frechet::kernel);
+        let scaled = |s: TokenStream| match scale {
+            Some(sc) => quote!(#sc * #s),
+            None => s,
+        };
         for part in flux_parts(self.dag, adj) {
             let stmt = match part {
                 Part::Axpy(s, v) => {
-                    let (s, v) = (self.value(s), self.value(v));
+                    let (s, v) = (scaled(self.value(s)), self.value(v));
                     quote!(#k::axpy(&mut #target, #s, #v);)
                 }
                 Part::AxpyUnit(s, v, n) => {
-                    let (s, v, n) = (self.value(s), self.value(v), self.value(n));
+                    let (s, v, n) = (scaled(self.value(s)), self.value(v), self.value(n));
                     quote!(#k::axpy_unit(&mut #target, #s, #v, #n);)
                 }
                 Part::Component(ax, s) => {
-                    let s = self.value(s);
+                    let s = scaled(self.value(s));
                     let ax = self.index(ax);
                     quote!(#target[#ax] += #s;)
                 }
                 Part::Whole(v) => {
                     let v = self.value(v);
-                    quote!(#k::accumulate(&mut #target, #v);)
+                    match scale {
+                        Some(sc) => quote!(#k::axpy(&mut #target, #sc, #v);),
+                        None => quote!(#k::accumulate(&mut #target, #v);),
+                    }
                 }
             };
             self.push(stmt);

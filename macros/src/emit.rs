@@ -361,7 +361,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let t: &Term = &ct.term;
         let reads = t.reads(Body::R);
         let nr = reads.len();
-        let (r, f, r_at) = (rows("r", nr), rows("f", nr), literals(nr));
+        let (r, f, sc, r_at) = (rows("r", nr), rows("f", nr), rows("sc", nr), literals(nr));
         let (cs, cs_at) = (
             rows("cs", cache.scalars.len()),
             literals(cache.scalars.len()),
@@ -415,11 +415,18 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let nrl = Literal::usize_unsuffixed(nr);
         let check_reads = row_count_of(i, "reads", quote!(#nrl * N));
         let check_flux = row_count(i, "flux_at", quote!(#nrl * N));
+        let check_scale = quote! {
+            if flux_scale.len() != #nrl {
+                ::frechet::kernel::wrong_scale_count(#i, #nrl, flux_scale.len());
+            }
+        };
         let check_cache = row_count(i, "cache", cache_rows(cache));
         quote! {
             #check_reads
             #check_flux
+            #check_scale
             #check_cache
+            #(let #sc: T = flux_scale[#r_at];)*
             #(let #r = ::frechet::SlotSource::<'a, T, N>::rows(reads, #r_at, sites);)*
             #(let #cs: &[T] = &cache[#cs_at][..sites];)*
             #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
@@ -577,11 +584,14 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut [&mut [T]],
                 sites: usize,
             ) -> ::core::option::Option<T> {
+                // Unscaled fluxes: one scale of 1 a read (a ragged `reads` is reported by the
+                // kernel's check of its rows, before this length matters).
+                let ones = ::std::vec![T::ONE; reads.len() / N.max(1)];
                 let reads = ::frechet::kernel::RowSlots::new(reads);
                 let mut densities = ::std::vec![T::ZERO; sites];
                 let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
                 let done = <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
-                    self, term, index, &reads, cache, &mut buffer, &at, &mut densities, sites,
+                    self, term, index, &reads, cache, &mut buffer, &at, &ones, &mut densities, sites,
                 );
                 ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
                 done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
@@ -596,6 +606,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 cache: &[&[T]],
                 flux: &mut [T],
                 flux_at: &[usize],
+                flux_scale: &[T],
                 densities: &mut [T],
                 sites: usize,
             ) -> ::core::option::Option<()> {

@@ -180,6 +180,10 @@ struct Kind<T, const M: usize, const N: usize> {
     /// after it.
     row_runs: Vec<(usize, usize)>,
     gaps: Vec<usize>,
+    /// What each body slot's fluxes are multiplied by on their way into the site ring: the
+    /// scale of the slot's transposed stencil where that is one group (whose scale in the
+    /// gather is then 1), otherwise 1.
+    flux_scale: Vec<T>,
     /// The rest slots at every site, slot-major: slot `s` of site `i` is `[s * sites + i]`.
     rest_data: Vec<[T; N]>,
     /// The rest caches of the batched evaluations ([`Potential::term_rest_block`]): row `k`
@@ -696,6 +700,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
                     &cache,
                     &mut [],
                     &flux_at,
+                    &vec![T::ONE; b.len()],
                     &mut [],
                     0,
                 )
@@ -895,23 +900,25 @@ fn clear_block<T: Real, const M: usize, const N: usize>(fluxes: &mut [Flux<T, M,
     }
 }
 
-/// The flux of the jet entry a slot's stencil produced, for every site of a block, the slot
-/// chosen once, into component rows `out[c * stride ..]`; `d2[a][b]` and `d2[b][a]` are the
-/// same stencil, so their fluxes add.
+/// The flux of the jet entry a slot's stencil produced times `scale` (the slot's
+/// [`Kind::flux_scale`]), for every site of a block, the slot chosen once, into component
+/// rows `out[c * stride ..]`; `d2[a][b]` and `d2[b][a]` are the same stencil, so their fluxes
+/// add.
 #[inline(always)]
 fn take_block<T: Real, const M: usize, const N: usize>(
     fluxes: &[Flux<T, M, N>],
     key: SlotAt,
+    scale: T,
     out: &mut [T],
     stride: usize,
 ) {
     for c in 0..N {
         let out = out[c * stride..].iter_mut().zip(fluxes);
         match key {
-            SlotAt::Value => out.for_each(|(o, f)| *o = f.r[c]),
-            SlotAt::D1(a) => out.for_each(|(o, f)| *o = f.d1[a][c]),
-            SlotAt::D2(a, b) if a == b => out.for_each(|(o, f)| *o = f.d2[a][a][c]),
-            SlotAt::D2(a, b) => out.for_each(|(o, f)| *o = f.d2[a][b][c] + f.d2[b][a][c]),
+            SlotAt::Value => out.for_each(|(o, f)| *o = scale * f.r[c]),
+            SlotAt::D1(a) => out.for_each(|(o, f)| *o = scale * f.d1[a][c]),
+            SlotAt::D2(a, b) if a == b => out.for_each(|(o, f)| *o = scale * f.d2[a][a][c]),
+            SlotAt::D2(a, b) => out.for_each(|(o, f)| *o = scale * (f.d2[a][b][c] + f.d2[b][a][c])),
         }
     }
 }
@@ -1062,6 +1069,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             };
             let body = plan_slots(&proto.body);
             let rest = plan_slots(&proto.rest);
+            let mut flux_scale = Vec::with_capacity(proto.body.len());
             for (s, &key) in proto.body.iter().enumerate() {
                 // `∂E_h/∂x_n = V Σ_sites w_p flux(n - p)`: the slot's stencil, transposed and
                 // scaled by `-V`.
@@ -1069,13 +1077,19 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     .iter()
                     .map(|p| (p.offset, p.weight))
                     .collect();
-                let transposed = SignedSum::factorise(&stencil)
+                let mut transposed = SignedSum::factorise(&stencil)
                     .map(|o| GatherSource {
                         ring_slot: ring_slots + s,
                         row_delta: row_of(o),
                         pad_offset: pad_of(o),
                     })
                     .scaled(-volume);
+                // A one-group stencil's scale moves into the slot's fluxes, which the kernels
+                // multiply at no extra cost a site, so the gather only adds and subtracts.
+                flux_scale.push(match &mut transposed.groups[..] {
+                    [one] => std::mem::replace(&mut one.scale, T::ONE),
+                    _ => T::ONE,
+                });
                 gather.extend(transposed);
             }
             let mut indices = Vec::new();
@@ -1174,6 +1188,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 site_rows,
                 row_runs,
                 gaps,
+                flux_scale,
                 rest_data: Vec::new(),
                 cache_data: Vec::new(),
                 first_slot: ring_slots,
@@ -1490,7 +1505,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             for (s, sp) in kind.body.iter().enumerate() {
                                 let base =
                                     lay.ring_row(kind.first_slot + s, 0, w, rho, N) + pad + c0 + b0;
-                                take_block(fluxes, sp.key, &mut ring[base..], lay.band * pr);
+                                let scale = kind.flux_scale[s];
+                                take_block(fluxes, sp.key, scale, &mut ring[base..], lay.band * pr);
                             }
                             b0 += len;
                         }
@@ -1738,20 +1754,23 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 *row = &kind.cache_data[(be.cache_at + j) * cache_len + at.cache_at..][..len];
             }
             let mut flux_at = [0usize; MAX_ROWS];
+            let mut scale = [T::ONE; MAX_ROWS];
             for &(s, r) in &be.order {
                 for c in 0..N {
                     flux_at[r * N + c] = row_base(s, c);
                 }
+                scale[r] = kind.flux_scale[s];
             }
             let (cache, flux_at) = (&cache[..be.cache_rows], &flux_at[..nb]);
+            let scale = &scale[..be.body.len()];
             let dens = &mut densities[k * band_places + at.ring_at..][..len];
             let offered = if be.fresh {
                 p.term_flux_block_from::<S, true>(
-                    *term, index, &reads, cache, ring, flux_at, dens, len,
+                    *term, index, &reads, cache, ring, flux_at, scale, dens, len,
                 )
             } else {
                 p.term_flux_block_from::<S, false>(
-                    *term, index, &reads, cache, ring, flux_at, dens, len,
+                    *term, index, &reads, cache, ring, flux_at, scale, dens, len,
                 )
             };
             offered.expect("a block kernel offered at set-up");

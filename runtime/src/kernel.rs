@@ -257,6 +257,13 @@ pub fn wrong_row_count(term: usize, rows: &str, want: usize, given: usize) -> ! 
     panic!("term {term} takes {want} `{rows}` rows, but {given} were given")
 }
 
+/// A block kernel's term was given `given` flux scales where it takes `want`, one a read.
+#[cold]
+#[inline(never)]
+pub fn wrong_scale_count(term: usize, want: usize, given: usize) -> ! {
+    panic!("term {term} takes {want} `flux_scale` values (one a read), but {given} were given")
+}
+
 /// A block kernel's term was given a densities row shorter than its `sites`.
 #[cold]
 #[inline(never)]

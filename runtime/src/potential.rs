@@ -328,6 +328,12 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// `flux[flux_at[k * N + c]..][..sites]`, the rows disjoint. One buffer rather than a slice
     /// of rows, so that the optimiser knows the kernel's stores alias none of its loads.
     ///
+    /// Read `k`'s fluxes come out times `flux_scale[k]` (one scale per read): the kernel
+    /// multiplies the scalar factor of each contribution (`s` of `s · v`), one multiplication
+    /// a site, so that a discretisation folds its transposed stencil's weight into the flux
+    /// instead of multiplying every node's sum. A scale of 1 gives the fluxes unchanged, bit
+    /// for bit.
+    ///
     /// Instead of returning the summed density, it writes each site's density into
     /// `densities` (at least `sites` long), whatever that held, and answers `Some(())`: a
     /// discretisation keeps one such row and sums the sites in the groups it needs (the rows
@@ -344,13 +350,16 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         cache: &[&[T]],
         flux: &mut [T],
         flux_at: &[usize],
+        flux_scale: &[T],
         densities: &mut [T],
         sites: usize,
     ) -> Option<()>
     where
         Self: Sized,
     {
-        let _ = (term, index, reads, cache, flux, flux_at, densities, sites);
+        let _ = (
+            term, index, reads, cache, flux, flux_at, flux_scale, densities, sites,
+        );
         None
     }
 

@@ -288,6 +288,9 @@ fn run_pass<'a, T: Real, E>(
     rows: Rows,
     overwrite: bool,
 ) -> bool {
+    if !unit(groups) {
+        return false;
+    }
     let n = rows.span();
     let key = (
         (groups[0].pos, groups[0].neg, groups.len()),
@@ -297,7 +300,7 @@ fn run_pass<'a, T: Real, E>(
         ($((($p:literal, $q:literal, $g:literal), $d:literal)),*) => {
             match key {
                 $((($p, $q, $g), $d) => {
-                    let run = run_rows::<T, E, $p, $q, $g>(groups, sources, row, n);
+                    let run = run_rows::<T, E, $p, $q, $g>(sources, row, n);
                     for c in 0..rows.components {
                         let r = component_rows(&run, rows, c);
                         let out = &mut out[c * rows.out_stride..][..rows.len];
@@ -317,24 +320,31 @@ fn run_pass<'a, T: Real, E>(
     )
 }
 
-/// The scales and rows of a run of `G` groups of one shape, each row cut to `n`.
+/// Whether every group of a run has scale 1: the shared passes add the differences
+/// unscaled, so that a discretisation which folds its stencils' scales into the fluxes
+/// ([`crate::potential::Potential::term_flux_block_from`]'s `flux_scale`) pays no
+/// multiplication here. Other groups take one pass each, with their scale; since `1 · x` is
+/// `x`, both give the same bits for a unit group.
+#[inline(always)]
+fn unit<T: Real>(groups: &[Group<T>]) -> bool {
+    groups.iter().all(|g| g.scale == T::ONE)
+}
+
+/// The rows of a run of `G` unit groups of one shape, each row cut to `n`.
 #[inline(always)]
 fn run_rows<'a, T: Real, E, const P: usize, const Q: usize, const G: usize>(
-    groups: &[Group<T>],
     sources: Sources<'_, E>,
     row: &mut impl FnMut(&E) -> &'a [T],
     n: usize,
 ) -> RunRows<'a, T, P, Q, G> {
-    let mut scales = [T::ZERO; G];
     let mut pos: [[&[T]; P]; G] = [[&[]; P]; G];
     let mut neg: [[&[T]; Q]; G] = [[&[]; Q]; G];
     for g in 0..G {
         let at = g * (P + Q);
-        scales[g] = groups[g].scale;
         pos[g] = sources.rows(at, row, n);
         neg[g] = sources.rows(at + P, row, n);
     }
-    (scales, pos, neg)
+    (pos, neg)
 }
 
 /// Component `c`'s rows of a run.
@@ -347,16 +357,16 @@ fn component_rows<'a, T: Copy, const P: usize, const Q: usize, const G: usize>(
     let mut pos: [[&[T]; P]; G] = [[&[]; P]; G];
     let mut neg: [[&[T]; Q]; G] = [[&[]; Q]; G];
     for g in 0..G {
-        pos[g] = rows.of(&run.1[g], c);
-        neg[g] = rows.of(&run.2[g], c);
+        pos[g] = rows.of(&run.0[g], c);
+        neg[g] = rows.of(&run.1[g], c);
     }
-    (run.0, pos, neg)
+    (pos, neg)
 }
 
 /// A run of no groups, the second run of a pass that has one.
 #[inline(always)]
 fn no_run<'a, T>() -> RunRows<'a, T, 0, 0, 0> {
-    ([], [], [])
+    ([], [])
 }
 
 /// Two consecutive runs (each a shape [`run_pass`] takes) in one pass over `out`, adding
@@ -371,6 +381,9 @@ fn two_runs_pass<'a, T: Real, E>(
     rows: Rows,
     overwrite: bool,
 ) -> bool {
+    if !unit(first.0) || !unit(second.0) {
+        return false;
+    }
     let n = rows.span();
     let shape = |g: &[Group<T>]| (g[0].pos, g[0].neg, g.len());
     let a = (shape(first.0), doubled(first.0, first.1, row));
@@ -384,8 +397,8 @@ fn two_runs_pass<'a, T: Real, E>(
                     const READS: usize = $g1 * ($p1 + if $d1 { 1 } else { $q1 })
                         + $g2 * ($p2 + if $d2 { 1 } else { $q2 });
                     const { assert!(READS <= MAX_PASS_ROWS) };
-                    let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.0, first.1, row, n);
-                    let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.0, second.1, row, n);
+                    let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.1, row, n);
+                    let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.1, row, n);
                     for c in 0..rows.components {
                         let (r1, r2) = (component_rows(&run1, rows, c), component_rows(&run2, rows, c));
                         let out = &mut out[c * rows.out_stride..][..rows.len];
@@ -423,9 +436,10 @@ fn doubled<'a, T: Real, E>(
     })
 }
 
-/// The rows of one run of [`two_runs_of`]: scales, positive and negative rows per group.
+/// The rows of one run of unit groups of [`two_runs_of`]: positive and negative rows per
+/// group.
 type RunRows<'a, T, const P: usize, const Q: usize, const G: usize> =
-    ([T; G], [[&'a [T]; P]; G], [[&'a [T]; Q]; G]);
+    ([[&'a [T]; P]; G], [[&'a [T]; Q]; G]);
 
 /// `out (=|+=) v_0, += v_1, …` over two runs in one pass, the first's values, then the
 /// second's, each of `G` groups of `P` positive and `Q` negative rows (a second run of no
@@ -451,8 +465,8 @@ fn two_runs_of<
     overwrite: bool,
 ) {
     let n = out.len();
-    let (s1, mut p1, mut n1) = first;
-    let (s2, mut p2, mut n2) = second;
+    let (mut p1, mut n1) = first;
+    let (mut p2, mut n2) = second;
     for g in 0..G1 {
         for k in 0..P1 {
             p1[g][k] = &p1[g][k][..n];
@@ -471,16 +485,16 @@ fn two_runs_of<
     }
     let v1 = |g: usize, i: usize| {
         if D1 {
-            doubled_at(s1[g], &p1[g], n1[g][0], i)
+            doubled_difference_at(&p1[g], n1[g][0], i)
         } else {
-            signed_at(s1[g], &p1[g], &n1[g], i)
+            difference_at(&p1[g], &n1[g], i)
         }
     };
     let v2 = |g: usize, i: usize| {
         if D2 {
-            doubled_at(s2[g], &p2[g], n2[g][0], i)
+            doubled_difference_at(&p2[g], n2[g][0], i)
         } else {
-            signed_at(s2[g], &p2[g], &n2[g], i)
+            difference_at(&p2[g], &n2[g], i)
         }
     };
     if overwrite {
@@ -511,12 +525,18 @@ fn two_runs_of<
 /// [`signed_at`] with two negative rows that are both `centre`.
 #[inline(always)]
 fn doubled_at<T: Real, const P: usize>(scale: T, pos: &[&[T]; P], centre: &[T], i: usize) -> T {
+    scale * doubled_difference_at(pos, centre, i)
+}
+
+/// [`doubled_at`] of a unit group: `Σ pos − (c + c)`.
+#[inline(always)]
+fn doubled_difference_at<T: Real, const P: usize>(pos: &[&[T]; P], centre: &[T], i: usize) -> T {
     let mut p = pos[0][i];
     for r in &pos[1..] {
         p += r[i];
     }
     let c = centre[i];
-    scale * (p - (c + c))
+    p - (c + c)
 }
 
 /// Dispatches one group to its monomorphised pass.
@@ -622,6 +642,16 @@ fn signed_at<T: Real, const P: usize, const Q: usize>(
     neg: &[&[T]; Q],
     i: usize,
 ) -> T {
+    scale * difference_at(pos, neg, i)
+}
+
+/// [`signed_at`] of a unit group: `Σ pos − Σ neg`, or `Σ pos`, or `−Σ neg`.
+#[inline(always)]
+fn difference_at<T: Real, const P: usize, const Q: usize>(
+    pos: &[&[T]; P],
+    neg: &[&[T]; Q],
+    i: usize,
+) -> T {
     let p = if P > 0 {
         let mut a = pos[0][i];
         for r in &pos[1..] {
@@ -641,11 +671,11 @@ fn signed_at<T: Real, const P: usize, const Q: usize>(
         T::ZERO
     };
     if P > 0 && Q > 0 {
-        scale * (p - q)
+        p - q
     } else if P > 0 {
-        scale * p
+        p
     } else {
-        scale * -q
+        -q
     }
 }
 
@@ -1073,10 +1103,14 @@ mod tests {
             &[(10, 0.5), (11, 0.5)],
             &[(9, 0.5), (8, 0.5)],
         ];
-        let mut all = SignedSum::factorise(groups[0]);
-        for g in &groups[1..] {
-            all.extend(SignedSum::factorise(g));
-        }
+        // Unit groups share passes; scaled ones take one pass each, and must agree too.
+        let sum_of = |g: &[(usize, f64)], unit: bool| {
+            let mut s = SignedSum::factorise(g);
+            if unit {
+                s.groups.iter_mut().for_each(|g| g.scale = 1.0);
+            }
+            s
+        };
         let rows = Rows {
             len: n,
             components,
@@ -1084,13 +1118,17 @@ mod tests {
             src_stride: n,
         };
         let row = |k: &usize| &data[*k][..];
-        for overwrite in [true, false] {
+        for (unit, overwrite) in [(true, true), (true, false), (false, true), (false, false)] {
+            let mut all = sum_of(groups[0], unit);
+            for g in &groups[1..] {
+                all.extend(sum_of(g, unit));
+            }
             let start: Vec<f64> = (0..components * n).map(|i| i as f64 * 0.5).collect();
             let mut together = start.clone();
             combine_rows(&all, row, &mut together, rows, overwrite);
             let mut apart = start.clone();
             for (k, g) in groups.iter().enumerate() {
-                let one = SignedSum::factorise(g);
+                let one = sum_of(g, unit);
                 combine_rows(&one, row, &mut apart, rows, overwrite && k == 0);
             }
             for i in 0..components * n {
