@@ -222,7 +222,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             let source = RowSlots::new(&read_refs);
             let mut densities = vec![f64::NAN; SITES];
             let ones = vec![1.0; info.reads.len()];
-            p.term_flux_block_from::<_, true>(
+            p.term_flux_block_from::<_, true, false>(
                 term,
                 &index,
                 &source,
@@ -256,7 +256,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .collect();
             let mut scaled = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
             let mut scaled_densities = vec![f64::NAN; SITES];
-            p.term_flux_block_from::<_, true>(
+            p.term_flux_block_from::<_, true, false>(
                 term,
                 &index,
                 &source,
@@ -283,6 +283,67 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .iter()
                 .zip(&densities)
                 .all(|(a, b)| a.to_bits() == b.to_bits()));
+
+            // Paired (terms of two reads): read 0's rows take `u + v` and read 1's `u − v`
+            // of the unpaired fluxes `u`, `v`, written fresh or added to what the rows held.
+            if info.reads.len() == 2 {
+                let paired_rows = |fresh: bool, start: &[f64]| {
+                    let mut out = start.to_vec();
+                    let mut dens = vec![f64::NAN; SITES];
+                    let (o, d) = (&mut out, &mut dens);
+                    let offered = if fresh {
+                        p.term_flux_block_from::<_, true, true>(
+                            term,
+                            &index,
+                            &source,
+                            &cache_refs,
+                            o,
+                            &flux_at,
+                            &ones,
+                            d,
+                            SITES,
+                        )
+                    } else {
+                        p.term_flux_block_from::<_, false, true>(
+                            term,
+                            &index,
+                            &source,
+                            &cache_refs,
+                            o,
+                            &flux_at,
+                            &ones,
+                            d,
+                            SITES,
+                        )
+                    };
+                    offered.unwrap_or_else(|| {
+                        panic!("{}: term {term} offers no flux block", p.name())
+                    });
+                    assert_eq!(sum_in_lanes(&dens).to_bits(), density.to_bits());
+                    out
+                };
+                let held: Vec<f64> = (0..buffer.len()).map(|k| 0.01 * k as f64 - 0.3).collect();
+                for (fresh, start) in [(true, &buffer), (false, &held)] {
+                    let out = paired_rows(fresh, start);
+                    for c in 0..N {
+                        for i in 0..SITES {
+                            let (at0, at1) = (flux_at[c] + i, flux_at[N + c] + i);
+                            let (u, v) = (buffer[at0], buffer[at1]);
+                            let (mut sum, mut difference) = (u + v, u - v);
+                            if !fresh {
+                                sum += held[at0];
+                                difference += held[at1];
+                            }
+                            let what = format!(
+                                "{}: term {term} {index:?}, component {c}, site {i}, paired",
+                                p.name()
+                            );
+                            assert_eq!(out[at0].to_bits(), sum.to_bits(), "{what}: sum");
+                            assert_eq!(out[at1].to_bits(), difference.to_bits(), "{what}");
+                        }
+                    }
+                }
+            }
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = Flux::<f64, M, N>::zero();
                 let site_density = p.term_flux(term, &index, jet, rest, &mut flux);
@@ -337,7 +398,7 @@ fn wrong_flux_row_count_is_named() {
     let cache = [&read[..]];
     let mut buffer = vec![0.0; 3 * sites];
     let mut densities = vec![0.0; sites];
-    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true>(
+    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
         &p,
         0,
         &[0],
@@ -345,6 +406,31 @@ fn wrong_flux_row_count_is_named() {
         &cache,
         &mut buffer,
         &[0, sites],
+        &[1.0],
+        &mut densities,
+        sites,
+    );
+}
+
+/// Only a term of two reads stores its fluxes paired; another says so.
+#[test]
+#[should_panic(expected = "term 0 reads 1 slots, but only a term of two stores its fluxes paired")]
+fn pairing_a_term_of_one_read_is_named() {
+    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
+    let sites = 4;
+    let read = vec![0.5; sites];
+    let reads = [&read[..]; 3];
+    let cache = [&read[..]];
+    let mut buffer = vec![0.0; 3 * sites];
+    let mut densities = vec![0.0; sites];
+    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, true>(
+        &p,
+        0,
+        &[0],
+        &RowSlots::new(&reads),
+        &cache,
+        &mut buffer,
+        &[0, sites, 2 * sites],
         &[1.0],
         &mut densities,
         sites,
@@ -363,7 +449,7 @@ fn wrong_flux_scale_count_is_named() {
     let cache = [&read[..]];
     let mut buffer = vec![0.0; 3 * sites];
     let mut densities = vec![0.0; sites];
-    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true>(
+    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
         &p,
         0,
         &[0],

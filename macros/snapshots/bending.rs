@@ -206,6 +206,7 @@ for Bending<T, M> {
         >>::term_flux_block_from::<
             _,
             false,
+            false,
         >(
             self,
             term,
@@ -222,7 +223,12 @@ for Bending<T, M> {
         done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
     }
     #[inline]
-    fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
+    fn term_flux_block_from<
+        'a,
+        S: ::frechet::SlotSource<'a, T, N>,
+        const FRESH: bool,
+        const PAIRED: bool,
+    >(
         &self,
         term: usize,
         index: &[usize],
@@ -237,6 +243,9 @@ for Bending<T, M> {
         match term {
             0 => {
                 let ix_j_0: usize = index[0];
+                if PAIRED {
+                    ::frechet::kernel::unpaired_term(0, 1);
+                }
                 let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(reads);
                 if given != 1 * N {
                     ::frechet::kernel::wrong_row_count(0, "reads", 1 * N, given);
@@ -281,7 +290,7 @@ for Bending<T, M> {
                     let x4: T = x2 - x3;
                     let x5: T = x4 * x4;
                     let x6: T = x0 * x5;
-                    let mut a0: [T; N] = if FRESH {
+                    let mut a0: [T; N] = if FRESH || PAIRED {
                         [-T::ZERO; N]
                     } else {
                         ::core::array::from_fn(|c| flux[f0[c] + i])

@@ -401,16 +401,51 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let value = g.value(ct.density);
         g.push(quote!(#(
             // `-0 + x` is `x` for every `x`, so a fresh sum starts from its first term with
-            // no addition; from `+0` it would add, to turn a `-0` term into `+0`.
-            let mut #a: [T; N] = if FRESH {
+            // no addition; from `+0` it would add, to turn a `-0` term into `+0`. Paired rows
+            // hold sums of both reads, so the site's own fluxes are summed first.
+            let mut #a: [T; N] = if FRESH || PAIRED {
                 [-T::ZERO; N]
             } else {
                 ::core::array::from_fn(|c| flux[#fw[c] + i])
             };
         )*));
         g.accumulate(&ct.plan);
-        g.push(quote!(#(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*));
-        g.push(quote!(#(if FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*));
+        let plain = quote! {
+            #(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*
+            #(if FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*
+        };
+        let store = if nr == 2 {
+            // Both reads' fluxes, a read without any being zero.
+            let site_flux = |k: usize| match written.iter().position(|&w| w == k) {
+                Some(_) => {
+                    let a = block_row("a", k);
+                    quote!(#a)
+                }
+                None => quote!([T::ZERO; N]),
+            };
+            let (u, v) = (site_flux(0), site_flux(1));
+            let (f0, f1) = (block_row("f", 0), block_row("f", 1));
+            quote! {
+                if PAIRED {
+                    let (u, v): ([T; N], [T; N]) = (#u, #v);
+                    for c in 0..N {
+                        let (sum, difference) = (u[c] + v[c], u[c] - v[c]);
+                        if FRESH {
+                            flux[#f0[c] + i] = sum;
+                            flux[#f1[c] + i] = difference;
+                        } else {
+                            flux[#f0[c] + i] += sum;
+                            flux[#f1[c] + i] += difference;
+                        }
+                    }
+                } else {
+                    #plain
+                }
+            }
+        } else {
+            plain
+        };
+        g.push(store);
         let stmts = g.finish();
         let nrl = Literal::usize_unsuffixed(nr);
         let check_reads = row_count_of(i, "reads", quote!(#nrl * N));
@@ -421,7 +456,18 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             }
         };
         let check_cache = row_count(i, "cache", cache_rows(cache));
+        // Only a term of two reads stores them paired.
+        let check_paired = if nr == 2 {
+            quote!()
+        } else {
+            quote! {
+                if PAIRED {
+                    ::frechet::kernel::unpaired_term(#i, #nrl);
+                }
+            }
+        };
         quote! {
+            #check_paired
             #check_reads
             #check_flux
             #check_scale
@@ -590,7 +636,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 let reads = ::frechet::kernel::RowSlots::new(reads);
                 let mut densities = ::std::vec![T::ZERO; sites];
                 let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
-                let done = <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false>(
+                let done = <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false, false>(
                     self, term, index, &reads, cache, &mut buffer, &at, &ones, &mut densities, sites,
                 );
                 ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
@@ -598,7 +644,12 @@ pub fn potential(c: &Compiled) -> TokenStream {
             }
 
             #[inline]
-            fn term_flux_block_from<'a, S: ::frechet::SlotSource<'a, T, N>, const FRESH: bool>(
+            fn term_flux_block_from<
+                'a,
+                S: ::frechet::SlotSource<'a, T, N>,
+                const FRESH: bool,
+                const PAIRED: bool,
+            >(
                 &self,
                 term: usize,
                 index: &[usize],

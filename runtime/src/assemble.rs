@@ -84,7 +84,7 @@ use crate::kernel::{sum_in_lanes, RowSlots};
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
-    combine_points, combine_rows, CentredSlot, CentredSlots, CornerSlots, Rows, SignedSlot,
+    combine_points, combine_rows, CentredSlot, CentredSlots, CornerSlots, Group, Rows, SignedSlot,
     SignedSlots, SignedSum, MAX_SIGNED_READS,
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
@@ -693,7 +693,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
             .term_rest_block(*term, index, &rests, &mut cache_out, 0)
             .is_some()
             && potential
-                .term_flux_block_from::<_, false>(
+                .term_flux_block_from::<_, false, false>(
                     *term,
                     index,
                     &RowSlots::new(&reads),
@@ -807,6 +807,66 @@ fn in_kernel<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<InKer
     let distinct = all.windows(2).all(|w| w[0] != w[1]);
     let crosswise = ap.iter().filter(|o| bp.contains(o)).count() == 1;
     (!batch.is_empty() && distinct && all == other && crosswise).then_some(InKernel::Corners)
+}
+
+/// The gather of a face kind whose kernels store its two slots paired
+/// ([`Potential::term_flux_block_from`]'s `PAIRED`): the sum `P = u + v` of read 0's and read
+/// 1's fluxes in read 0's slot rows and the difference `Q = u − v` in read 1's. Each corner
+/// takes `±u ± v`, so it reads `±P` where both signs agree and `±Q` where they differ: one
+/// tap a corner instead of two. `None` unless every evaluation reads both slots in one order
+/// and each slot's transposed stencil is one unit group (its scale folded into the fluxes)
+/// over the same four corners, two with either sign.
+fn paired_gather<T: Real>(
+    transposed: &[SignedSum<T, GatherSource>],
+    batch: &[BatchEval],
+) -> Option<SignedSum<T, GatherSource>> {
+    let order = &batch.first()?.body;
+    if order.len() != 2 || batch.iter().any(|b| &b.body != order) {
+        return None;
+    }
+    let (u, v) = (&transposed[order[0]], &transposed[order[1]]);
+    let unit = |t: &SignedSum<T, GatherSource>| matches!(t.groups[..], [g] if (g.pos, g.neg) == (2, 2) && g.scale == T::ONE);
+    if !unit(u) || !unit(v) {
+        return None;
+    }
+    let place = |e: &GatherSource| (e.row_delta, e.pad_offset);
+    let sign = |t: &SignedSum<T, GatherSource>, e: &GatherSource| -> Option<bool> {
+        let k = t.sources.iter().position(|f| place(f) == place(e))?;
+        Some(k < 2)
+    };
+    // For each of P and Q: its positive and its negative corner.
+    let (mut p, mut q) = ([None, None], [None, None]);
+    for e in &u.sources {
+        let (su, sv) = (sign(u, e)?, sign(v, e)?);
+        let row = if su == sv { &mut p } else { &mut q };
+        let side = &mut row[usize::from(!su)];
+        if side.is_some() {
+            return None;
+        }
+        *side = Some(place(e));
+    }
+    let ([Some(p0), Some(p1)], [Some(q0), Some(q1)]) = (p, q) else {
+        return None;
+    };
+    let source = |slot: usize, (row_delta, pad_offset): (isize, isize)| GatherSource {
+        ring_slot: transposed[slot].sources[0].ring_slot,
+        row_delta,
+        pad_offset,
+    };
+    let group = Group {
+        scale: T::ONE,
+        pos: 1,
+        neg: 1,
+    };
+    Some(SignedSum {
+        groups: vec![group, group],
+        sources: vec![
+            source(order[0], p0),
+            source(order[0], p1),
+            source(order[1], q0),
+            source(order[1], q1),
+        ],
+    })
 }
 
 /// The corner taps of a [`InKernel::Corners`] kind for an evaluation reading slots `first`
@@ -1069,7 +1129,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             };
             let body = plan_slots(&proto.body);
             let rest = plan_slots(&proto.rest);
+            let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
+            let mut in_kernel = in_kernel(&body, &batch);
             let mut flux_scale = Vec::with_capacity(proto.body.len());
+            let mut transposed_slots = Vec::with_capacity(proto.body.len());
             for (s, &key) in proto.body.iter().enumerate() {
                 // `∂E_h/∂x_n = V Σ_sites w_p flux(n - p)`: the slot's stencil, transposed and
                 // scaled by `-V`.
@@ -1090,11 +1153,22 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     [one] => std::mem::replace(&mut one.scale, T::ONE),
                     _ => T::ONE,
                 });
-                gather.extend(transposed);
+                transposed_slots.push(transposed);
+            }
+            // A face's two slots are stored as their sum and difference where the kernels can
+            // ([`paired_gather`]); a face whose evaluations do not all read both slots in one
+            // order forms its slots in rows first instead.
+            let paired = (in_kernel == Some(InKernel::Corners))
+                .then(|| paired_gather(&transposed_slots, &batch))
+                .flatten();
+            if in_kernel == Some(InKernel::Corners) && paired.is_none() {
+                in_kernel = None;
+            }
+            match paired {
+                Some(pair) => gather.extend(pair),
+                None => transposed_slots.into_iter().for_each(|t| gather.extend(t)),
             }
             let mut indices = Vec::new();
-            let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
-            let in_kernel = in_kernel(&body, &batch);
             let cleared = cleared_slots(body.len(), &batch);
             let evals = proto
                 .evals
@@ -1685,23 +1759,19 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         };
         let body = &kind.body;
         match kind.in_kernel {
-            Some(InKernel::Signed(1, 1)) => {
-                self.evals(p, kind, w, at, rows, |be| block.signed::<1, 1, N>(body, be))
-            }
-            Some(InKernel::Signed(1, 0)) => {
-                self.evals(p, kind, w, at, rows, |be| block.signed::<1, 0, N>(body, be))
-            }
-            Some(InKernel::Signed(2, 0)) => {
-                self.evals(p, kind, w, at, rows, |be| block.signed::<2, 0, N>(body, be))
-            }
-            Some(InKernel::Signed(2, 2)) => {
-                self.evals(p, kind, w, at, rows, |be| block.signed::<2, 2, N>(body, be))
-            }
+            Some(InKernel::Signed(1, 1)) => self
+                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<1, 1, N>(body, be)),
+            Some(InKernel::Signed(1, 0)) => self
+                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<1, 0, N>(body, be)),
+            Some(InKernel::Signed(2, 0)) => self
+                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<2, 0, N>(body, be)),
+            Some(InKernel::Signed(2, 2)) => self
+                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<2, 2, N>(body, be)),
             Some(InKernel::Centred) => {
-                self.evals(p, kind, w, at, rows, |be| block.centred::<N>(body, be))
+                self.evals::<_, _, false>(p, kind, w, at, rows, |be| block.centred::<N>(body, be))
             }
             Some(InKernel::Corners) => {
-                self.evals(p, kind, w, at, rows, |be| block.corners::<N>(body, be))
+                self.evals::<_, _, true>(p, kind, w, at, rows, |be| block.corners::<N>(body, be))
             }
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
@@ -1709,7 +1779,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     fill_slot::<T, N>(&sp.taps, nodes, at.node_at, len, out, BATCH);
                 }
                 let values = &*values;
-                self.evals(p, kind, w, at, rows, |be| {
+                self.evals::<_, _, false>(p, kind, w, at, rows, |be| {
                     let mut rows: [&[T]; MAX_ROWS] = [&[]; MAX_ROWS];
                     for (k, &s) in be.body.iter().enumerate() {
                         for c in 0..N {
@@ -1729,7 +1799,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// `source(evaluation)`, its fluxes added into window `w` of the site ring, its site
     /// densities into its row of `out.densities`.
     #[inline(always)]
-    fn evals<'a, K: Potential<T, M, N>, S: SlotSource<'a, T, N>>(
+    fn evals<'a, K: Potential<T, M, N>, S: SlotSource<'a, T, N>, const PAIRED: bool>(
         &self,
         p: &K,
         kind: &Kind<T, M, N>,
@@ -1765,11 +1835,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let scale = &scale[..be.body.len()];
             let dens = &mut densities[k * band_places + at.ring_at..][..len];
             let offered = if be.fresh {
-                p.term_flux_block_from::<S, true>(
+                p.term_flux_block_from::<S, true, PAIRED>(
                     *term, index, &reads, cache, ring, flux_at, scale, dens, len,
                 )
             } else {
-                p.term_flux_block_from::<S, false>(
+                p.term_flux_block_from::<S, false, PAIRED>(
                     *term, index, &reads, cache, ring, flux_at, scale, dens, len,
                 )
             };

@@ -264,6 +264,13 @@ pub fn wrong_scale_count(term: usize, want: usize, given: usize) -> ! {
     panic!("term {term} takes {want} `flux_scale` values (one a read), but {given} were given")
 }
 
+/// A block kernel's term of `reads` reads (not two) was asked to store its fluxes paired.
+#[cold]
+#[inline(never)]
+pub fn unpaired_term(term: usize, reads: usize) -> ! {
+    panic!("term {term} reads {reads} slots, but only a term of two stores its fluxes paired")
+}
+
 /// A block kernel's term was given a densities row shorter than its `sites`.
 #[cold]
 #[inline(never)]

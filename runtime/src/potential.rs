@@ -328,6 +328,12 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// `flux[flux_at[k * N + c]..][..sites]`, the rows disjoint. One buffer rather than a slice
     /// of rows, so that the optimiser knows the kernel's stores alias none of its loads.
     ///
+    /// With `PAIRED = true`, for terms of exactly two reads (a face's two slots), the rows of
+    /// read 0 take the sum `u + v` of the two reads' fluxes and those of read 1 their
+    /// difference `u − v`, each added to what the rows hold (written, with `FRESH`): a
+    /// discretisation whose stencils give a face's corners `±u ± v` then reads one row a
+    /// corner instead of two. A term of other reads panics with `PAIRED`.
+    ///
     /// Read `k`'s fluxes come out times `flux_scale[k]` (one scale per read): the kernel
     /// multiplies the scalar factor of each contribution (`s` of `s · v`), one multiplication
     /// a site, so that a discretisation folds its transposed stencil's weight into the flux
@@ -342,7 +348,7 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
-    fn term_flux_block_from<'a, S: SlotSource<'a, T, N>, const FRESH: bool>(
+    fn term_flux_block_from<'a, S: SlotSource<'a, T, N>, const FRESH: bool, const PAIRED: bool>(
         &self,
         term: usize,
         index: &[usize],
