@@ -58,9 +58,13 @@
 //!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
 //!   evaluation by evaluation, so the term number and its index slice are invariant in it and
 //!   the inlined kernel's `match term` and index loads leave the loop.
-//! - The gather adds each slot's transposed stencil, `f += scale · (Σ s⁺ − Σ s⁻)`, two slots
-//!   of one shape per pass, each source a contiguous run of ring rows, into coordinate-major
-//!   rows that are interleaved into the force once. The node rows whose site rows all lie in
+//! - Where a slot's transposed stencil is one signed group, its scale (`−V` times the
+//!   stencil's weight) is the slot's [`Kind::flux_scale`]: block kernels multiply it into
+//!   their fluxes at one multiplication a site (the per-site path as it copies fluxes into
+//!   the ring), so the gather adds `f += Σ s⁺ − Σ s⁻` without multiplying. A face's two
+//!   slots are stored paired, sum and difference ([`paired_gather`]), so each corner reads
+//!   one row. The gather takes two groups of one shape per pass, each source a contiguous
+//!   run of ring rows, into coordinate-major rows that are interleaved into the force once. The node rows whose site rows all lie in
 //!   one window of the site ring (all of a band's but its first one or two) are one pass
 //!   over all their padded places.
 //! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
@@ -68,9 +72,9 @@
 //!
 //! What is still paid: on the per-site path, the jet and flux are full structs in memory;
 //! slot values of wide stencils are stored in a block buffer between the stencil and the
-//! kernel; the gather multiplies once per slot where a hand-written kernel folds the scales
-//! into its fluxes; and the places between sites are computed and zeroed (about `2 / row` of
-//! the work on a band's runs).
+//! kernel; the gather writes coordinate-major rows that are interleaved into the force after,
+//! where a hand-written kernel stores the force from its gather pass; and the places between
+//! sites are computed and zeroed (about `2 / row` of the work on a band's runs).
 
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
