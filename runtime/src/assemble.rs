@@ -63,10 +63,10 @@
 //!   their fluxes at one multiplication a site (the per-site path as it copies fluxes into
 //!   the ring), so the gather adds `f += Σ s⁺ − Σ s⁻` without multiplying. A face's two
 //!   slots are stored paired, sum and difference ([`paired_gather`]), so each corner reads
-//!   one row. The gather takes two groups of one shape per pass, each source a contiguous
-//!   run of ring rows, into coordinate-major rows that are interleaved into the force once. The node rows whose site rows all lie in
-//!   one window of the site ring (all of a band's but its first one or two) are one pass
-//!   over all their padded places.
+//!   one row. The gather takes runs of groups of one shape per pass, each source a
+//!   contiguous run of ring rows, into coordinate-major rows that are interleaved into the
+//!   force once. The node rows whose site rows all lie in one window of the site ring (all
+//!   of a band's but its first one or two) are one pass over all their padded places.
 //! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
 //!   about `2 / chunk_rows` of the work.
 //!

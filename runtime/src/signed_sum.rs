@@ -127,9 +127,9 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
 /// `out (=|+=) Σ_g scale_g · (Σ pos_g − Σ neg_g)` elementwise over `components` rows of
 /// `len`: row `c` of the output at `out[c * out_stride ..]`, of each source at
 /// `row(source)[c * src_stride ..]`. Each group is one straight pass per component,
-/// monomorphised for up to four positive and four negative rows, two groups of one shape
-/// sharing a pass (a run), and two runs sharing one where their rows fit
-/// [`MAX_PASS_ROWS`]; the sources are found once for all components. `overwrite` writes the
+/// monomorphised for up to four positive and four negative rows; unit groups of one shape
+/// share a pass (a run, of two, or of four edge-like groups), and two runs share one where
+/// their rows fit [`MAX_PASS_ROWS`]; the sources are found once for all components. `overwrite` writes the
 /// first group's value; otherwise every group is added to `out` in turn.
 #[inline]
 pub(crate) fn combine_rows<'a, T: Real, E>(
@@ -185,13 +185,16 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
     }
 }
 
-/// The most rows one pass of [`combine_rows`] reads, per component: more would not stay in
-/// registers (x86-64 has sixteen, and the pass needs three more for its output, index and
-/// length).
-const MAX_PASS_ROWS: usize = 12;
+/// The most rows one pass of [`combine_rows`] reads, per component. x86-64 has sixteen
+/// general registers and a pass needs three more for its output, index and length, so the
+/// widest passes spill a row pointer or two; one pass over the force rows fewer (fourteen rows:
+/// four edge-like groups and two second differences, all of a sheet's stretch, shear and
+/// bending) still measured faster than the spills cost.
+const MAX_PASS_ROWS: usize = 14;
 
-/// The most groups of one shape a run of [`combine_rows`] takes: more measured no faster.
-const MAX_RUN: usize = 2;
+/// The most groups of one shape a run of [`combine_rows`] takes (four only for the `(1, 1)`
+/// groups of edges and paired faces; runs of other shapes have passes for two).
+const MAX_RUN: usize = 4;
 
 /// How many of the first groups of `groups` (at most [`MAX_RUN`]) have the first one's shape:
 /// a run, which shares one pass over the output; zero where there are none.
@@ -314,6 +317,7 @@ fn run_pass<'a, T: Real, E>(
     }
     arms!(
         ((1, 1, 2), false),
+        ((1, 1, 4), false),
         ((2, 2, 2), false),
         ((2, 2, 2), true),
         ((2, 0, 2), false)
@@ -416,7 +420,8 @@ fn two_runs_pass<'a, T: Real, E>(
         (((1, 1, 2), false), ((2, 2, 2), true)),
         (((2, 2, 2), false), ((1, 1, 2), false)),
         (((2, 2, 2), true), ((1, 1, 2), false)),
-        (((2, 2, 2), true), ((2, 2, 2), true))
+        (((2, 2, 2), true), ((2, 2, 2), true)),
+        (((1, 1, 4), false), ((2, 2, 2), true))
     )
 }
 
@@ -1093,7 +1098,9 @@ mod tests {
     fn shared_passes_equal_one_pass_a_group() {
         let (n, components) = (29, 3);
         let data = rows_of_values(12, components * n, (7, 5, 13), 0.41, 2.3);
-        let groups: [&[(usize, f64)]; 8] = [
+        // Mixed shapes; then the grid benchmark's gather: four edge-like groups (one run) and
+        // two second differences (doubled centres) in one pass.
+        let mixed: &[&[(usize, f64)]] = &[
             &[(0, -1.5), (1, 1.5)],
             &[(2, -2.5), (3, 2.5)],
             &[(4, 0.5), (5, -0.5), (6, 0.5), (7, -0.5)],
@@ -1102,6 +1109,14 @@ mod tests {
             &[(3, 1.0), (4, -2.0), (5, 1.0)],
             &[(10, 0.5), (11, 0.5)],
             &[(9, 0.5), (8, 0.5)],
+        ];
+        let edges_then_bends: &[&[(usize, f64)]] = &[
+            &[(0, -1.0), (1, 1.0)],
+            &[(2, -1.0), (3, 1.0)],
+            &[(4, 1.0), (5, -1.0)],
+            &[(6, -1.0), (7, 1.0)],
+            &[(8, 2.0), (9, -4.0), (10, 2.0)],
+            &[(9, 1.0), (10, -2.0), (11, 1.0)],
         ];
         // Unit groups share passes; scaled ones take one pass each, and must agree too.
         let sum_of = |g: &[(usize, f64)], unit: bool| {
@@ -1118,7 +1133,11 @@ mod tests {
             src_stride: n,
         };
         let row = |k: &usize| &data[*k][..];
-        for (unit, overwrite) in [(true, true), (true, false), (false, true), (false, false)] {
+        let cases = [(true, true), (true, false), (false, true), (false, false)];
+        for (groups, (unit, overwrite)) in [mixed, edges_then_bends]
+            .into_iter()
+            .flat_map(|g| cases.map(|c| (g, c)))
+        {
             let mut all = sum_of(groups[0], unit);
             for g in &groups[1..] {
                 all.extend(sum_of(g, unit));
