@@ -386,11 +386,10 @@ fn blocks_equal_sites_bitwise() {
     }
 }
 
-/// A block kernel given the wrong number of flux rows stops with a message naming the term
-/// and the rows, before it touches any.
-#[test]
-#[should_panic(expected = "term 0 takes 3 `flux_at` rows, but 2 were given")]
-fn wrong_flux_row_count_is_named() {
+/// Stretch's block kernel (term 0, one read, in `R^3`) over four sites with valid reads and
+/// cache, given the flux rows at `flux_at` and the scales `flux_scale`, fresh, paired or not:
+/// the checks below give it one wrong input each.
+fn stretch_block<const PAIRED: bool>(flux_at: &[usize], flux_scale: &[f64]) {
     let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
     let sites = 4;
     let read = vec![0.5; sites];
@@ -398,43 +397,33 @@ fn wrong_flux_row_count_is_named() {
     let cache = [&read[..]];
     let mut buffer = vec![0.0; 3 * sites];
     let mut densities = vec![0.0; sites];
-    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
+    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, PAIRED>(
         &p,
         0,
         &[0],
         &RowSlots::new(&reads),
         &cache,
         &mut buffer,
-        &[0, sites],
-        &[1.0],
+        flux_at,
+        flux_scale,
         &mut densities,
         sites,
     );
+}
+
+/// A block kernel given the wrong number of flux rows stops with a message naming the term
+/// and the rows, before it touches any.
+#[test]
+#[should_panic(expected = "term 0 takes 3 `flux_at` rows, but 2 were given")]
+fn wrong_flux_row_count_is_named() {
+    stretch_block::<false>(&[0, 4], &[1.0]);
 }
 
 /// Only a term of two reads stores its fluxes paired; another says so.
 #[test]
 #[should_panic(expected = "term 0 reads 1 slots, but only a term of two stores its fluxes paired")]
 fn pairing_a_term_of_one_read_is_named() {
-    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
-    let sites = 4;
-    let read = vec![0.5; sites];
-    let reads = [&read[..]; 3];
-    let cache = [&read[..]];
-    let mut buffer = vec![0.0; 3 * sites];
-    let mut densities = vec![0.0; sites];
-    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, true>(
-        &p,
-        0,
-        &[0],
-        &RowSlots::new(&reads),
-        &cache,
-        &mut buffer,
-        &[0, sites, 2 * sites],
-        &[1.0],
-        &mut densities,
-        sites,
-    );
+    stretch_block::<true>(&[0, 4, 8], &[1.0]);
 }
 
 /// A block kernel given the wrong number of flux scales stops with a message naming the
@@ -442,23 +431,5 @@ fn pairing_a_term_of_one_read_is_named() {
 #[test]
 #[should_panic(expected = "term 0 takes 1 `flux_scale` values (one a read), but 2 were given")]
 fn wrong_flux_scale_count_is_named() {
-    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
-    let sites = 4;
-    let read = vec![0.5; sites];
-    let reads = [&read[..]; 3];
-    let cache = [&read[..]];
-    let mut buffer = vec![0.0; 3 * sites];
-    let mut densities = vec![0.0; sites];
-    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
-        &p,
-        0,
-        &[0],
-        &RowSlots::new(&reads),
-        &cache,
-        &mut buffer,
-        &[0, sites, 2 * sites],
-        &[1.0, 1.0],
-        &mut densities,
-        sites,
-    );
+    stretch_block::<false>(&[0, 4, 8], &[1.0, 1.0]);
 }
