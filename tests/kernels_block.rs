@@ -222,18 +222,15 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
             let source = RowSlots::new(&read_refs);
             let mut densities = vec![f64::NAN; SITES];
             let ones = vec![1.0; info.reads.len()];
-            p.term_flux_block_from::<_, true, false>(
+            let block = Block {
                 term,
-                &index,
-                &source,
-                &cache_refs,
-                &mut buffer,
-                &flux_at,
-                &ones,
-                &mut densities,
-                SITES,
-            )
-            .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+                index: &index,
+                source: &source,
+                cache: &cache_refs,
+                flux_at: &flux_at,
+                sites: SITES,
+            };
+            block.run::<_, M, N, true, false>(p, &mut buffer, &ones, &mut densities);
             for k in 0..rows {
                 let before = &buffer[flux_at[k] - gap..flux_at[k]];
                 assert!(
@@ -256,18 +253,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .collect();
             let mut scaled = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
             let mut scaled_densities = vec![f64::NAN; SITES];
-            p.term_flux_block_from::<_, true, false>(
-                term,
-                &index,
-                &source,
-                &cache_refs,
-                &mut scaled,
-                &flux_at,
-                &scales,
-                &mut scaled_densities,
-                SITES,
-            )
-            .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            block.run::<_, M, N, true, false>(p, &mut scaled, &scales, &mut scaled_densities);
             for k in 0..rows {
                 for i in 0..SITES {
                     let (got, unscaled) = (scaled[flux_at[k] + i], buffer[flux_at[k] + i]);
@@ -290,35 +276,11 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 let paired_rows = |fresh: bool, start: &[f64]| {
                     let mut out = start.to_vec();
                     let mut dens = vec![f64::NAN; SITES];
-                    let (o, d) = (&mut out, &mut dens);
-                    let offered = if fresh {
-                        p.term_flux_block_from::<_, true, true>(
-                            term,
-                            &index,
-                            &source,
-                            &cache_refs,
-                            o,
-                            &flux_at,
-                            &ones,
-                            d,
-                            SITES,
-                        )
+                    if fresh {
+                        block.run::<_, M, N, true, true>(p, &mut out, &ones, &mut dens);
                     } else {
-                        p.term_flux_block_from::<_, false, true>(
-                            term,
-                            &index,
-                            &source,
-                            &cache_refs,
-                            o,
-                            &flux_at,
-                            &ones,
-                            d,
-                            SITES,
-                        )
-                    };
-                    offered.unwrap_or_else(|| {
-                        panic!("{}: term {term} offers no flux block", p.name())
-                    });
+                        block.run::<_, M, N, false, true>(p, &mut out, &ones, &mut dens);
+                    }
                     assert_eq!(sum_in_lanes(&dens).to_bits(), density.to_bits());
                     out
                 };
@@ -358,6 +320,49 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
         }
     }
     blocks
+}
+
+/// The inputs of one term's `term_flux_block_from` calls over the test's sites that stay
+/// the same from call to call.
+struct Block<'b> {
+    term: usize,
+    index: &'b [usize],
+    source: &'b RowSlots<'b, f64>,
+    cache: &'b [&'b [f64]],
+    flux_at: &'b [usize],
+    sites: usize,
+}
+
+impl Block<'_> {
+    /// The call with these flux rows, scales and densities, `FRESH` and `PAIRED` or not;
+    /// panics where the term offers no block kernel.
+    fn run<
+        P: Potential<f64, M, N>,
+        const M: usize,
+        const N: usize,
+        const FRESH: bool,
+        const PAIRED: bool,
+    >(
+        &self,
+        p: &P,
+        flux: &mut [f64],
+        flux_scale: &[f64],
+        densities: &mut [f64],
+    ) {
+        let term = self.term;
+        p.term_flux_block_from::<_, FRESH, PAIRED>(
+            term,
+            self.index,
+            self.source,
+            self.cache,
+            flux,
+            self.flux_at,
+            flux_scale,
+            densities,
+            self.sites,
+        )
+        .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+    }
 }
 
 fn suite<const M: usize, const N: usize>(seed: u64) -> usize {
