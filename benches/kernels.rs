@@ -4,12 +4,12 @@
 //! for each term and each assignment of the term's outer sum indices (precomputed once, as a
 //! discretisation would) call the kernel, accumulating into the jet's `Flux`. The generated
 //! side calls `Potential::term_flux`; the hand-written side calls the straight-line functions
-//! in `tests/common/handwritten.rs`, which the tests check against the generated ones.
+//! in `tests/kernels/common/handwritten.rs`, which the tests check against the generated ones.
 //!
 //! Run with `cargo bench --bench kernels`; `generated / handwritten` is the cost of going
 //! through the code generator.
 
-#[path = "../tests/common/handwritten.rs"]
+#[path = "../tests/kernels/common/handwritten.rs"]
 mod handwritten;
 
 use divan::{black_box, Bencher};

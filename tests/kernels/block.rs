@@ -7,11 +7,11 @@
 //! is never read), and scales each read's fluxes by its `flux_scale`; terms with inner sums or
 //! reading `q` or `t` are not offered and have no rest cache.
 
-mod common;
-
-use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
-use common::jets::{jet_pair, Rng, SHAPES};
-use common::{bending, shear, stretch};
+use crate::common::custom::{
+    assorted, attractor, graded, laplacian_bending, membrane, opening, twist,
+};
+use crate::common::jets::{jet_pair, Rng, SHAPES};
+use crate::common::{bending, shear, stretch};
 use frechet::kernel::{sum_in_lanes, RowSlots};
 use frechet::{Axis, Flux, Jet, Potential, Slot};
 

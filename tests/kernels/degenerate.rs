@@ -12,13 +12,14 @@
 // Component loops index several arrays at once, as the formulas do.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::custom::{
+use crate::common;
+use crate::common::custom::{
     assorted, attractor, graded, kinks, laplacian_bending, membrane, opening, twist, Kinks,
 };
-use common::jets::{flux_is_finite, jet_pair, per_axis, per_pair_symmetric, to_f32, Rng, SHAPES};
-use common::{bending, shear, stretch};
+use crate::common::jets::{
+    flux_is_finite, jet_pair, per_axis, per_pair_symmetric, to_f32, Rng, SHAPES,
+};
+use crate::common::{bending, shear, stretch};
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Flux, Jet, Potential, Real};
 
@@ -235,7 +236,7 @@ fn kinks_away_from_zero<const M: usize, const N: usize>() {
 /// (shear and membrane square a product of two first derivatives: `(x²)²` must not overflow).
 /// The scales multiply the shapes whose slots are of order one.
 fn extremes<const M: usize, const N: usize>() {
-    use common::jets::Shape;
+    use crate::common::jets::Shape;
     let shapes = [Shape::Plain, Shape::NearlyParallel, Shape::NearRest];
     for &(scale, scale32) in &[
         (1e-60, 1e-8f32),

@@ -3,9 +3,7 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use frechet_runtime::{Assembly, Grid, Potential};
 
 fn random_state<const M: usize, const N: usize>(

@@ -1,9 +1,7 @@
 //! `check_coefficients` accepts finite non-negative coefficients and rejects NaN, infinite and
 //! negative ones, naming the potential, the coefficient and the position in it.
 
-mod common;
-
-use common::custom::{Assorted, Attractor, Graded, Twist};
+use crate::common::custom::{Assorted, Attractor, Graded, Twist};
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{CoefficientError, Field, Potential};
 

@@ -6,7 +6,7 @@
 
 /// The runtime tests' hand-written potentials (same formulas and field names as the
 /// built-ins) and their deterministic generator.
-#[path = "../../runtime/tests/common/mod.rs"]
+#[path = "../../runtime/tests/integration/common/mod.rs"]
 pub mod hand;
 
 pub use hand::{per_axis, per_pair, smooth_map, Rng};

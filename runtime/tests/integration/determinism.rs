@@ -2,9 +2,7 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use frechet_runtime::{Field, Grid, Model};
 
 fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {

@@ -6,12 +6,10 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod grid_common;
-
+use crate::common::hand;
+use crate::common::*;
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Assembly, Field, Grid, Model, Potential};
-use grid_common::hand;
-use grid_common::*;
 
 frechet::potential! {
     /// The hand-written `Laplace`: an inner sum.

@@ -7,12 +7,12 @@
 //! 1e-6 relative (see `common::fd::check_flux` for the tolerance), the returned densities agree,
 //! term fluxes stay inside the slots their terms declare, and term fluxes sum to the whole.
 
-mod common;
-
-use common::custom::{assorted, attractor, graded, laplacian_bending, membrane, opening, twist};
-use common::fd::{check_potential, config};
-use common::jets::{jets, Rng};
-use common::{bending, shear, stretch};
+use crate::common::custom::{
+    assorted, attractor, graded, laplacian_bending, membrane, opening, twist,
+};
+use crate::common::fd::{check_potential, config};
+use crate::common::jets::{jets, Rng};
+use crate::common::{bending, shear, stretch};
 use proptest::prelude::*;
 
 /// One property per `(M, N)` for a potential built from a coefficient generator.

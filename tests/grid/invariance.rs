@@ -5,15 +5,13 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod grid_common;
-
-use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{Assembly, Grid, Model, Potential};
-use grid_common::hand::{
+use crate::common::hand::{
     assert_balanced, assert_same_bits, flat_sheet, internal_in_pool, near_rest, rigid_motion,
     zigzag, ZIGZAG_DIRECTIONS, ZIGZAG_PATTERNS,
 };
-use grid_common::*;
+use crate::common::*;
+use frechet::potentials::{Bending, Shear, Stretch};
+use frechet::{Assembly, Grid, Model, Potential};
 
 fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     label: &str,

@@ -4,9 +4,7 @@
 // The shared hand-written potentials index small const dimensions like the formulas do.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::Stretch;
+use crate::common::Stretch;
 use frechet_runtime::measure::{IntegratorKind, ModelFactory, Precision, Sweep, WorkPrecision};
 use frechet_runtime::{Error, Grid, Model, ModelBuilder, Real, Result};
 

@@ -1,6 +1,6 @@
 //! Hand-written potentials with the exact formulas of the model (eqs. 12, 19, 24) and a few
 //! that exercise the other placements, plus a small deterministic random generator.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop, clippy::type_complexity)]
 
 use frechet_runtime::kernel::{add, dot, norm, scale, sub, unit};
 use frechet_runtime::{

@@ -7,11 +7,8 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod common;
-mod reference;
-
-use common::*;
-use reference::*;
+use crate::common::*;
+use crate::reference::*;
 
 fn all<const N: usize>(phase: f64) {
     let c1 = [0.8, 1.3];

@@ -2,9 +2,7 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use frechet_runtime::{obj_string, Grid, Model, Scene, VelocityVerlet};
 
 fn count(s: &str, prefix: &str) -> usize {

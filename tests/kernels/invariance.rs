@@ -12,12 +12,10 @@
 // Component loops index several arrays at once, as the formulas do.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::custom::{graded, laplacian_bending, membrane, twist};
-use common::fd::config;
-use common::jets::{entries, flux_entry, flux_slot_norm, jet_pair, Rng, Shape};
-use common::{bending, shear, stretch};
+use crate::common::custom::{graded, laplacian_bending, membrane, twist};
+use crate::common::fd::config;
+use crate::common::jets::{entries, flux_entry, flux_slot_norm, jet_pair, Rng, Shape};
+use crate::common::{bending, shear, stretch};
 use frechet::{Flux, Jet, Potential};
 use proptest::prelude::*;
 

@@ -29,11 +29,11 @@
 // Component loops index several arrays at once, as the formulas do.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::fd::config;
-use common::handwritten;
-use common::jets::{flux_is_finite, jets, per_axis, per_pair, per_pair_symmetric, to_f32, Rng};
+use crate::common::fd::config;
+use crate::common::handwritten;
+use crate::common::jets::{
+    flux_is_finite, jets, per_axis, per_pair, per_pair_symmetric, to_f32, Rng,
+};
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Flux, Jet, Potential};
 use proptest::prelude::*;

@@ -2,9 +2,7 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use frechet_runtime::{
     Assembly, Error, Field, Grid, Integrator, Model, Rk4, StatePart, SymplecticEuler,
     VelocityVerlet,

@@ -7,9 +7,7 @@
 // Pair loops index several arrays at once, as the formulas do.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-
-use common::jets::{jet_pair, per_pair, Rng, SHAPES};
+use crate::common::jets::{jet_pair, per_pair, Rng, SHAPES};
 use frechet::{Jet, Potential, Relation, TermInfo};
 
 frechet::potential! {

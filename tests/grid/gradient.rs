@@ -5,11 +5,9 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-mod grid_common;
-
+use crate::common::*;
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{Assembly, Grid, Potential};
-use grid_common::*;
 
 /// The time the densities are evaluated at (`Graded` depends on it).
 const TIME: f64 = 0.3;

@@ -8,11 +8,8 @@
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
-#[path = "../runtime/tests/reference/mod.rs"]
-mod reference;
-
+use crate::reference::{bending_el, convergence, d1, d2, norm, rest, shear_el, stretch_el};
 use frechet::potentials::{Bending, Shear, Stretch};
-use reference::{bending_el, convergence, d1, d2, norm, rest, shear_el, stretch_el};
 
 /// The rest shape is not arc-length parametrised: `|∂_j s|` and `|∂²_j s|` vary over Q and
 /// differ from 1 and 0.

@@ -1,0 +1,17 @@
+//! The runtime with hand-written potentials: discrete gradient, continuum convergence,
+//! invariance, dynamics, determinism, errors, output and measurement.
+//!
+//! One test binary with a module per property, so each potential's assembly is compiled once
+//! for all of them.
+
+mod common;
+mod reference;
+
+mod continuum;
+mod determinism;
+mod dynamics;
+mod errors;
+mod gradient;
+mod invariance;
+mod measure;
+mod output;

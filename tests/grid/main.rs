@@ -1,0 +1,14 @@
+//! The runtime's grid properties again with the macro-generated built-ins and custom
+//! potentials, and generated == hand-written on the grid.
+//!
+//! One test binary with a module per property, so each potential's assembly is compiled once
+//! for all of them.
+
+mod common;
+#[path = "../../runtime/tests/integration/reference/mod.rs"]
+mod reference;
+
+mod continuum;
+mod generated_vs_handwritten;
+mod gradient;
+mod invariance;
