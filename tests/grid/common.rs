@@ -9,7 +9,7 @@
 #[path = "../../runtime/tests/integration/common/mod.rs"]
 pub mod hand;
 
-pub use hand::{per_axis, per_pair, smooth_map, Rng};
+pub use hand::{per_axis, per_pair, rest_and_state, smooth_map, Rng};
 
 use frechet::{Field, Grid};
 
@@ -121,26 +121,4 @@ pub fn grids<const M: usize>() -> Vec<(&'static str, Grid<f64, M>)> {
         ("disc", disc(&g)),
         ("L-shape", l_shape(&g)),
     ]
-}
-
-/// A smooth rest shape and a random state near a stretched copy of it; nodes outside Q hold
-/// NaN, so reading them poisons the result.
-pub fn rest_and_state<const M: usize, const N: usize>(
-    grid: &Grid<f64, M>,
-    rng: &mut Rng,
-) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
-    let mut rest = Vec::with_capacity(grid.len());
-    let mut x = Vec::with_capacity(grid.len());
-    for i in 0..grid.len() {
-        if grid.is_inside(i) {
-            let s: [f64; N] = smooth_map(&grid.q(i), 0.3);
-            let noise: [f64; N] = rng.vector(0.05);
-            rest.push(s);
-            x.push(core::array::from_fn(|d| s[d] * 1.1 + noise[d]));
-        } else {
-            rest.push([f64::NAN; N]);
-            x.push([f64::NAN; N]);
-        }
-    }
-    (rest, x)
 }

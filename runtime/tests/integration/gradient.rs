@@ -6,27 +6,6 @@
 use crate::common::*;
 use frechet_runtime::{Assembly, Field, Grid, Potential};
 
-fn rest_and_state<const M: usize, const N: usize>(
-    grid: &Grid<f64, M>,
-    rng: &mut Rng,
-) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
-    let mut rest = Vec::new();
-    let mut x = Vec::new();
-    for i in 0..grid.len() {
-        if grid.is_inside(i) {
-            let s: [f64; N] = smooth_map(&grid.q(i), 0.3);
-            let noise: [f64; N] = rng.vector(0.05);
-            rest.push(s);
-            x.push(core::array::from_fn(|d| s[d] * 1.1 + noise[d]));
-        } else {
-            // Nodes outside Q must never be read.
-            rest.push([f64::NAN; N]);
-            x.push([f64::NAN; N]);
-        }
-    }
-    (rest, x)
-}
-
 fn check_gradient<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     grid: &Grid<f64, M>,
     potential: P,

@@ -565,6 +565,28 @@ pub fn smooth_map<const M: usize, const N: usize>(q: &[f64; M], phase: f64) -> [
     })
 }
 
+/// A smooth rest shape and a random state near a stretched copy of it; nodes outside Q hold
+/// NaN, so reading them poisons the result.
+pub fn rest_and_state<const M: usize, const N: usize>(
+    grid: &Grid<f64, M>,
+    rng: &mut Rng,
+) -> (Vec<[f64; N]>, Vec<[f64; N]>) {
+    let mut rest = Vec::with_capacity(grid.len());
+    let mut x = Vec::with_capacity(grid.len());
+    for i in 0..grid.len() {
+        if grid.is_inside(i) {
+            let s: [f64; N] = smooth_map(&grid.q(i), 0.3);
+            let noise: [f64; N] = rng.vector(0.05);
+            rest.push(s);
+            x.push(core::array::from_fn(|d| s[d] * 1.1 + noise[d]));
+        } else {
+            rest.push([f64::NAN; N]);
+            x.push([f64::NAN; N]);
+        }
+    }
+    (rest, x)
+}
+
 /// A random rotation of R^N: a product of Givens rotations in every plane.
 pub fn rotation<const N: usize>(rng: &mut Rng) -> [[f64; N]; N] {
     let mut r = [[0.0; N]; N];
