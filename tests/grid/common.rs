@@ -9,7 +9,9 @@
 #[path = "../../runtime/tests/integration/common/mod.rs"]
 pub mod hand;
 
-pub use hand::{per_axis, per_pair, rest_and_state, smooth_map, Rng};
+pub use hand::{
+    assert_force_is_minus_gradient, per_axis, per_pair, rest_and_state, smooth_map, Rng,
+};
 
 use frechet::{Field, Grid};
 

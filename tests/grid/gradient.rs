@@ -39,30 +39,9 @@ fn check_gradient<const M: usize, const N: usize, P: Potential<f64, M, N> + 'sta
         scale > 0.0 && scale.is_finite(),
         "{name}: force scale {scale}"
     );
-    let eps = 1e-6;
-    let mut worst = 0.0f64;
-    for i in 0..grid.len() {
-        if !grid.is_inside(i) {
-            assert_eq!(force[i], [0.0; N], "{name}: force outside Q at node {i}");
-            continue;
-        }
-        for d in 0..N {
-            let x0 = x[i][d];
-            x[i][d] = x0 + eps;
-            let ep = asm.energy(&x, TIME).unwrap();
-            x[i][d] = x0 - eps;
-            let em = asm.energy(&x, TIME).unwrap();
-            x[i][d] = x0;
-            let fd = -(ep - em) / (2.0 * eps);
-            let err = (force[i][d] - fd).abs();
-            worst = worst.max(err);
-            assert!(
-                err <= 1e-6 * scale,
-                "{name}: node {i} comp {d}: force {} vs -dE/dx {fd} (scale {scale:.3e})",
-                force[i][d]
-            );
-        }
-    }
+    let energy = |x: &[[f64; N]]| asm.energy(x, TIME).unwrap();
+    let worst =
+        assert_force_is_minus_gradient(&name, grid, energy, &mut x, &force, scale, |_| true);
     println!("{name}: max |F + FD| = {worst:.2e} (max |F| = {scale:.2e})");
 }
 

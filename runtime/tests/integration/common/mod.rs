@@ -587,6 +587,48 @@ pub fn rest_and_state<const M: usize, const N: usize>(
     (rest, x)
 }
 
+/// Checks `force` against minus the central differences (step 1e-6) of `energy` at `x`, on
+/// every component of every node inside Q that `probe` accepts, each within 1e-6 of `scale`;
+/// the force outside Q must be exactly zero. Returns the largest difference.
+pub fn assert_force_is_minus_gradient<const M: usize, const N: usize>(
+    name: &str,
+    grid: &Grid<f64, M>,
+    energy: impl Fn(&[[f64; N]]) -> f64,
+    x: &mut [[f64; N]],
+    force: &[[f64; N]],
+    scale: f64,
+    probe: impl Fn(usize) -> bool,
+) -> f64 {
+    let eps = 1e-6;
+    let mut worst = 0.0f64;
+    for i in 0..grid.len() {
+        if !grid.is_inside(i) {
+            assert_eq!(force[i], [0.0; N], "{name}: force outside Q at node {i}");
+            continue;
+        }
+        if !probe(i) {
+            continue;
+        }
+        for d in 0..N {
+            let x0 = x[i][d];
+            x[i][d] = x0 + eps;
+            let ep = energy(x);
+            x[i][d] = x0 - eps;
+            let em = energy(x);
+            x[i][d] = x0;
+            let fd = -(ep - em) / (2.0 * eps);
+            let err = (force[i][d] - fd).abs();
+            worst = worst.max(err);
+            assert!(
+                err <= 1e-6 * scale,
+                "{name}: node {i} comp {d}: force {} vs -dE/dx {fd} (scale {scale:.3e})",
+                force[i][d]
+            );
+        }
+    }
+    worst
+}
+
 /// A random rotation of R^N: a product of Givens rotations in every plane.
 pub fn rotation<const N: usize>(rng: &mut Rng) -> [[f64; N]; N] {
     let mut r = [[0.0; N]; N];
