@@ -6,8 +6,11 @@
 //! cargo run --release --example force_evaluations -- SIDE TYPE N EVALUATIONS
 //! ```
 //!
-//! `SIDE` is `generated` or `handwritten`, `TYPE` `f64` or `f32`. It prints the fastest
-//! evaluation's time per node and the summed energy (so that nothing is optimised away).
+//! `SIDE` is `generated`, `handwritten` or `both`, `TYPE` `f64` or `f32`. It prints the
+//! fastest evaluation's time per node and the summed energy (so that nothing is optimised
+//! away). `both` alternates the two sides evaluation by evaluation and prints each side's
+//! fastest time and their ratio: this machine's speed drifts within seconds, and drift then
+//! falls on both sides alike.
 //! Instructions per node are the difference between two runs that differ only in
 //! `EVALUATIONS`, divided by the extra evaluations and the nodes, which leaves out the
 //! set-up.
@@ -24,7 +27,7 @@ use handwritten_grid::{Coefficients, HandGrid};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: force_evaluations generated|handwritten f64|f32 N EVALUATIONS";
+    let usage = "usage: force_evaluations generated|handwritten|both f64|f32 N EVALUATIONS";
     let [side, ty, n, evaluations] = &args[..] else {
         eprintln!("{usage}");
         std::process::exit(2);
@@ -37,17 +40,18 @@ fn main() {
         eprintln!("N must be at least 3 and EVALUATIONS at least 1");
         std::process::exit(2);
     }
-    let generated = match side.as_str() {
-        "generated" => true,
-        "handwritten" => false,
+    let sides: &[Side] = match side.as_str() {
+        "generated" => &[Side::Generated],
+        "handwritten" => &[Side::Handwritten],
+        "both" => &[Side::Generated, Side::Handwritten],
         _ => {
             eprintln!("{usage}");
             std::process::exit(2);
         }
     };
     match ty.as_str() {
-        "f64" => run::<f64>(generated, n, evaluations),
-        "f32" => run::<f32>(generated, n, evaluations),
+        "f64" => run::<f64>(sides, n, evaluations),
+        "f32" => run::<f32>(sides, n, evaluations),
         _ => {
             eprintln!("{usage}");
             std::process::exit(2);
@@ -58,7 +62,13 @@ fn main() {
 /// One side's evaluation: writes the force, returns the energy.
 type Evaluation<T> = dyn FnMut(&mut [[T; 3]]) -> T + Send;
 
-fn run<T: Real>(generated: bool, n: usize, evaluations: usize) {
+#[derive(Clone, Copy, PartialEq)]
+enum Side {
+    Generated,
+    Handwritten,
+}
+
+fn run<T: Real>(sides: &[Side], n: usize, evaluations: usize) {
     let t = T::from_f64;
     let grid = Grid::<T, 2>::from_box([T::ZERO; 2], [T::ONE; 2], [n - 1, n - 1])
         .expect("a box grid of at least 3 × 3 nodes");
@@ -86,38 +96,60 @@ fn run<T: Real>(generated: bool, n: usize, evaluations: usize) {
         shear: [t(0.5), t(0.5)],
         bending: [t(0.01), t(0.02)],
     };
-    let mut evaluate: Box<Evaluation<T>> = if generated {
-        let model = Model::builder(grid.clone())
-            .rest_positions(rest.clone())
-            .potential(Stretch::new(c.stretch))
-            .potential(Shear::new([[T::ZERO, c.shear[0]], [c.shear[1], T::ZERO]]))
-            .potential(Bending::new(c.bending))
-            .build()
-            .expect("a valid sheet");
-        Box::new(move |f| {
-            model
-                .internal_force(&x, T::ZERO, f)
-                .expect("a finite state")
-        })
-    } else {
-        let hand = HandGrid::new([n, n], grid.spacing(), c, &rest);
-        Box::new(move |f| hand.force(&x, f))
+    let evaluation = |side: Side| -> Box<Evaluation<T>> {
+        let x = x.clone();
+        match side {
+            Side::Generated => {
+                let model = Model::builder(grid.clone())
+                    .rest_positions(rest.clone())
+                    .potential(Stretch::new(c.stretch))
+                    .potential(Shear::new([[T::ZERO, c.shear[0]], [c.shear[1], T::ZERO]]))
+                    .potential(Bending::new(c.bending))
+                    .build()
+                    .expect("a valid sheet");
+                Box::new(move |f| {
+                    model
+                        .internal_force(&x, T::ZERO, f)
+                        .expect("a finite state")
+                })
+            }
+            Side::Handwritten => {
+                let hand = HandGrid::new([n, n], grid.spacing(), c, &rest);
+                Box::new(move |f| hand.force(&x, f))
+            }
+        }
     };
+    let mut evaluations_of: Vec<Box<Evaluation<T>>> =
+        sides.iter().map(|&s| evaluation(s)).collect();
     let mut force = vec![[T::ZERO; 3]; n * n];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("a pool of one thread");
-    let (mut energy, mut best) = (0.0, f64::INFINITY);
+    let mut energy = 0.0;
+    let mut best = vec![f64::INFINITY; sides.len()];
     pool.install(|| {
         for _ in 0..evaluations {
-            let start = Instant::now();
-            energy += evaluate(&mut force).to_f64();
-            best = best.min(start.elapsed().as_secs_f64());
+            for (evaluate, best) in evaluations_of.iter_mut().zip(&mut best) {
+                let start = Instant::now();
+                energy += evaluate(&mut force).to_f64();
+                *best = best.min(start.elapsed().as_secs_f64());
+            }
         }
     });
-    println!(
-        "{:.2} ns per node (fastest of {evaluations}), summed energy {energy:.6e}",
-        best * 1e9 / (n * n) as f64
-    );
+    let per_node = |t: f64| t * 1e9 / (n * n) as f64;
+    if let [generated, handwritten] = best[..] {
+        println!(
+            "generated {:.2}, hand-written {:.2} ns per node (fastest of {evaluations} alternated), \
+             ratio {:.3}, summed energy {energy:.6e}",
+            per_node(generated),
+            per_node(handwritten),
+            generated / handwritten
+        );
+    } else {
+        println!(
+            "{:.2} ns per node (fastest of {evaluations}), summed energy {energy:.6e}",
+            per_node(best[0])
+        );
+    }
 }

@@ -64,17 +64,22 @@
 //!   the ring), so the gather adds `f += Σ s⁺ − Σ s⁻` without multiplying. A face's two
 //!   slots are stored paired, sum and difference ([`paired_gather`]), so each corner reads
 //!   one row. The gather takes runs of groups of one shape per pass, each source a
-//!   contiguous run of ring rows, into coordinate-major rows that are interleaved into the
-//!   force once. The node rows whose site rows all lie in one window of the site ring (all
-//!   of a band's but its first one or two) are one pass over all their padded places.
+//!   contiguous run of ring rows. Where a row is one line (`M ≤ 2`) and a row alone pays
+//!   a pass's set-up (at least [`ROW_BY_ROW`] nodes), or a row is gathered alone anyway,
+//!   the pass stores the force itself, a node's components interleaved, as a hand-written
+//!   kernel does. Otherwise the node rows whose site rows all lie in one window of the site
+//!   ring (all of a band's but its first one or two) are one pass over all their padded
+//!   places, into coordinate-major rows that are interleaved into the force after.
 //! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
 //!   about `2 / chunk_rows` of the work.
 //!
 //! What is still paid: on the per-site path, the jet and flux are full structs in memory;
 //! slot values of wide stencils are stored in a block buffer between the stencil and the
-//! kernel; the gather writes coordinate-major rows that are interleaved into the force after,
-//! where a hand-written kernel stores the force from its gather pass; and the places between
-//! sites are computed and zeroed (about `2 / row` of the work on a band's runs).
+//! kernel; for short rows and for `M ≥ 3`, the gather writes coordinate-major rows that are
+//! interleaved into the force after; a band's kinds are computed one after another over all
+//! its places, so the gather reads their fluxes back from the second-level cache where a
+//! hand-written kernel of short rows finds them in the first; and the places between sites
+//! are computed and zeroed (about `2 / row` of the work on a band's runs).
 
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
@@ -88,8 +93,8 @@ use crate::kernel::{sum_in_lanes, RowSlots};
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
-    combine_points, combine_rows, CentredSlot, CentredSlots, CornerSlots, Group, Rows, SignedSlot,
-    SignedSlots, SignedSum, MAX_SIGNED_READS,
+    combine_points, combine_rows, combine_rows_stepped, CentredSlot, CentredSlots, CornerSlots,
+    Group, Rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
@@ -572,6 +577,32 @@ fn fill_slot<T: Real, const N: usize>(
     combine_rows(taps, src, out, rows, true);
 }
 
+/// Where a gather writes.
+enum GatherOut<'a, T> {
+    /// The padded, coordinate-major gather rows (see [`write_rows`]).
+    Rows(&'a mut [T]),
+    /// One node row of the force itself, its `[T; N]` one after another: a row of one line
+    /// gathered alone, stored from the gather's pass. A burst of stores interleaving
+    /// coordinate-major rows into a force too large for the caches costs more than the
+    /// strided stores of the pass, whose misses overlap its arithmetic.
+    Force(&'a mut [T]),
+}
+
+impl<T> GatherOut<'_, T> {
+    fn reborrow(&mut self) -> GatherOut<'_, T> {
+        match self {
+            GatherOut::Rows(acc) => GatherOut::Rows(acc),
+            GatherOut::Force(f) => GatherOut::Force(f),
+        }
+    }
+}
+
+/// Node rows at least this long, where a row is one line, are gathered one by one straight
+/// into the force; shorter ones share a pass (see [`walk_chunk`]). On a sheet of stretch,
+/// shear and bending, rows of 256 nodes run faster one by one, rows of 64 about 5 % slower
+/// (a pass's set-up over too few nodes).
+const ROW_BY_ROW: usize = 128;
+
 /// [`Plan::gather_rows`] for any transposed stencils `gather` whose sources `source` places
 /// in a site ring (several potentials' rings, for a fused pass).
 #[allow(clippy::too_many_arguments)]
@@ -583,7 +614,7 @@ fn gather_sum<'r, T: Real, E, const N: usize>(
     i: usize,
     rows: usize,
     sites: &SiteWindows,
-    acc: &mut [T],
+    out: GatherOut<'_, T>,
     first: bool,
 ) {
     let (pr, stride) = (lay.padded_row, lay.band * lay.padded_row);
@@ -604,7 +635,17 @@ fn gather_sum<'r, T: Real, E, const N: usize>(
             (lay.ring_row(e.ring_slot, 0, w, rho, N) + start).wrapping_add_signed(-e.pad_offset);
         &ring[base..]
     };
-    combine_rows(gather, src, &mut acc[start..], shape, first);
+    match out {
+        GatherOut::Rows(acc) => combine_rows(gather, src, &mut acc[start..], shape, first),
+        GatherOut::Force(force) => {
+            debug_assert!(rows == 1 && lay.lines_per_row == 1);
+            let shape = Rows {
+                out_stride: 1,
+                ..shape
+            };
+            combine_rows_stepped::<T, E, N>(gather, src, force, shape, first);
+        }
+    }
 }
 
 /// Interleaves node rows from the coordinate-major, padded gather rows `acc` (component `c`
@@ -1852,18 +1893,18 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     }
 
     /// The force of node rows `i..i + rows` from the site rows `i - 1 ..= i + rows` (where
-    /// `sites` says they are; for more than one row all in one window), into the padded gather
-    /// rows `acc` (see [`write_rows`]): one pass per component and slot over every padded place
-    /// of the rows, each source a contiguous run of ring rows (the places between lines and
-    /// rows are summed too, from zeros, and not written out). `first` overwrites `acc`,
-    /// otherwise this adds to it.
+    /// `sites` says they are; for more than one row all in one window), into `out`: the padded
+    /// gather rows (see [`write_rows`]) or, for one row of one line, the force row itself. One
+    /// pass per component and slot over every padded place of the rows, each source a
+    /// contiguous run of ring rows (the places between lines and rows are summed too, from
+    /// zeros, and not written out). `first` overwrites `out`, otherwise this adds to it.
     fn gather_rows(
         &self,
         i: usize,
         rows: usize,
         sites: &SiteWindows,
         ring: &[T],
-        acc: &mut [T],
+        out: GatherOut<'_, T>,
         first: bool,
     ) {
         let source = |e: &GatherSource| (ring, *e);
@@ -1874,7 +1915,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             i,
             rows,
             sites,
-            acc,
+            out,
             first,
         );
     }
@@ -2139,13 +2180,13 @@ trait RowWork<T: Real> {
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
     );
-    /// Gathers node rows `i..i + rows` into the gather rows `acc`, overwriting them if `first`.
+    /// Gathers node rows `i..i + rows` into `out`, overwriting it if `first`.
     fn gather_rows(
         &mut self,
         i: usize,
         rows: usize,
         sites: &SiteWindows,
-        acc: &mut [T],
+        out: GatherOut<'_, T>,
         first: bool,
     );
 }
@@ -2185,6 +2226,7 @@ fn walk_chunk<T: Real, const N: usize>(
         windows: lay.windows,
     };
     let end = own.end as isize + 1;
+    let row_by_row = lay.lines_per_row == 1 && lay.row_len >= ROW_BY_ROW;
     // The window holds node rows `first_row..filled`.
     let mut first_row = sites.first - lo;
     let mut filled = first_row;
@@ -2233,21 +2275,27 @@ fn walk_chunk<T: Real, const N: usize>(
             comp_stride,
         };
         work.site_band(b, e, k % lay.windows, own, &view);
-        // Node row `i` is complete once site row `i + 1` is computed. The rows whose site rows
-        // are all in this band's window are gathered together; the one or two before them
-        // read the previous window too, and are gathered one by one.
+        // Node row `i` is complete once site row `i + 1` is computed. Long rows of one line
+        // are gathered one by one, straight into the force. Otherwise the rows whose site
+        // rows are all in this band's window are gathered together; the one or two before
+        // them read the previous window too, and are gathered one by one.
         while next < own.end && next as isize + 2 <= e {
-            let rows = if next as isize > b {
-                ((e - 1) as usize - next).min(own.end - next)
-            } else {
+            let rows = if row_by_row || next as isize <= b {
                 1
+            } else {
+                ((e - 1) as usize - next).min(own.end - next)
             };
             let f = &mut force[(next - own.start) * row_len..][..rows * row_len];
-            if !overwrite {
-                read_rows(lay, f, acc);
+            if row_by_row || (rows == 1 && lay.lines_per_row == 1) {
+                let out = GatherOut::Force(f.as_flattened_mut());
+                work.gather_rows(next, 1, &sites, out, overwrite);
+            } else {
+                if !overwrite {
+                    read_rows(lay, f, acc);
+                }
+                work.gather_rows(next, rows, &sites, GatherOut::Rows(acc), overwrite);
+                write_rows(lay, acc, f);
             }
-            work.gather_rows(next, rows, &sites, acc, overwrite);
-            write_rows(lay, acc, f);
             next += rows;
         }
         b = e;
@@ -2283,11 +2331,11 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
         i: usize,
         rows: usize,
         sites: &SiteWindows,
-        acc: &mut [T],
+        out: GatherOut<'_, T>,
         first: bool,
     ) {
         self.plan
-            .gather_rows(i, rows, sites, &self.scratch.ring, acc, first);
+            .gather_rows(i, rows, sites, &self.scratch.ring, out, first);
     }
 }
 
@@ -2320,7 +2368,7 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         i: usize,
         rows: usize,
         sites: &SiteWindows,
-        acc: &mut [T],
+        mut out: GatherOut<'_, T>,
         first: bool,
     ) {
         fn ring<'r, T: Real, const M: usize, const N: usize>(
@@ -2331,7 +2379,7 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         let Some(gather) = self.gather else {
             for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
                 let plan = a.inner.plan();
-                plan.gather_rows(i, rows, sites, ring(g), acc, first && k == 0);
+                plan.gather_rows(i, rows, sites, ring(g), out.reborrow(), first && k == 0);
             }
             return;
         };
@@ -2343,7 +2391,7 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         }
         let lay = &self.assemblies[0].inner.plan().layout;
         let source = |e: &(usize, GatherSource)| (rings[e.0], e.1);
-        gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, acc, first);
+        gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, out, first);
     }
 }
 

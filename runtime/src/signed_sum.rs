@@ -6,7 +6,8 @@
 //! differences are formed before they are scaled, which also loses fewer bits.
 //!
 //! Over rows of a grid ([`combine_rows`]) each group, or pair of groups of one shape, is one
-//! straight pass per component that the compiler vectorises; inside a block kernel's loop a
+//! straight pass per component that the compiler vectorises, into contiguous rows or, by
+//! [`combine_rows_stepped`], into a row of interleaved nodes; inside a block kernel's loop a
 //! slot is formed by [`SignedSlot`]. [`combine_points`] evaluates the same sums at one site,
 //! operation for operation, so that values computed any of these ways agree bit for bit (the
 //! rest shape's slots at set-up and the body's in an evaluation: `E_h(s) = 0` exactly).
@@ -124,6 +125,48 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
     }
 }
 
+/// Writes `$value` to place `$i` of an output row ([`out_row`]) for `$i` in `0..$n`, the
+/// places `STEP` apart, with `$old` `None` where `$overwrite` and `Some` of the value there
+/// otherwise. The same operations for any `STEP`; with `STEP = 1` a straight loop over a
+/// contiguous row, which vectorises. A macro, not a function taking a closure: a pass's
+/// closure is large, and not always inlined, and it runs once a place.
+macro_rules! write_row {
+    ($step:ident, $out:expr, $n:expr, $overwrite:expr, |$i:ident, $old:ident| $value:expr) => {{
+        let (out, n): (OutRow<'_, _>, usize) = ($out, $n);
+        if $step == 1 {
+            let out = &mut out.data[..n];
+            if $overwrite {
+                for $i in 0..n {
+                    let $old: Option<T> = None;
+                    out[$i] = $value;
+                }
+            } else {
+                for $i in 0..n {
+                    let $old = Some(out[$i]);
+                    out[$i] = $value;
+                }
+            }
+        } else {
+            // Chunks of a constant length and an offset checked once: the loop vectorises
+            // its loads and arithmetic, and stores each lane in place.
+            let c = out.at;
+            assert!(c < $step);
+            let places = out.data[..n * $step].chunks_exact_mut($step).enumerate();
+            if $overwrite {
+                for ($i, o) in places {
+                    let $old: Option<T> = None;
+                    o[c] = $value;
+                }
+            } else {
+                for ($i, o) in places {
+                    let $old = Some(o[c]);
+                    o[c] = $value;
+                }
+            }
+        }
+    }};
+}
+
 /// `out (=|+=) Σ_g scale_g · (Σ pos_g − Σ neg_g)` elementwise over `components` rows of
 /// `len`: row `c` of the output at `out[c * out_stride ..]`, of each source at
 /// `row(source)[c * src_stride ..]`. Each group is one straight pass per component,
@@ -134,6 +177,22 @@ impl<T: Real, E: Clone> SignedSum<T, E> {
 #[inline]
 pub(crate) fn combine_rows<'a, T: Real, E>(
     sum: &SignedSum<T, E>,
+    row: impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+    combine_rows_stepped::<T, E, 1>(sum, row, out, rows, overwrite);
+}
+
+/// [`combine_rows`] into output rows whose places are `STEP` apart: place `i` of row `c` at
+/// `out[c * out_stride + i * STEP]`. With `STEP = N` and `out_stride = 1` that is a row of
+/// nodes of `[T; N]`, so a gather can store the force from its pass, as a hand-written
+/// kernel does, instead of writing coordinate-major rows and interleaving them after; the
+/// sums are the same, operation for operation.
+#[inline]
+pub(crate) fn combine_rows_stepped<'a, T: Real, E, const STEP: usize>(
+    sum: &SignedSum<T, E>,
     mut row: impl FnMut(&E) -> &'a [T],
     out: &mut [T],
     rows: Rows,
@@ -141,7 +200,8 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
 ) {
     if sum.groups.is_empty() && overwrite {
         for c in 0..rows.components {
-            out[c * rows.out_stride..][..rows.len].fill(T::ZERO);
+            let out = out_row::<T, STEP>(out, rows, c);
+            write_row!(STEP, out, rows.len, true, |_i, _old| T::ZERO);
         }
     }
     let (groups, mut at, mut g) = (&sum.groups[..], 0, 0);
@@ -162,7 +222,7 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
         };
         if run >= 2
             && next_run >= 2
-            && two_runs_pass(
+            && two_runs_pass::<T, E, STEP>(
                 (&groups[g..next_g], sources),
                 (&groups[next_g..next_g + next_run], next),
                 &mut row,
@@ -174,8 +234,10 @@ pub(crate) fn combine_rows<'a, T: Real, E>(
             let k2 = groups[next_g].pos + groups[next_g].neg;
             g = next_g + next_run;
             at = next_at + next_run * k2;
-        } else if run < 2 || !run_pass(&groups[g..g + run], sources, &mut row, out, rows, first) {
-            group_pass(&groups[g], sources, &mut row, out, rows, first);
+        } else if run < 2
+            || !run_pass::<T, E, STEP>(&groups[g..g + run], sources, &mut row, out, rows, first)
+        {
+            group_pass::<T, E, STEP>(&groups[g], sources, &mut row, out, rows, first);
             g += 1;
             at += k;
         } else {
@@ -246,6 +308,30 @@ impl Rows {
     }
 }
 
+/// One output row of a pass: with `STEP = 1` its places, contiguous (`at` 0); otherwise
+/// `STEP` values a place, the row's value at `at` of each.
+struct OutRow<'a, T> {
+    data: &'a mut [T],
+    at: usize,
+}
+
+/// Component `c`'s output row of a pass whose places are `STEP` apart.
+#[inline(always)]
+fn out_row<T, const STEP: usize>(out: &mut [T], rows: Rows, c: usize) -> OutRow<'_, T> {
+    if STEP == 1 {
+        OutRow {
+            data: &mut out[c * rows.out_stride..][..rows.len],
+            at: 0,
+        }
+    } else {
+        assert!(rows.out_stride == 1 && c < STEP, "interleaved rows");
+        OutRow {
+            data: &mut out[..rows.len * STEP],
+            at: c,
+        }
+    }
+}
+
 /// The sources of a sum from place `at` on.
 struct Sources<'s, E> {
     all: &'s [E],
@@ -283,7 +369,7 @@ impl<E> Sources<'_, E> {
 /// single passes would (so the result is the same); `false` where the shape or count has no
 /// monomorphised pass.
 #[inline(always)]
-fn run_pass<'a, T: Real, E>(
+fn run_pass<'a, T: Real, E, const STEP: usize>(
     groups: &[Group<T>],
     sources: Sources<'_, E>,
     row: &mut impl FnMut(&E) -> &'a [T],
@@ -306,8 +392,10 @@ fn run_pass<'a, T: Real, E>(
                     let run = run_rows::<T, E, $p, $q, $g>(sources, row, n);
                     for c in 0..rows.components {
                         let r = component_rows(&run, rows, c);
-                        let out = &mut out[c * rows.out_stride..][..rows.len];
-                        two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false>(r, no_run(), out, overwrite);
+                        let out = out_row::<T, STEP>(out, rows, c);
+                        two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
+                            r, no_run(), out, rows.len, overwrite,
+                        );
                     }
                     true
                 })*
@@ -377,7 +465,7 @@ fn no_run<'a, T>() -> RunRows<'a, T, 0, 0, 0> {
 /// their values in order as two passes would (so the result is the same); `false` where a
 /// shape has no monomorphised pass or their rows together exceed [`MAX_PASS_ROWS`].
 #[inline(always)]
-fn two_runs_pass<'a, T: Real, E>(
+fn two_runs_pass<'a, T: Real, E, const STEP: usize>(
     first: (&[Group<T>], Sources<'_, E>),
     second: (&[Group<T>], Sources<'_, E>),
     row: &mut impl FnMut(&E) -> &'a [T],
@@ -405,8 +493,10 @@ fn two_runs_pass<'a, T: Real, E>(
                     let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.1, row, n);
                     for c in 0..rows.components {
                         let (r1, r2) = (component_rows(&run1, rows, c), component_rows(&run2, rows, c));
-                        let out = &mut out[c * rows.out_stride..][..rows.len];
-                        two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2>(r1, r2, out, overwrite);
+                        let out = out_row::<T, STEP>(out, rows, c);
+                        two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
+                            r1, r2, out, rows.len, overwrite,
+                        );
                     }
                     true
                 })*
@@ -463,13 +553,14 @@ fn two_runs_of<
     const Q2: usize,
     const G2: usize,
     const D2: bool,
+    const STEP: usize,
 >(
     first: RunRows<'_, T, P1, Q1, G1>,
     second: RunRows<'_, T, P2, Q2, G2>,
-    out: &mut [T],
+    out: OutRow<'_, T>,
+    n: usize,
     overwrite: bool,
 ) {
-    let n = out.len();
     let (mut p1, mut n1) = first;
     let (mut p2, mut n2) = second;
     for g in 0..G1 {
@@ -502,29 +593,20 @@ fn two_runs_of<
             difference_at(&p2[g], &n2[g], i)
         }
     };
-    if overwrite {
-        for i in 0..n {
-            let mut a = v1(0, i);
-            for g in 1..G1 {
-                a += v1(g, i);
-            }
-            for g in 0..G2 {
-                a += v2(g, i);
-            }
-            out[i] = a;
+    // Overwriting starts from the first group's value, adding from the old one.
+    write_row!(STEP, out, n, overwrite, |i, old| {
+        let mut a = match old {
+            Some(old) => old + v1(0, i),
+            None => v1(0, i),
+        };
+        for g in 1..G1 {
+            a += v1(g, i);
         }
-    } else {
-        for i in 0..n {
-            let mut a = out[i];
-            for g in 0..G1 {
-                a += v1(g, i);
-            }
-            for g in 0..G2 {
-                a += v2(g, i);
-            }
-            out[i] = a;
+        for g in 0..G2 {
+            a += v2(g, i);
         }
-    }
+        a
+    });
 }
 
 /// [`signed_at`] with two negative rows that are both `centre`.
@@ -546,7 +628,7 @@ fn doubled_difference_at<T: Real, const P: usize>(pos: &[&[T]; P], centre: &[T],
 
 /// Dispatches one group to its monomorphised pass.
 #[inline(always)]
-fn group_pass<'a, T: Real, E>(
+fn group_pass<'a, T: Real, E, const STEP: usize>(
     group: &Group<T>,
     sources: Sources<'_, E>,
     row: &mut impl FnMut(&E) -> &'a [T],
@@ -563,15 +645,16 @@ fn group_pass<'a, T: Real, E>(
                     let neg: [&[T]; $q] = sources.rows($p, row, n);
                     for c in 0..rows.components {
                         let (pos, neg) = (rows.of(&pos, c), rows.of(&neg, c));
-                        let out = &mut out[c * rows.out_stride..][..rows.len];
-                        signed_pass::<T, $p, $q>(group.scale, pos, neg, out, overwrite);
+                        let out = out_row::<T, STEP>(out, rows, c);
+                        signed_pass::<T, $p, $q, STEP>(group.scale, pos, neg, out, rows.len, overwrite);
                     }
                 })*
                 // No sources ([`SignedSum::factorise`] makes no larger groups): the value 0.
                 _ => {
                     if overwrite {
                         for c in 0..rows.components {
-                            out[c * rows.out_stride..][..rows.len].fill(T::ZERO);
+                            let out = out_row::<T, STEP>(out, rows, c);
+                            write_row!(STEP, out, rows.len, true, |_i, _old| T::ZERO);
                         }
                     }
                 }
@@ -609,14 +692,14 @@ fn group_pass<'a, T: Real, E>(
 /// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `out.len()`, as
 /// [`signed_value`] forms it.
 #[inline(always)]
-fn signed_pass<T: Real, const P: usize, const Q: usize>(
+fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
     scale: T,
     pos: [&[T]; P],
     neg: [&[T]; Q],
-    out: &mut [T],
+    out: OutRow<'_, T>,
+    n: usize,
     overwrite: bool,
 ) {
-    let n = out.len();
     // Array `map`, whose closure is not always inlined, is avoided in these hot paths.
     let mut cut_pos: [&[T]; P] = [&[]; P];
     let mut cut_neg: [&[T]; Q] = [&[]; Q];
@@ -627,16 +710,13 @@ fn signed_pass<T: Real, const P: usize, const Q: usize>(
         cut_neg[k] = &neg[k][..n];
     }
     let (pos, neg) = (cut_pos, cut_neg);
-    let value = |i: usize| signed_at(scale, &pos, &neg, i);
-    if overwrite {
-        for i in 0..n {
-            out[i] = value(i);
+    write_row!(STEP, out, n, overwrite, |i, old| {
+        let v = signed_at(scale, &pos, &neg, i);
+        match old {
+            Some(old) => old + v,
+            None => v,
         }
-    } else {
-        for i in 0..n {
-            out[i] += value(i);
-        }
-    }
+    });
 }
 
 /// `scale · (Σ pos[·][i] − Σ neg[·][i])`, as [`signed_value`] forms it.
@@ -1153,6 +1233,21 @@ mod tests {
             for i in 0..components * n {
                 assert_eq!(together[i].to_bits(), apart[i].to_bits(), "element {i}");
             }
+            // Into interleaved rows (a row of nodes of three components), the same bits.
+            let mut nodes: Vec<f64> = (0..components * n)
+                .map(|k| start[(k % components) * n + k / components])
+                .collect();
+            let interleaved = Rows {
+                out_stride: 1,
+                ..rows
+            };
+            combine_rows_stepped::<f64, usize, 3>(&all, row, &mut nodes, interleaved, overwrite);
+            for c in 0..components {
+                for i in 0..n {
+                    let (got, want) = (nodes[i * components + c], together[c * n + i]);
+                    assert_eq!(got.to_bits(), want.to_bits(), "component {c}, place {i}");
+                }
+            }
             if overwrite {
                 for c in 0..components {
                     for i in 0..n {
@@ -1161,6 +1256,34 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// An empty sum overwrites with zeros and adds nothing, into contiguous and interleaved
+    /// rows alike.
+    #[test]
+    fn an_empty_sum_writes_zeros() {
+        let empty: SignedSum<f64, usize> = SignedSum::factorise(&[]);
+        let data: Vec<Vec<f64>> = Vec::new();
+        let row = |k: &usize| &data[*k][..];
+        let (n, components) = (5, 2);
+        for overwrite in [true, false] {
+            let mut rows_out = vec![1.5; components * n];
+            let rows = Rows {
+                len: n,
+                components,
+                out_stride: n,
+                src_stride: n,
+            };
+            combine_rows(&empty, row, &mut rows_out, rows, overwrite);
+            let mut nodes_out = vec![1.5; components * n];
+            let nodes = Rows {
+                out_stride: 1,
+                ..rows
+            };
+            combine_rows_stepped::<f64, usize, 2>(&empty, row, &mut nodes_out, nodes, overwrite);
+            let want = if overwrite { 0.0 } else { 1.5 };
+            assert!(rows_out.iter().chain(&nodes_out).all(|&v| v == want));
         }
     }
 

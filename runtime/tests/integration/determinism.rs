@@ -13,9 +13,17 @@ fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
     }
 }
 
+/// Rows of 121 nodes share gather passes; rows of 141 are gathered one by one, straight into
+/// the force.
 #[test]
 fn sheet_forces_are_thread_independent() {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [150, 120]).unwrap();
+    for cells in [[150, 120], [60, 140]] {
+        sheet_forces_are_thread_independent_on(cells);
+    }
+}
+
+fn sheet_forces_are_thread_independent_on(cells: [usize; 2]) {
+    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], cells).unwrap();
     let grid = grid
         .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.2)
         .unwrap();
@@ -114,25 +122,28 @@ fn check_fused<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u
 #[test]
 fn fused_pass_equals_potentials_one_by_one() {
     let mut rng = Rng::new(8);
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [70, 45]).unwrap();
-    let grid = grid.with_mask(|q| !(q[0] > 0.6 && q[1] > 0.5)).unwrap();
-    let sheet = Model::<f64, 2, 4>::builder(grid)
-        .potential(Stretch {
-            c: per_axis::<2>(&mut rng),
-        })
-        .potential(Bending {
-            c: per_axis::<2>(&mut rng),
-        })
-        .potential(Shear {
-            c: per_pair::<2>(&mut rng),
-        })
-        .potential(Mixed {
-            c: Field::new(|q: &[f64; 2]| 1.0 + q[1]),
-        })
-        .rest_shape(|q| smooth_map(q, 0.1))
-        .build()
-        .unwrap();
-    check_fused(&sheet, 3);
+    // Rows of 46 nodes gathered several at a time; rows of 141, one by one into the force.
+    for cells in [[70, 45], [20, 140]] {
+        let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], cells).unwrap();
+        let grid = grid.with_mask(|q| !(q[0] > 0.6 && q[1] > 0.5)).unwrap();
+        let sheet = Model::<f64, 2, 4>::builder(grid)
+            .potential(Stretch {
+                c: per_axis::<2>(&mut rng),
+            })
+            .potential(Bending {
+                c: per_axis::<2>(&mut rng),
+            })
+            .potential(Shear {
+                c: per_pair::<2>(&mut rng),
+            })
+            .potential(Mixed {
+                c: Field::new(|q: &[f64; 2]| 1.0 + q[1]),
+            })
+            .rest_shape(|q| smooth_map(q, 0.1))
+            .build()
+            .unwrap();
+        check_fused(&sheet, 3);
+    }
     let curve: Grid<f64, 1> = Grid::from_box([0.0], [1.0], [200]).unwrap();
     let string = Model::<f64, 1, 3>::builder(curve)
         .potential(Bending { c: [0.2] })
