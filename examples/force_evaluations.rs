@@ -62,7 +62,7 @@ fn main() {
 /// One side's evaluation: writes the force, returns the energy.
 type Evaluation<T> = dyn FnMut(&mut [[T; 3]]) -> T + Send;
 
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 enum Side {
     Generated,
     Handwritten,

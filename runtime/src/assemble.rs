@@ -2286,7 +2286,8 @@ fn walk_chunk<T: Real, const N: usize>(
                 ((e - 1) as usize - next).min(own.end - next)
             };
             let f = &mut force[(next - own.start) * row_len..][..rows * row_len];
-            if row_by_row || (rows == 1 && lay.lines_per_row == 1) {
+            // Every row of `row_by_row` is such a row.
+            if rows == 1 && lay.lines_per_row == 1 {
                 let out = GatherOut::Force(f.as_flattened_mut());
                 work.gather_rows(next, 1, &sites, out, overwrite);
             } else {
