@@ -82,6 +82,7 @@
 //! are computed and zeroed (about `2 / row` of the work on a band's runs).
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
 use rayon::prelude::*;
@@ -962,8 +963,9 @@ struct Plan<T, const M: usize, const N: usize> {
     scratch_len: ScratchLen,
     volume: T,
     scratch: Vec<Mutex<Scratch<T, M, N>>>,
-    /// The density summed over each row's sites, written by the chunk that owns the row.
-    row_energy: Vec<Mutex<T>>,
+    /// The density summed over each row's sites, written by the chunk that owns the row, as
+    /// the bits of its `f64` value (exact for `f32` too): an atomic store per row, not a lock.
+    row_energy: Vec<AtomicU64>,
 }
 
 /// The value of a slot at the site based at node `g`, from positions in node order: the same
@@ -1344,7 +1346,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 Mutex::new(s)
             })
             .collect();
-        let row_energy = (0..layout.rows).map(|_| Mutex::new(T::ZERO)).collect();
+        let row_energy = (0..layout.rows).map(|_| AtomicU64::new(0)).collect();
         Ok(Self {
             grid: grid.clone(),
             layout,
@@ -1744,19 +1746,19 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             self.block_batched(p, kind, band.w, &at, nodes, bufs);
             o += len;
         }
-        // A few places a row, so stores one by one rather than fills.
-        for s in 0..kind.body.len() {
-            for c in 0..N {
-                let window = &mut ring[lay.ring_row(kind.first_slot + s, c, band.w, 0, N)..];
-                let window = &mut window[start..end];
-                for rho in rho0..rho1 {
-                    for &g in &kind.gaps {
-                        if let Some(v) = (rho * pr + g)
-                            .checked_sub(start)
-                            .and_then(|k| window.get_mut(k))
-                        {
-                            *v = T::ZERO;
-                        }
+        // A few places a row, so stores one by one rather than fills; each place's index
+        // checked once for all of the kind's slots and components.
+        let comp_stride = lay.band * pr;
+        for rho in rho0..rho1 {
+            for &g in &kind.gaps {
+                let at = rho * pr + g;
+                if at < start || at >= end {
+                    continue;
+                }
+                for s in 0..kind.body.len() {
+                    let base = lay.ring_row(kind.first_slot + s, 0, band.w, 0, N) + at;
+                    for c in 0..N {
+                        ring[base + c * comp_stride] = T::ZERO;
                     }
                 }
             }
@@ -1925,7 +1927,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     }
 
     fn set_row_energy(&self, r: usize, e: T) {
-        *self.row_energy[r].lock().unwrap_or_else(|e| e.into_inner()) = e;
+        // Relaxed: the pool's join orders these stores before `sum_rows`.
+        self.row_energy[r].store(e.to_f64().to_bits(), Ordering::Relaxed);
     }
 
     fn lock_scratch(&self) -> MutexGuard<'_, Scratch<T, M, N>> {
@@ -1978,7 +1981,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     fn sum_rows(&self) -> T {
         let mut total = T::ZERO;
         for e in &self.row_energy {
-            total += *e.lock().unwrap_or_else(|e| e.into_inner());
+            total += T::from_f64(f64::from_bits(e.load(Ordering::Relaxed)));
         }
         total * self.volume
     }
