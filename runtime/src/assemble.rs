@@ -47,8 +47,9 @@
 //!   kernel call over the block ([`Potential::term_flux_block_from`]). Where every line has
 //!   the same runs, one run of blocks covers a band's rows from its first site to its last:
 //!   rows are padded alike in the node window, the site ring and the rest caches, so every
-//!   stencil tap is one fixed offset, and the places between sites are computed as well and
-//!   zeroed afterwards (their densities are never summed). Slots with two-point stencils
+//!   stencil tap is one fixed offset, and the places between sites are computed as well;
+//!   those some node's gather reads are zeroed afterwards, and their densities are never
+//!   summed. Slots with two-point stencils
 //!   (edges) and second differences are formed inside the kernel's loop from the node
 //!   window; the two slots of a face first fill `N` rows of slot values each. The flux rows are the
 //!   block's rows of the site ring itself, written by the first evaluation that reads a slot
@@ -90,7 +91,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
-use crate::kernel::{sum_in_lanes, RowSlots};
+use crate::kernel::{sum_in_lanes, sums_in_lanes, RowSlots};
 use crate::potential::{Potential, Slot, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -185,9 +186,9 @@ struct Kind<T, const M: usize, const N: usize> {
     /// The rows with sites, first to last.
     site_rows: Range<usize>,
     /// Where every line has the same runs: each run of a row as (padded in-row place, length),
-    /// lines in order, and every padded in-row place between them (the row's padding
-    /// included), which a block kernel call over several rows writes and which are zeroed
-    /// after it.
+    /// lines in order, and the padded in-row places between them (the row's padding included)
+    /// that some node's gather reads. A block kernel call over several rows writes those
+    /// places too, and they are zeroed after it.
     row_runs: Vec<(usize, usize)>,
     gaps: Vec<usize>,
     /// What each body slot's fluxes are multiplied by on their way into the site ring: the
@@ -1211,10 +1212,16 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             if in_kernel == Some(InKernel::Corners) && paired.is_none() {
                 in_kernel = None;
             }
+            let first_source = gather.sources.len();
             match paired {
                 Some(pair) => gather.extend(pair),
                 None => transposed_slots.into_iter().for_each(|t| gather.extend(t)),
             }
+            // A node at padded in-row place `p` reads this kind's flux rows at `p - offset`.
+            let read_offsets: Vec<isize> = gather.sources[first_source..]
+                .iter()
+                .map(|e| e.pad_offset)
+                .collect();
             let mut indices = Vec::new();
             let cleared = cleared_slots(body.len(), &batch);
             let evals = proto
@@ -1287,6 +1294,15 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     }
                 }
                 gaps.extend(covered..padded_row);
+                // Only the places some node's gather reads need zeros; the gather's values at
+                // other places (the pads) are never stored.
+                let is_node_place = |p: isize| {
+                    layout.line_pad_base.iter().any(|&b| {
+                        let b = b as isize;
+                        (b..b + line_len as isize).contains(&p)
+                    })
+                };
+                gaps.retain(|&g| read_offsets.iter().any(|&o| is_node_place(g as isize + o)));
             }
             let row_lo = points.iter().map(row_of).min().unwrap_or(0);
             let row_hi = points.iter().map(row_of).max().unwrap_or(0);
@@ -1480,8 +1496,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ///
     /// A batched kind whose lines all have the same runs covers the band's rows with one run
     /// of block kernel calls from its first site to its last: the places between (paddings,
-    /// sites that do not exist) are computed too, from what the windows hold there, then
-    /// zeroed, and their densities are never summed. Other kinds run row by row and run by
+    /// sites that do not exist) are computed too, from what the windows hold there; those
+    /// some node's gather reads are then zeroed, and their densities are never summed. Other kinds run row by row and run by
     /// run. Either way a row's density is summed evaluation by evaluation and run by run, so
     /// it does not depend on how the rows were banded.
     #[allow(clippy::too_many_arguments)]
@@ -1763,10 +1779,39 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
         }
-        for (rho, r) in (rho0..rho1).zip(valid) {
-            if band.own.contains(&r) {
-                let runs = kind.row_runs.iter().copied();
-                self.add_row_density(kind, densities, rho, runs, &mut band_energy[rho]);
+        // The chunk's own rows of these, two at a time (their sums overlap), then any last.
+        let own = valid.start.max(band.own.start)..valid.end.min(band.own.end);
+        let mut rho = rho0 + own.start.saturating_sub(valid.start);
+        let rho_end = rho + own.len();
+        while rho + 2 <= rho_end {
+            self.add_two_rows_density(kind, densities, rho, &mut band_energy[rho..rho + 2]);
+            rho += 2;
+        }
+        if rho < rho_end {
+            let runs = kind.row_runs.iter().copied();
+            self.add_row_density(kind, densities, rho, runs, &mut band_energy[rho]);
+        }
+    }
+
+    /// [`Plan::add_row_density`] of site rows `rho` and `rho + 1` of a band of a batched kind
+    /// whose lines all have the same runs, each row's sums added in the same order.
+    fn add_two_rows_density(
+        &self,
+        kind: &Kind<T, M, N>,
+        densities: &[T],
+        rho: usize,
+        energy: &mut [T],
+    ) {
+        let (pr, band_places) = (
+            self.layout.padded_row,
+            self.layout.band * self.layout.padded_row,
+        );
+        for k in 0..kind.evals.len() {
+            for &(place, len) in &kind.row_runs {
+                let at = k * band_places + rho * pr + place;
+                let sums = sums_in_lanes([&densities[at..], &densities[at + pr..]], len);
+                energy[0] += sums[0];
+                energy[1] += sums[1];
             }
         }
     }

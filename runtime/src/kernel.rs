@@ -222,6 +222,38 @@ pub fn sum_in_lanes<T: Real>(values: &[T]) -> T {
     ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]))
 }
 
+/// [`sum_in_lanes`] of `K` rows of `len` values at once, each row's additions in the same
+/// order as there, so each sum has the same bits. The rows' partial sums are independent, so
+/// one row's additions fill the latency of another's: a row of a short grid is too short for
+/// one sum's eight lanes to do that alone.
+#[inline(always)]
+pub(crate) fn sums_in_lanes<T: Real, const K: usize>(rows: [&[T]; K], len: usize) -> [T; K] {
+    const LANES: usize = 8;
+    let mut cut: [&[T]; K] = [&[]; K];
+    for k in 0..K {
+        cut[k] = &rows[k][..len];
+    }
+    let mut lanes = [[T::ZERO; LANES]; K];
+    let whole = len / LANES * LANES;
+    for at in (0..whole).step_by(LANES) {
+        for k in 0..K {
+            let chunk = &cut[k][at..at + LANES];
+            for j in 0..LANES {
+                lanes[k][j] += chunk[j];
+            }
+        }
+    }
+    let mut out = [T::ZERO; K];
+    for k in 0..K {
+        let l = &mut lanes[k];
+        for (j, &v) in cut[k][whole..].iter().enumerate() {
+            l[j] += v;
+        }
+        out[k] = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
+    }
+    out
+}
+
 /// Where the `D` flux rows of read `read` start in a block kernel's flux buffer of `len`
 /// values (`at[read * D + c]`), each checked to hold `sites` values, so that the kernel's loop
 /// indexes the buffer without bounds checks.
@@ -292,5 +324,32 @@ pub fn flux_rows_to_buffer<T: Copy>(flux: &[&mut [T]], sites: usize) -> (Vec<T>,
 pub fn flux_buffer_to_rows<T: Copy>(buffer: &[T], flux: &mut [&mut [T]], sites: usize) {
     for (k, row) in flux.iter_mut().enumerate() {
         row[..sites].copy_from_slice(&buffer[k * sites..(k + 1) * sites]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Several rows summed at once give each row's own sum, bit for bit, at every length
+    /// (whole chunks of lanes and remainders).
+    #[test]
+    fn rows_summed_together_equal_each_sum() {
+        for len in 0..40 {
+            let row = |k: usize| -> Vec<f64> {
+                (0..len)
+                    .map(|i| ((i * 7 + k * 13) % 11) as f64 * 0.37 - 1.9 + 1e-9 * i as f64)
+                    .collect()
+            };
+            let (a, b, c) = (row(0), row(1), row(2));
+            let two = sums_in_lanes([&a[..], &b[..]], len);
+            let three = sums_in_lanes([&a[..], &b[..], &c[..]], len);
+            for (got, want) in two.iter().zip([&a, &b]) {
+                assert_eq!(got.to_bits(), sum_in_lanes(want).to_bits(), "len {len}");
+            }
+            for (got, want) in three.iter().zip([&a, &b, &c]) {
+                assert_eq!(got.to_bits(), sum_in_lanes(want).to_bits(), "len {len}");
+            }
+        }
     }
 }
