@@ -49,11 +49,11 @@
 //!   rows are padded alike in the node window, the site ring and the rest caches, so every
 //!   stencil tap is one fixed offset, and the places between sites are computed as well;
 //!   those some node's gather reads are zeroed afterwards, and their densities are never
-//!   summed. Slots with two-point stencils
-//!   (edges) and second differences are formed inside the kernel's loop from the node
-//!   window; the two slots of a face first fill `N` rows of slot values each. The flux rows are the
-//!   block's rows of the site ring itself, written by the first evaluation that reads a slot
-//!   (`FRESH`) and added to by later ones; the rest shape enters only through the cached rows.
+//!   summed. Slots with two-point stencils (edges) and second differences are formed inside
+//!   the kernel's loop from the node window; the two slots of a face first fill `N` rows of
+//!   slot values each. The flux rows are the block's rows of the site ring itself, written
+//!   by the first evaluation that reads a slot (`FRESH`) and added to by later ones; the
+//!   rest shape enters only through the cached rows.
 //! - Otherwise sites are processed in blocks of [`BLOCK`] along a run, stage by stage: slot
 //!   values fill rows as above and are written into the block's jets; only the flux slots the
 //!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
@@ -1497,9 +1497,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// A batched kind whose lines all have the same runs covers the band's rows with one run
     /// of block kernel calls from its first site to its last: the places between (paddings,
     /// sites that do not exist) are computed too, from what the windows hold there; those
-    /// some node's gather reads are then zeroed, and their densities are never summed. Other kinds run row by row and run by
-    /// run. Either way a row's density is summed evaluation by evaluation and run by run, so
-    /// it does not depend on how the rows were banded.
+    /// some node's gather reads are then zeroed, and their densities are never summed. Other
+    /// kinds run row by row and run by run. Either way a row's density is summed evaluation
+    /// by evaluation and run by run, so it does not depend on how the rows were banded.
     #[allow(clippy::too_many_arguments)]
     fn site_band<P: Potential<T, M, N>>(
         &self,
