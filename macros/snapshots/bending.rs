@@ -243,6 +243,12 @@ for Bending<T, M> {
         match term {
             0 => {
                 let ix_j_0: usize = index[0];
+                if !const {
+                    <S as ::frechet::SlotSource<'a, T, N>>::ORDERS
+                        .contains(::frechet::SlotOrders::of_reads(Self::TERMS[0].reads))
+                } {
+                    return ::core::option::Option::None;
+                }
                 if PAIRED {
                     ::frechet::kernel::unpaired_term(0, 1);
                 }

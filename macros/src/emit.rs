@@ -466,7 +466,19 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
                 }
             }
         };
+        // A source that cannot stand for the term's reads gets no code for the term: each
+        // potential's kernels are compiled for every source, and most sources never see most
+        // terms (the runtime gives a source only to terms it can stand for).
+        let check_orders = quote! {
+            if !const {
+                <S as ::frechet::SlotSource<'a, T, N>>::ORDERS
+                    .contains(::frechet::SlotOrders::of_reads(Self::TERMS[#i].reads))
+            } {
+                return ::core::option::Option::None;
+            }
+        };
         quote! {
+            #check_orders
             #check_paired
             #check_reads
             #check_flux

@@ -91,12 +91,13 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
-use crate::kernel::{sum_in_lanes, sums_in_lanes, RowSlots};
-use crate::potential::{Potential, Slot, SlotSource};
+use crate::kernel::{sums_in_lanes, RowSlots};
+use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
-    combine_points, combine_rows, combine_rows_stepped, CentredSlot, CentredSlots, CornerSlots,
-    Group, Rows, SignedSlot, SignedSlots, SignedSum, MAX_SIGNED_READS,
+    combine_points, combine_rows, combine_rows_stepped, signed_orders, CentredSlot, CentredSlots,
+    CornerSlots, Group, Rows, SignedSlot, SignedSlots, SignedSum, CENTRED_ORDERS, CORNER_ORDERS,
+    MAX_SIGNED_READS,
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
@@ -150,6 +151,9 @@ struct BatchEval {
     /// Whether no earlier evaluation of the kind writes any of this one's slots: its kernel
     /// then writes its flux rows (`FRESH`) instead of adding to cleared ones.
     fresh: bool,
+    /// The orders of the term's body reads: a slot source that stands for fewer has no
+    /// kernel for it ([`SlotSource::ORDERS`]).
+    orders: SlotOrders,
 }
 
 /// The most rows (body slots times `N`, or rest-cache rows) one evaluation may pass to a
@@ -765,6 +769,7 @@ fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
             cache_at,
             cache_rows,
             fresh,
+            orders: SlotOrders::of_reads(info.reads),
         });
         cache_at += cache_rows;
     }
@@ -821,10 +826,27 @@ enum InKernel {
     Corners,
 }
 
+impl InKernel {
+    /// The [`SlotSource::ORDERS`] of the way's slot source.
+    fn orders(self) -> SlotOrders {
+        match self {
+            InKernel::Signed(p, q) => signed_orders(p, q),
+            InKernel::Centred => CENTRED_ORDERS,
+            InKernel::Corners => CORNER_ORDERS,
+        }
+    }
+}
+
+/// [`in_kernel_shape`] where its slot source stands for every evaluation's reads (the
+/// kernels have no code for the others); otherwise the slots are formed in rows first.
+fn in_kernel<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<InKernel> {
+    in_kernel_shape(body, batch).filter(|way| batch.iter().all(|b| way.orders().contains(b.orders)))
+}
+
 /// [`signed_shape`], or [`InKernel::Corners`] where the kind has two body slots, each one
 /// group of two positive and two negative taps over the same four distinct corners, split
 /// crosswise (each of one slot's sides holds one corner of each of the other's).
-fn in_kernel<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<InKernel> {
+fn in_kernel_shape<T: Real>(body: &[SlotPlan<T>], batch: &[BatchEval]) -> Option<InKernel> {
     if let Some((p, q)) = signed_shape(body, batch) {
         let centred = body.iter().all(|sp| {
             let neg = &sp.taps.sources[p..];
@@ -1658,7 +1680,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             .iter()
                             .map(move |run| (pad + run.start - first, run.len))
                     });
-                    self.add_row_density(kind, densities, rho, runs, &mut band_energy[rho]);
+                    self.add_rows_density::<1>(kind, densities, rho, runs, &mut band_energy[rho..]);
                 }
             }
         }
@@ -1687,26 +1709,31 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         }
     }
 
-    /// Adds the density of site row `rho` of a band of a batched kind to `energy`: every
-    /// evaluation's site densities over the row's `runs` (padded in-row place, length), one
-    /// sum per evaluation and run in that order, so a row's energy does not depend on how the
-    /// rows were banded.
-    fn add_row_density(
+    /// Adds the densities of the `K` site rows from `rho` of a band of a batched kind to
+    /// `energy[..K]`: every evaluation's site densities over the rows' `runs` (padded in-row
+    /// place, length; the same runs for each of the rows), one sum per evaluation and run in
+    /// that order, so a row's energy does not depend on how the rows were banded or how many
+    /// were summed at once ([`sums_in_lanes`] keeps each row's bits).
+    fn add_rows_density<const K: usize>(
         &self,
         kind: &Kind<T, M, N>,
         densities: &[T],
         rho: usize,
         runs: impl Iterator<Item = (usize, usize)> + Clone,
-        energy: &mut T,
+        energy: &mut [T],
     ) {
         let (pr, band_places) = (
             self.layout.padded_row,
             self.layout.band * self.layout.padded_row,
         );
+        let energy = &mut energy[..K];
         for k in 0..kind.evals.len() {
             for (place, len) in runs.clone() {
                 let at = k * band_places + rho * pr + place;
-                *energy += sum_in_lanes(&densities[at..at + len]);
+                let rows: [&[T]; K] = core::array::from_fn(|j| &densities[at + j * pr..]);
+                for (e, sum) in energy.iter_mut().zip(sums_in_lanes(rows, len)) {
+                    *e += sum;
+                }
             }
         }
     }
@@ -1783,36 +1810,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let own = valid.start.max(band.own.start)..valid.end.min(band.own.end);
         let mut rho = rho0 + own.start.saturating_sub(valid.start);
         let rho_end = rho + own.len();
+        let runs = kind.row_runs.iter().copied();
         while rho + 2 <= rho_end {
-            self.add_two_rows_density(kind, densities, rho, &mut band_energy[rho..rho + 2]);
+            self.add_rows_density::<2>(kind, densities, rho, runs.clone(), &mut band_energy[rho..]);
             rho += 2;
         }
         if rho < rho_end {
-            let runs = kind.row_runs.iter().copied();
-            self.add_row_density(kind, densities, rho, runs, &mut band_energy[rho]);
-        }
-    }
-
-    /// [`Plan::add_row_density`] of site rows `rho` and `rho + 1` of a band of a batched kind
-    /// whose lines all have the same runs, each row's sums added in the same order.
-    fn add_two_rows_density(
-        &self,
-        kind: &Kind<T, M, N>,
-        densities: &[T],
-        rho: usize,
-        energy: &mut [T],
-    ) {
-        let (pr, band_places) = (
-            self.layout.padded_row,
-            self.layout.band * self.layout.padded_row,
-        );
-        for k in 0..kind.evals.len() {
-            for &(place, len) in &kind.row_runs {
-                let at = k * band_places + rho * pr + place;
-                let sums = sums_in_lanes([&densities[at..], &densities[at + pr..]], len);
-                energy[0] += sums[0];
-                energy[1] += sums[1];
-            }
+            self.add_rows_density::<1>(kind, densities, rho, runs, &mut band_energy[rho..]);
         }
     }
 
@@ -2609,7 +2613,8 @@ mod tests {
         }
     }
 
-    fn eval(body: Vec<usize>) -> BatchEval {
+    /// An evaluation reading `body`, slots of the orders `orders`.
+    fn eval_of(body: Vec<usize>, orders: SlotOrders) -> BatchEval {
         let mut order: Vec<(usize, usize)> =
             body.iter().enumerate().map(|(k, &s)| (s, k)).collect();
         order.sort();
@@ -2620,7 +2625,13 @@ mod tests {
             cache_at: 0,
             cache_rows: 0,
             fresh: true,
+            orders,
         }
+    }
+
+    /// An evaluation reading first derivatives `body`.
+    fn eval(body: Vec<usize>) -> BatchEval {
+        eval_of(body, SlotOrders::FIRST)
     }
 
     /// The two slots of a face share their corners, whichever is read first; a second
@@ -2665,7 +2676,8 @@ mod tests {
             }
         };
         let bends = [second([-10, 0, 10])];
-        assert_eq!(in_kernel(&bends, &[eval(vec![0])]), Some(InKernel::Centred));
+        let bend = || eval_of(vec![0], SlotOrders::SECOND);
+        assert_eq!(in_kernel(&bends, &[bend()]), Some(InKernel::Centred));
         let edge = |a: isize| {
             let points = SignedSum::factorise(&[(a, -1.0), (a + 1, 1.0)]);
             SlotPlan {
@@ -2678,5 +2690,17 @@ mod tests {
             in_kernel(&[edge(0)], &[eval(vec![0])]),
             Some(InKernel::Signed(1, 1))
         );
+
+        // A kind whose evaluation reads an order its slots' source does not stand for (the
+        // kernels have no code for it there) forms its slots in rows instead.
+        let first = SlotOrders::FIRST;
+        assert_eq!(in_kernel(&bends, &[eval_of(vec![0], first)]), None);
+        let value_and_first = SlotOrders::VALUE.union(first);
+        assert_eq!(
+            in_kernel(&[edge(0)], &[eval_of(vec![0], value_and_first)]),
+            None
+        );
+        let face_evals = [eval(vec![0, 1]), eval_of(vec![0], value_and_first)];
+        assert_eq!(in_kernel(&face, &face_evals), None);
     }
 }

@@ -207,19 +207,8 @@ pub fn take_rows<'a, 'b: 'a, T, const D: usize>(
 /// latency of an addition.
 #[inline(always)]
 pub fn sum_in_lanes<T: Real>(values: &[T]) -> T {
-    const LANES: usize = 8;
-    let mut lanes = [T::ZERO; LANES];
-    let mut chunks = values.chunks_exact(LANES);
-    for c in &mut chunks {
-        for k in 0..LANES {
-            lanes[k] += c[k];
-        }
-    }
-    for (k, &v) in chunks.remainder().iter().enumerate() {
-        lanes[k] += v;
-    }
-    let l = lanes;
-    ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]))
+    let [sum] = sums_in_lanes([values], values.len());
+    sum
 }
 
 /// [`sum_in_lanes`] of `K` rows of `len` values at once, each row's additions in the same
@@ -331,8 +320,18 @@ pub fn flux_buffer_to_rows<T: Copy>(buffer: &[T], flux: &mut [&mut [T]], sites: 
 mod tests {
     use super::*;
 
-    /// Several rows summed at once give each row's own sum, bit for bit, at every length
-    /// (whole chunks of lanes and remainders).
+    /// The order [`sum_in_lanes`] documents, written out: value `i` into lane `i % 8` in
+    /// site order, then the lanes pairwise.
+    fn sum_in_documented_order(values: &[f64]) -> f64 {
+        let mut l = [0.0; 8];
+        for (i, &v) in values.iter().enumerate() {
+            l[i % 8] += v;
+        }
+        ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]))
+    }
+
+    /// One row or several summed at once give each row's sum in the documented order, bit
+    /// for bit, at every length (whole chunks of lanes and remainders).
     #[test]
     fn rows_summed_together_equal_each_sum() {
         for len in 0..40 {
@@ -342,13 +341,16 @@ mod tests {
                     .collect()
             };
             let (a, b, c) = (row(0), row(1), row(2));
+            let one = sum_in_lanes(&a);
             let two = sums_in_lanes([&a[..], &b[..]], len);
             let three = sums_in_lanes([&a[..], &b[..], &c[..]], len);
-            for (got, want) in two.iter().zip([&a, &b]) {
-                assert_eq!(got.to_bits(), sum_in_lanes(want).to_bits(), "len {len}");
+            let want = |r: &Vec<f64>| sum_in_documented_order(r).to_bits();
+            assert_eq!(one.to_bits(), want(&a), "len {len}");
+            for (got, r) in two.iter().zip([&a, &b]) {
+                assert_eq!(got.to_bits(), want(r), "len {len}");
             }
-            for (got, want) in three.iter().zip([&a, &b, &c]) {
-                assert_eq!(got.to_bits(), sum_in_lanes(want).to_bits(), "len {len}");
+            for (got, r) in three.iter().zip([&a, &b, &c]) {
+                assert_eq!(got.to_bits(), want(r), "len {len}");
             }
         }
     }

@@ -36,7 +36,7 @@ pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPreci
 pub use model::{Model, ModelBuilder, State};
 pub use potential::{
     Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,
-    SlotRows, SlotSource, TermInfo,
+    SlotOrders, SlotRows, SlotSource, TermInfo,
 };
 pub use real::Real;
 pub use scene::{RunSummary, Scene};

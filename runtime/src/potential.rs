@@ -346,6 +346,9 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// of a grid, say). Generated potentials' `term_flux_block` allocates this row and sums
     /// it with [`crate::kernel::sum_in_lanes`].
     ///
+    /// Generated potentials answer `None` for a term that reads a slot of an order `S` does
+    /// not stand for ([`SlotSource::ORDERS`]), and have no code for the term there.
+    ///
     /// The provided method answers `None` for every term.
     #[allow(clippy::too_many_arguments)]
     fn term_flux_block_from<'a, S: SlotSource<'a, T, N>, const FRESH: bool, const PAIRED: bool>(
@@ -410,9 +413,58 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     }
 }
 
+/// Which orders of jet slot (the value, first derivatives, second derivatives) occur in a set
+/// of slots: those a term reads ([`SlotOrders::of_reads`]), or those a [`SlotSource`] can
+/// stand for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SlotOrders(u8);
+
+impl SlotOrders {
+    pub const NONE: Self = Self(0);
+    /// `r` itself.
+    pub const VALUE: Self = Self(1);
+    /// `∂_a r`.
+    pub const FIRST: Self = Self(2);
+    /// `∂_a∂_b r`.
+    pub const SECOND: Self = Self(4);
+    pub const ALL: Self = Self(7);
+
+    pub const fn union(self, other: Self) -> Self {
+        Self(self.0 | other.0)
+    }
+
+    /// Whether every order of `other` is one of these.
+    pub const fn contains(self, other: Self) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    pub const fn of_slot(slot: &Slot) -> Self {
+        match slot {
+            Slot::Value => Self::VALUE,
+            Slot::D1(_) => Self::FIRST,
+            Slot::D2(..) => Self::SECOND,
+        }
+    }
+
+    /// The orders among `reads` (a term's [`TermInfo::reads`]).
+    pub const fn of_reads(reads: &[Slot]) -> Self {
+        let (mut orders, mut k) = (Self::NONE, 0);
+        while k < reads.len() {
+            orders = orders.union(Self::of_slot(&reads[k]));
+            k += 1;
+        }
+        orders
+    }
+}
+
 /// The body slots a block kernel reads ([`Potential::term_flux_block_from`]): read `k` of the
 /// term (in [`TermInfo::reads`] order) as a [`SlotRows`] over the block's sites.
 pub trait SlotSource<'a, T: Real, const N: usize> {
+    /// The orders of slot this source can stand for. A block kernel compiled for this source
+    /// compiles only the terms whose reads are all of these orders and answers `None` for the
+    /// others; a discretisation gives a source only to terms it can stand for, so that each
+    /// potential's kernels are not compiled for sources they are never given.
+    const ORDERS: SlotOrders = SlotOrders::ALL;
     /// One read's view of the block, resolved once before the site loop.
     type Rows: SlotRows<T, N>;
     /// Read `read` over `sites` sites.

@@ -12,7 +12,7 @@
 //! operation for operation, so that values computed any of these ways agree bit for bit (the
 //! rest shape's slots at set-up and the body's in an evaluation: `E_h(s) = 0` exactly).
 
-use crate::potential::{SlotRows, SlotSource};
+use crate::potential::{SlotOrders, SlotRows, SlotSource};
 use crate::real::Real;
 
 /// `Σ_g scale_g · (Σ pos_g − Σ neg_g)` over groups `g`, the sources of type `E` (a stencil
@@ -390,13 +390,9 @@ fn run_pass<'a, T: Real, E, const STEP: usize>(
             match key {
                 $((($p, $q, $g), $d) => {
                     let run = run_rows::<T, E, $p, $q, $g>(sources, row, n);
-                    for c in 0..rows.components {
-                        let r = component_rows(&run, rows, c);
-                        let out = out_row::<T, STEP>(out, rows, c);
-                        two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
-                            r, no_run(), out, rows.len, overwrite,
-                        );
-                    }
+                    two_runs_over_components::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
+                        run, no_run(), out, rows, overwrite,
+                    );
                     true
                 })*
                 _ => false,
@@ -491,13 +487,9 @@ fn two_runs_pass<'a, T: Real, E, const STEP: usize>(
                     const { assert!(READS <= MAX_PASS_ROWS) };
                     let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.1, row, n);
                     let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.1, row, n);
-                    for c in 0..rows.components {
-                        let (r1, r2) = (component_rows(&run1, rows, c), component_rows(&run2, rows, c));
-                        let out = out_row::<T, STEP>(out, rows, c);
-                        two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
-                            r1, r2, out, rows.len, overwrite,
-                        );
-                    }
+                    two_runs_over_components::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
+                        run1, run2, out, rows, overwrite,
+                    );
                     true
                 })*
                 _ => false,
@@ -535,6 +527,40 @@ fn doubled<'a, T: Real, E>(
 /// group.
 type RunRows<'a, T, const P: usize, const Q: usize, const G: usize> =
     ([[&'a [T]; P]; G], [[&'a [T]; Q]; G]);
+
+/// [`two_runs_of`] for every component of `rows`. Out of line, one function for each shape
+/// of pass: inlined, the dozens of passes of a [`combine_rows`] made it one function too large
+/// for the optimiser to compile in reasonable time, for every scalar and caller, while a call
+/// a pass costs nothing next to the pass.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn two_runs_over_components<
+    T: Real,
+    const P1: usize,
+    const Q1: usize,
+    const G1: usize,
+    const D1: bool,
+    const P2: usize,
+    const Q2: usize,
+    const G2: usize,
+    const D2: bool,
+    const STEP: usize,
+>(
+    first: RunRows<'_, T, P1, Q1, G1>,
+    second: RunRows<'_, T, P2, Q2, G2>,
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+    for c in 0..rows.components {
+        let (r1, r2) = (
+            component_rows(&first, rows, c),
+            component_rows(&second, rows, c),
+        );
+        let out = out_row::<T, STEP>(out, rows, c);
+        two_runs_of::<T, P1, Q1, G1, D1, P2, Q2, G2, D2, STEP>(r1, r2, out, rows.len, overwrite);
+    }
+}
 
 /// `out (=|+=) v_0, += v_1, …` over two runs in one pass, the first's values, then the
 /// second's, each of `G` groups of `P` positive and `Q` negative rows (a second run of no
@@ -643,11 +669,9 @@ fn group_pass<'a, T: Real, E, const STEP: usize>(
                 $(($p, $q) => {
                     let pos: [&[T]; $p] = sources.rows(0, row, n);
                     let neg: [&[T]; $q] = sources.rows($p, row, n);
-                    for c in 0..rows.components {
-                        let (pos, neg) = (rows.of(&pos, c), rows.of(&neg, c));
-                        let out = out_row::<T, STEP>(out, rows, c);
-                        signed_pass::<T, $p, $q, STEP>(group.scale, pos, neg, out, rows.len, overwrite);
-                    }
+                    signed_pass_over_components::<T, $p, $q, STEP>(
+                        group.scale, pos, neg, out, rows, overwrite,
+                    );
                 })*
                 // No sources ([`SignedSum::factorise`] makes no larger groups): the value 0.
                 _ => {
@@ -687,6 +711,24 @@ fn group_pass<'a, T: Real, E, const STEP: usize>(
         (3, 4),
         (4, 4)
     );
+}
+
+/// [`signed_pass`] for every component of `rows`; out of line for the reason
+/// [`two_runs_over_components`] is.
+#[inline(never)]
+fn signed_pass_over_components<T: Real, const P: usize, const Q: usize, const STEP: usize>(
+    scale: T,
+    pos: [&[T]; P],
+    neg: [&[T]; Q],
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+    for c in 0..rows.components {
+        let (pos, neg) = (rows.of(&pos, c), rows.of(&neg, c));
+        let out = out_row::<T, STEP>(out, rows, c);
+        signed_pass::<T, P, Q, STEP>(scale, pos, neg, out, rows.len, overwrite);
+    }
 }
 
 /// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `out.len()`, as
@@ -802,6 +844,26 @@ impl<T: Real, const N: usize, const P: usize, const Q: usize> SlotRows<T, N>
 /// The most body slots one evaluation may read through [`SignedSlots`].
 pub(crate) const MAX_SIGNED_READS: usize = 4;
 
+/// The orders of slot a stencil of `pos` positive and `neg` negative unit taps can be: a
+/// value's weights sum to one, a derivative's to zero, and a second derivative needs three
+/// nodes or more.
+pub(crate) const fn signed_orders(pos: usize, neg: usize) -> SlotOrders {
+    if neg == 0 {
+        SlotOrders::VALUE
+    } else if pos + neg < 3 {
+        SlotOrders::FIRST
+    } else {
+        SlotOrders::FIRST.union(SlotOrders::SECOND)
+    }
+}
+
+/// What [`CentredSlots`] stand for: second differences (the grid's first derivatives are
+/// never of that shape).
+pub(crate) const CENTRED_ORDERS: SlotOrders = SlotOrders::SECOND;
+
+/// What [`CornerSlots`] stand for: a face's first derivatives and its mixed second one.
+pub(crate) const CORNER_ORDERS: SlotOrders = SlotOrders::FIRST.union(SlotOrders::SECOND);
+
 /// The body slots of one block-kernel call as [`SignedSlot`]s, read `k` at `slots[k]`.
 pub(crate) struct SignedSlots<'a, T, const N: usize, const P: usize, const Q: usize> {
     pub(crate) slots: [SignedSlot<'a, T, N, P, Q>; MAX_SIGNED_READS],
@@ -812,6 +874,7 @@ impl<'a, T: Real, const N: usize, const P: usize, const Q: usize> SlotSource<'a,
     for SignedSlots<'a, T, N, P, Q>
 {
     type Rows = SignedSlot<'a, T, N, P, Q>;
+    const ORDERS: SlotOrders = signed_orders(P, Q);
 
     #[inline(always)]
     fn rows(&self, read: usize, sites: usize) -> Self::Rows {
@@ -877,6 +940,7 @@ pub(crate) struct CentredSlots<'a, T, const N: usize> {
 
 impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for CentredSlots<'a, T, N> {
     type Rows = CentredSlot<'a, T, N>;
+    const ORDERS: SlotOrders = CENTRED_ORDERS;
 
     #[inline(always)]
     fn rows(&self, read: usize, sites: usize) -> Self::Rows {
@@ -935,6 +999,7 @@ pub(crate) struct CornerSlots<'a, T, const N: usize> {
 
 impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for CornerSlots<'a, T, N> {
     type Rows = CornerSlot<'a, T, N>;
+    const ORDERS: SlotOrders = CORNER_ORDERS;
 
     #[inline(always)]
     fn rows(&self, read: usize, sites: usize) -> Self::Rows {

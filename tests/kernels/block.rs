@@ -13,7 +13,7 @@ use crate::common::custom::{
 use crate::common::jets::{jet_pair, Rng, SHAPES};
 use crate::common::{bending, shear, stretch};
 use frechet::kernel::{sum_in_lanes, RowSlots};
-use frechet::{Axis, Flux, Jet, Potential, Slot};
+use frechet::{Axis, Flux, Jet, Potential, Slot, SlotOrders, SlotSource};
 
 fn axis(a: Axis, index: &[usize]) -> usize {
     match a {
@@ -437,4 +437,86 @@ fn pairing_a_term_of_one_read_is_named() {
 #[should_panic(expected = "term 0 takes 1 `flux_scale` values (one a read), but 2 were given")]
 fn wrong_flux_scale_count_is_named() {
     stretch_block::<false>(&[0, 4, 8], &[1.0, 1.0]);
+}
+
+/// [`RowSlots`] standing only for the slot orders `ORDERS`.
+struct OnlyOrders<'a, const ORDERS: u8>(RowSlots<'a, f64>);
+
+impl<'a, const ORDERS: u8, const N: usize> SlotSource<'a, f64, N> for OnlyOrders<'a, ORDERS> {
+    type Rows = [&'a [f64]; N];
+    const ORDERS: SlotOrders = match ORDERS {
+        1 => SlotOrders::VALUE,
+        2 => SlotOrders::FIRST,
+        _ => SlotOrders::SECOND,
+    };
+
+    fn rows(&self, read: usize, sites: usize) -> [&'a [f64]; N] {
+        SlotSource::<'a, f64, N>::rows(&self.0, read, sites)
+    }
+
+    fn row_count(&self) -> usize {
+        SlotSource::<'a, f64, N>::row_count(&self.0)
+    }
+}
+
+/// Stretch's term 0 (one first derivative, in `R^3`) over four sites of the same reads and
+/// cache through a source standing for `ORDERS` (`None` for all): its fluxes and densities,
+/// or `None` where the kernel was not offered.
+fn stretch_through<const ORDERS: u8>() -> Option<(Vec<f64>, Vec<f64>)> {
+    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
+    let sites = 4;
+    let read: Vec<f64> = (0..3 * sites).map(|k| 0.3 + 0.1 * k as f64).collect();
+    let reads: Vec<&[f64]> = read.chunks(sites).collect();
+    let cache = [&read[..sites]];
+    let mut flux = vec![0.0; 3 * sites];
+    let mut densities = vec![0.0; sites];
+    let at = [0, sites, 2 * sites];
+    let (term, index, scale) = (0, &[0][..], &[1.0][..]);
+    let rows = RowSlots::new(&reads);
+    let done = if ORDERS == 0 {
+        <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
+            &p,
+            term,
+            index,
+            &rows,
+            &cache,
+            &mut flux,
+            &at,
+            scale,
+            &mut densities,
+            sites,
+        )
+    } else {
+        <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
+            &p,
+            term,
+            index,
+            &OnlyOrders::<ORDERS>(rows),
+            &cache,
+            &mut flux,
+            &at,
+            scale,
+            &mut densities,
+            sites,
+        )
+    };
+    done.map(|()| (flux, densities))
+}
+
+/// A source that does not stand for a term's reads gets no kernel for it (`None`, so the
+/// runtime forms the slots in rows instead); one that does gets the same kernel as a source
+/// of every order, bit for bit.
+#[test]
+fn kernels_exist_only_for_sources_that_stand_for_their_reads() {
+    assert_eq!(stretch_through::<1>(), None, "values only");
+    assert_eq!(stretch_through::<4>(), None, "second derivatives only");
+    let (all, first) = (stretch_through::<0>(), stretch_through::<2>());
+    let bits = |r: &Option<(Vec<f64>, Vec<f64>)>| {
+        r.as_ref().map(|(f, d)| {
+            let bits: Vec<u64> = f.iter().chain(d).map(|v| v.to_bits()).collect();
+            bits
+        })
+    };
+    assert!(all.is_some());
+    assert_eq!(bits(&first), bits(&all), "first derivatives");
 }
