@@ -390,7 +390,7 @@ fn run_pass<'a, T: Real, E, const STEP: usize>(
             match key {
                 $((($p, $q, $g), $d) => {
                     let run = run_rows::<T, E, $p, $q, $g>(sources, row, n);
-                    two_runs_over_components::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
+                    two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
                         run, no_run(), out, rows, overwrite,
                     );
                     true
@@ -487,7 +487,7 @@ fn two_runs_pass<'a, T: Real, E, const STEP: usize>(
                     const { assert!(READS <= MAX_PASS_ROWS) };
                     let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.1, row, n);
                     let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.1, row, n);
-                    two_runs_over_components::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
+                    two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
                         run1, run2, out, rows, overwrite,
                     );
                     true
@@ -528,13 +528,17 @@ fn doubled<'a, T: Real, E>(
 type RunRows<'a, T, const P: usize, const Q: usize, const G: usize> =
     ([[&'a [T]; P]; G], [[&'a [T]; Q]; G]);
 
-/// [`two_runs_of`] for every component of `rows`. Out of line, one function for each shape
-/// of pass: inlined, the dozens of passes of a [`combine_rows`] made it one function too large
-/// for the optimiser to compile in reasonable time, for every scalar and caller, while a call
-/// a pass costs nothing next to the pass.
-#[allow(clippy::too_many_arguments)]
+/// `out (=|+=) v_0, += v_1, …` over two runs in one pass, the first's values, then the
+/// second's, each of `G` groups of `P` positive and `Q` negative rows (a second run of no
+/// groups, [`no_run`], for one run alone). `D`: every group's negative rows are one row (a
+/// second difference's centre), loaded once and added to itself, which is what adding the
+/// same row twice gives. For every component of `rows`.
+///
+/// Out of line, one function for each shape of pass: inlined, the dozens of passes of a
+/// [`combine_rows`] made it one function too large for the optimiser to compile in reasonable
+/// time, for every scalar and caller, while a call a pass costs nothing next to the pass.
 #[inline(never)]
-fn two_runs_over_components<
+fn two_runs_of<
     T: Real,
     const P1: usize,
     const Q1: usize,
@@ -553,86 +557,58 @@ fn two_runs_over_components<
     overwrite: bool,
 ) {
     for c in 0..rows.components {
-        let (r1, r2) = (
+        let (first, second) = (
             component_rows(&first, rows, c),
             component_rows(&second, rows, c),
         );
-        let out = out_row::<T, STEP>(out, rows, c);
-        two_runs_of::<T, P1, Q1, G1, D1, P2, Q2, G2, D2, STEP>(r1, r2, out, rows.len, overwrite);
-    }
-}
-
-/// `out (=|+=) v_0, += v_1, …` over two runs in one pass, the first's values, then the
-/// second's, each of `G` groups of `P` positive and `Q` negative rows (a second run of no
-/// groups, [`no_run`], for one run alone). `D`: every group's negative rows are one row (a
-/// second difference's centre), loaded once and added to itself, which is what adding the
-/// same row twice gives.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn two_runs_of<
-    T: Real,
-    const P1: usize,
-    const Q1: usize,
-    const G1: usize,
-    const D1: bool,
-    const P2: usize,
-    const Q2: usize,
-    const G2: usize,
-    const D2: bool,
-    const STEP: usize,
->(
-    first: RunRows<'_, T, P1, Q1, G1>,
-    second: RunRows<'_, T, P2, Q2, G2>,
-    out: OutRow<'_, T>,
-    n: usize,
-    overwrite: bool,
-) {
-    let (mut p1, mut n1) = first;
-    let (mut p2, mut n2) = second;
-    for g in 0..G1 {
-        for k in 0..P1 {
-            p1[g][k] = &p1[g][k][..n];
-        }
-        for k in 0..Q1 {
-            n1[g][k] = &n1[g][k][..n];
-        }
-    }
-    for g in 0..G2 {
-        for k in 0..P2 {
-            p2[g][k] = &p2[g][k][..n];
-        }
-        for k in 0..Q2 {
-            n2[g][k] = &n2[g][k][..n];
-        }
-    }
-    let v1 = |g: usize, i: usize| {
-        if D1 {
-            doubled_difference_at(&p1[g], n1[g][0], i)
-        } else {
-            difference_at(&p1[g], &n1[g], i)
-        }
-    };
-    let v2 = |g: usize, i: usize| {
-        if D2 {
-            doubled_difference_at(&p2[g], n2[g][0], i)
-        } else {
-            difference_at(&p2[g], &n2[g], i)
-        }
-    };
-    // Overwriting starts from the first group's value, adding from the old one.
-    write_row!(STEP, out, n, overwrite, |i, old| {
-        let mut a = match old {
-            Some(old) => old + v1(0, i),
-            None => v1(0, i),
-        };
-        for g in 1..G1 {
-            a += v1(g, i);
+        let (out, n) = (out_row::<T, STEP>(out, rows, c), rows.len);
+        let (mut p1, mut n1) = first;
+        let (mut p2, mut n2) = second;
+        for g in 0..G1 {
+            for k in 0..P1 {
+                p1[g][k] = &p1[g][k][..n];
+            }
+            for k in 0..Q1 {
+                n1[g][k] = &n1[g][k][..n];
+            }
         }
         for g in 0..G2 {
-            a += v2(g, i);
+            for k in 0..P2 {
+                p2[g][k] = &p2[g][k][..n];
+            }
+            for k in 0..Q2 {
+                n2[g][k] = &n2[g][k][..n];
+            }
         }
-        a
-    });
+        let v1 = |g: usize, i: usize| {
+            if D1 {
+                doubled_difference_at(&p1[g], n1[g][0], i)
+            } else {
+                difference_at(&p1[g], &n1[g], i)
+            }
+        };
+        let v2 = |g: usize, i: usize| {
+            if D2 {
+                doubled_difference_at(&p2[g], n2[g][0], i)
+            } else {
+                difference_at(&p2[g], &n2[g], i)
+            }
+        };
+        // Overwriting starts from the first group's value, adding from the old one.
+        write_row!(STEP, out, n, overwrite, |i, old| {
+            let mut a = match old {
+                Some(old) => old + v1(0, i),
+                None => v1(0, i),
+            };
+            for g in 1..G1 {
+                a += v1(g, i);
+            }
+            for g in 0..G2 {
+                a += v2(g, i);
+            }
+            a
+        });
+    }
 }
 
 /// [`signed_at`] with two negative rows that are both `centre`.
@@ -669,7 +645,7 @@ fn group_pass<'a, T: Real, E, const STEP: usize>(
                 $(($p, $q) => {
                     let pos: [&[T]; $p] = sources.rows(0, row, n);
                     let neg: [&[T]; $q] = sources.rows($p, row, n);
-                    signed_pass_over_components::<T, $p, $q, STEP>(
+                    signed_pass::<T, $p, $q, STEP>(
                         group.scale, pos, neg, out, rows, overwrite,
                     );
                 })*
@@ -713,10 +689,11 @@ fn group_pass<'a, T: Real, E, const STEP: usize>(
     );
 }
 
-/// [`signed_pass`] for every component of `rows`; out of line for the reason
-/// [`two_runs_over_components`] is.
+/// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `rows.len`, for every
+/// component of `rows`, as [`signed_value`] forms it; out of line for the reason
+/// [`two_runs_of`] is.
 #[inline(never)]
-fn signed_pass_over_components<T: Real, const P: usize, const Q: usize, const STEP: usize>(
+fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
     scale: T,
     pos: [&[T]; P],
     neg: [&[T]; Q],
@@ -724,41 +701,28 @@ fn signed_pass_over_components<T: Real, const P: usize, const Q: usize, const ST
     rows: Rows,
     overwrite: bool,
 ) {
+    let n = rows.len;
     for c in 0..rows.components {
         let (pos, neg) = (rows.of(&pos, c), rows.of(&neg, c));
-        let out = out_row::<T, STEP>(out, rows, c);
-        signed_pass::<T, P, Q, STEP>(scale, pos, neg, out, rows.len, overwrite);
-    }
-}
-
-/// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `out.len()`, as
-/// [`signed_value`] forms it.
-#[inline(always)]
-fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
-    scale: T,
-    pos: [&[T]; P],
-    neg: [&[T]; Q],
-    out: OutRow<'_, T>,
-    n: usize,
-    overwrite: bool,
-) {
-    // Array `map`, whose closure is not always inlined, is avoided in these hot paths.
-    let mut cut_pos: [&[T]; P] = [&[]; P];
-    let mut cut_neg: [&[T]; Q] = [&[]; Q];
-    for k in 0..P {
-        cut_pos[k] = &pos[k][..n];
-    }
-    for k in 0..Q {
-        cut_neg[k] = &neg[k][..n];
-    }
-    let (pos, neg) = (cut_pos, cut_neg);
-    write_row!(STEP, out, n, overwrite, |i, old| {
-        let v = signed_at(scale, &pos, &neg, i);
-        match old {
-            Some(old) => old + v,
-            None => v,
+        // Array `map`, whose closure is not always inlined, is avoided in these hot paths.
+        let mut cut_pos: [&[T]; P] = [&[]; P];
+        let mut cut_neg: [&[T]; Q] = [&[]; Q];
+        for k in 0..P {
+            cut_pos[k] = &pos[k][..n];
         }
-    });
+        for k in 0..Q {
+            cut_neg[k] = &neg[k][..n];
+        }
+        let (pos, neg) = (cut_pos, cut_neg);
+        let out = out_row::<T, STEP>(out, rows, c);
+        write_row!(STEP, out, n, overwrite, |i, old| {
+            let v = signed_at(scale, &pos, &neg, i);
+            match old {
+                Some(old) => old + v,
+                None => v,
+            }
+        });
+    }
 }
 
 /// `scale · (Σ pos[·][i] − Σ neg[·][i])`, as [`signed_value`] forms it.

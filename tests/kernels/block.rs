@@ -463,44 +463,41 @@ impl<'a, const ORDERS: u8, const N: usize> SlotSource<'a, f64, N> for OnlyOrders
 /// cache through a source standing for `ORDERS` (`None` for all): its fluxes and densities,
 /// or `None` where the kernel was not offered.
 fn stretch_through<const ORDERS: u8>() -> Option<(Vec<f64>, Vec<f64>)> {
-    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
     let sites = 4;
     let read: Vec<f64> = (0..3 * sites).map(|k| 0.3 + 0.1 * k as f64).collect();
     let reads: Vec<&[f64]> = read.chunks(sites).collect();
     let cache = [&read[..sites]];
+    let rows = RowSlots::new(&reads);
+    if ORDERS == 0 {
+        stretch_from(&rows, &cache, sites)
+    } else {
+        stretch_from(&OnlyOrders::<ORDERS>(rows), &cache, sites)
+    }
+}
+
+/// [`stretch_through`] from `source`.
+fn stretch_from<'a, S: SlotSource<'a, f64, 3>>(
+    source: &S,
+    cache: &[&[f64]],
+    sites: usize,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
     let mut flux = vec![0.0; 3 * sites];
     let mut densities = vec![0.0; sites];
     let at = [0, sites, 2 * sites];
-    let (term, index, scale) = (0, &[0][..], &[1.0][..]);
-    let rows = RowSlots::new(&reads);
-    let done = if ORDERS == 0 {
-        <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
-            &p,
-            term,
-            index,
-            &rows,
-            &cache,
-            &mut flux,
-            &at,
-            scale,
-            &mut densities,
-            sites,
-        )
-    } else {
-        <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
-            &p,
-            term,
-            index,
-            &OnlyOrders::<ORDERS>(rows),
-            &cache,
-            &mut flux,
-            &at,
-            scale,
-            &mut densities,
-            sites,
-        )
-    };
-    done.map(|()| (flux, densities))
+    <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
+        &p,
+        0,
+        &[0],
+        source,
+        cache,
+        &mut flux,
+        &at,
+        &[1.0],
+        &mut densities,
+        sites,
+    )
+    .map(|()| (flux, densities))
 }
 
 /// A source that does not stand for a term's reads gets no kernel for it (`None`, so the
