@@ -561,25 +561,9 @@ fn two_runs_of<
             component_rows(&first, rows, c),
             component_rows(&second, rows, c),
         );
+        // Every row is cut to `n` ([`Rows::of`]), so the loop indexes without checks.
         let (out, n) = (out_row::<T, STEP>(out, rows, c), rows.len);
-        let (mut p1, mut n1) = first;
-        let (mut p2, mut n2) = second;
-        for g in 0..G1 {
-            for k in 0..P1 {
-                p1[g][k] = &p1[g][k][..n];
-            }
-            for k in 0..Q1 {
-                n1[g][k] = &n1[g][k][..n];
-            }
-        }
-        for g in 0..G2 {
-            for k in 0..P2 {
-                p2[g][k] = &p2[g][k][..n];
-            }
-            for k in 0..Q2 {
-                n2[g][k] = &n2[g][k][..n];
-            }
-        }
+        let ((p1, n1), (p2, n2)) = (first, second);
         let v1 = |g: usize, i: usize| {
             if D1 {
                 doubled_difference_at(&p1[g], n1[g][0], i)
@@ -703,17 +687,8 @@ fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
 ) {
     let n = rows.len;
     for c in 0..rows.components {
+        // Every row cut to `n` ([`Rows::of`]), so the loop indexes without checks.
         let (pos, neg) = (rows.of(&pos, c), rows.of(&neg, c));
-        // Array `map`, whose closure is not always inlined, is avoided in these hot paths.
-        let mut cut_pos: [&[T]; P] = [&[]; P];
-        let mut cut_neg: [&[T]; Q] = [&[]; Q];
-        for k in 0..P {
-            cut_pos[k] = &pos[k][..n];
-        }
-        for k in 0..Q {
-            cut_neg[k] = &neg[k][..n];
-        }
-        let (pos, neg) = (cut_pos, cut_neg);
         let out = out_row::<T, STEP>(out, rows, c);
         write_row!(STEP, out, n, overwrite, |i, old| {
             let v = signed_at(scale, &pos, &neg, i);
