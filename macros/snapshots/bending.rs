@@ -131,9 +131,12 @@ for Bending<T, M> {
                 let x5: T = x2 - x4;
                 let x6: T = x5 * x5;
                 let x7: T = x0 * x6;
-                let x8: T = x0 * x5;
-                let x9: T = T::TWO * x8;
-                ::frechet::kernel::axpy_unit(&mut flux.d2[ix_j_0][ix_j_0], x9, x1, x2);
+                ::frechet::kernel::axpy_unit(
+                    &mut flux.d2[ix_j_0][ix_j_0],
+                    ((T::TWO * x0) * x5),
+                    x1,
+                    x2,
+                );
                 x7
             }
             _ => {
@@ -301,9 +304,12 @@ for Bending<T, M> {
                     } else {
                         ::core::array::from_fn(|c| flux[f0[c] + i])
                     };
-                    let x7: T = x0 * x4;
-                    let x8: T = T::TWO * x7;
-                    ::frechet::kernel::axpy_unit(&mut a0, sc0 * x8, x1, x2);
+                    ::frechet::kernel::axpy_unit(
+                        &mut a0,
+                        (((sc0 * T::TWO) * x0) * x4),
+                        x1,
+                        x2,
+                    );
                     for c in 0..N {
                         flux[f0[c] + i] = a0[c];
                     }

@@ -493,22 +493,18 @@ impl<'a> Gen<'a> {
     /// `s · v` costs one multiplication more, not `N`.
     fn add_into(&mut self, target: &TokenStream, scale: Option<&TokenStream>, adj: Id) {
         let k = quote!(::frechet::kernel);
-        let scaled = |s: TokenStream| match scale {
-            Some(sc) => quote!(#sc * #s),
-            None => s,
-        };
         for part in flux_parts(self.dag, adj) {
             let stmt = match part {
                 Part::Axpy(s, v) => {
-                    let (s, v) = (scaled(self.value(s)), self.value(v));
+                    let (s, v) = (self.scaled(s, scale), self.value(v));
                     quote!(#k::axpy(&mut #target, #s, #v);)
                 }
                 Part::AxpyUnit(s, v, n) => {
-                    let (s, v, n) = (scaled(self.value(s)), self.value(v), self.value(n));
+                    let (s, v, n) = (self.scaled(s, scale), self.value(v), self.value(n));
                     quote!(#k::axpy_unit(&mut #target, #s, #v, #n);)
                 }
                 Part::Component(ax, s) => {
-                    let s = scaled(self.value(s));
+                    let s = self.scaled(s, scale);
                     let ax = self.index(ax);
                     quote!(#target[#ax] += #s;)
                 }
@@ -521,6 +517,67 @@ impl<'a> Gen<'a> {
                 }
             };
             self.push(stmt);
+        }
+    }
+
+    /// `scale · s` (or `s` without a scale), with the factors of the product `s` that are the
+    /// same at every site (constants, coefficients) multiplied into the scale first: the
+    /// optimiser hoists that product out of the site loop, which leaves one multiplication a
+    /// site where `scale · (2 · (c · e))` costs three on the way to a division. Products of a
+    /// factor 2 keep their bits (doubling is exact), so per-site and block kernels of scale 1
+    /// still agree bit for bit.
+    fn scaled(&mut self, s: Id, scale: Option<&TokenStream>) -> TokenStream {
+        let mut factors = Vec::new();
+        self.factors(s, &mut factors);
+        let (invariant, variant): (Vec<Id>, Vec<Id>) =
+            factors.into_iter().partition(|&f| self.site_invariant(f));
+        if invariant.is_empty() || variant.is_empty() {
+            let s = self.value(s);
+            return match scale {
+                Some(sc) => quote!(#sc * #s),
+                None => s,
+            };
+        }
+        let mut constant = scale.cloned();
+        for f in invariant {
+            let v = self.value(f);
+            constant = Some(match constant {
+                Some(k) => quote!((#k * #v)),
+                None => v,
+            });
+        }
+        let mut product = constant;
+        for f in variant {
+            let v = self.value(f);
+            product = Some(match product {
+                Some(p) => quote!((#p * #v)),
+                None => v,
+            });
+        }
+        product.unwrap_or_else(|| self.value(s))
+    }
+
+    /// The factors of `id` through nested scalar products, left to right.
+    fn factors(&self, id: Id, out: &mut Vec<Id>) {
+        match *self.dag.op(id) {
+            Op::Mul(a, b) => {
+                self.factors(a, out);
+                self.factors(b, out);
+            }
+            _ => out.push(id),
+        }
+    }
+
+    /// Whether `id` has the same value at every site: built from constants and coefficients
+    /// that are not fields.
+    fn site_invariant(&self, id: Id) -> bool {
+        match self.dag.op(id) {
+            Op::Const(_) => true,
+            Op::Coef(i, _) => !matches!(self.coeffs[*i as usize].1, CoefKind::Field),
+            Op::Jet(..) | Op::Point | Op::Time | Op::Sum(_) => false,
+            op => crate::ir::operands(op)
+                .into_iter()
+                .all(|a| self.site_invariant(a)),
         }
     }
 }

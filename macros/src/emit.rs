@@ -758,6 +758,23 @@ mod tests {
         );
     }
 
+    /// A block kernel multiplies a flux's scale by the factors that are the same at every
+    /// site (constants, coefficients) before the factor that is not, so that the optimiser
+    /// can hoist that product out of the site loop; the per-site kernel groups them alike.
+    #[test]
+    fn site_invariant_factors_join_the_flux_scale() {
+        let out =
+            expand("struct S { c: per_axis } density = sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2;");
+        let compact: String = out.split_whitespace().collect();
+        let block = &compact[compact.find("fnterm_flux_block_from").unwrap()..];
+        assert!(
+            block.contains("axpy_unit(&muta0,(((sc0*T::TWO)*x0)*x"),
+            "{block}"
+        );
+        let site = &compact[compact.find("fnterm_flux(").unwrap()..];
+        assert!(site.contains("((T::TWO*x0)*x"), "{site}");
+    }
+
     /// Each term is a match arm with its outer indices bound from `index`.
     #[test]
     fn terms_are_match_arms() {

@@ -138,7 +138,7 @@ pub struct Dag {
 }
 
 /// The operands of an operation (a sum's body is not one).
-fn operands(op: &Op) -> Vec<Id> {
+pub fn operands(op: &Op) -> Vec<Id> {
     match *op {
         Op::Neg(a)
         | Op::Powi(a, _)
