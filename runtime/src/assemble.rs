@@ -95,9 +95,9 @@ use crate::kernel::{sums_in_lanes, RowSlots};
 use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
-    combine_points, combine_rows, combine_rows_stepped, signed_orders, CentredSlot, CentredSlots,
-    CornerSlots, Group, Rows, SignedSlot, SignedSlots, SignedSum, CENTRED_ORDERS, CORNER_ORDERS,
-    MAX_SIGNED_READS,
+    combine_points, combine_rows, combine_rows_planned, signed_orders, CentredSlot, CentredSlots,
+    CornerSlots, Group, PlannedSum, Rows, SignedSlot, SignedSlots, SignedSum, CENTRED_ORDERS,
+    CORNER_ORDERS, MAX_SIGNED_READS,
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
@@ -128,7 +128,7 @@ struct Run {
 
 /// One source of the transposed stencils: node `n` reads `flux[ring_slot](n - offset)`, the
 /// offset split into rows and padded in-row places.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 struct GatherSource {
     ring_slot: usize,
     row_delta: isize,
@@ -226,7 +226,22 @@ struct Layout {
     /// Windows of `band` site rows in the site ring: a node row gathers from the site rows
     /// one below and one above it, so three windows where a band is one row, two otherwise.
     windows: usize,
+    /// Bytes of a scalar, for [`Layout::skewed`].
+    scalar_bytes: usize,
+    /// Places from one component's (or slot's, or evaluation's) rows of a band to the next,
+    /// in the site ring, the density rows and the gather rows: a band's places, skewed.
+    band_places: usize,
+    /// Places of a row of a kind's rest cache, skewed ([`Layout::cache_len`]).
+    cache_len: usize,
 }
+
+/// The bytes past a multiple of [`PAGE`] at which one block of rows follows another (see
+/// [`Layout::skewed`]): 39 cache lines, so that blocks one to ten apart lie at least three
+/// cache lines from a page multiple of each other.
+const BLOCK_SKEW: usize = 39 * 64;
+
+/// The span of addresses the processor compares a load with earlier stores by.
+const PAGE: usize = 4096;
 
 /// Sites a band of rows aims at (rows of at most this many padded places are banded).
 const BAND_SITES: usize = 2048;
@@ -242,7 +257,23 @@ impl Layout {
     /// Places of a row of a kind's rest cache: every padded place of every row, so that the
     /// sites of several rows are one contiguous run in it, as in the site ring.
     fn cache_len(&self) -> usize {
-        self.rows * self.padded_row
+        self.cache_len
+    }
+
+    /// Places from one component's window of transposed node rows to the next.
+    fn node_comp_stride(&self, lo: usize, hi: usize) -> usize {
+        self.skewed(self.node_window_rows(lo, hi) * self.padded_row)
+    }
+
+    /// `places` rounded up to [`BLOCK_SKEW`] bytes past a multiple of 4 KiB. A block kernel
+    /// streams a dozen rows of different blocks (components, slots, evaluations) at once; where
+    /// blocks lie a whole number of pages apart, as rows of 1024 or 256 nodes make them, a
+    /// load one block on from a store it follows looks to the processor like a read of that
+    /// store's address (4 KiB aliasing) and waits for it. Only memory is added, no places.
+    fn skewed(&self, places: usize) -> usize {
+        let bytes = places * self.scalar_bytes;
+        let short = (BLOCK_SKEW + PAGE - bytes % PAGE) % PAGE;
+        places + short.div_ceil(self.scalar_bytes)
     }
 
     /// The rest-cache place of the site based at node `node`.
@@ -256,7 +287,7 @@ impl Layout {
     /// site ring.
     #[inline(always)]
     fn ring_row(&self, slot: usize, c: usize, w: usize, rho: usize, n: usize) -> usize {
-        (((slot * self.windows + w) * n + c) * self.band + rho) * self.padded_row
+        ((slot * self.windows + w) * n + c) * self.band_places + rho * self.padded_row
     }
 
     /// Rows per chunk in the current thread pool: one chunk on one thread (no halo rows at
@@ -615,7 +646,7 @@ const ROW_BY_ROW: usize = 128;
 #[inline(always)]
 fn gather_sum<'r, T: Real, E, const N: usize>(
     lay: &Layout,
-    gather: &SignedSum<T, E>,
+    gather: &PlannedSum<T, E>,
     source: impl Fn(&E) -> (&'r [T], GatherSource),
     i: usize,
     rows: usize,
@@ -623,7 +654,7 @@ fn gather_sum<'r, T: Real, E, const N: usize>(
     out: GatherOut<'_, T>,
     first: bool,
 ) {
-    let (pr, stride) = (lay.padded_row, lay.band * lay.padded_row);
+    let (pr, stride) = (lay.padded_row, lay.band_places);
     let start = lay.line_pad_base[0];
     let end = (rows - 1) * pr + lay.line_pad_base[lay.lines_per_row - 1] + lay.line_len;
     let shape = Rows {
@@ -642,14 +673,16 @@ fn gather_sum<'r, T: Real, E, const N: usize>(
         &ring[base..]
     };
     match out {
-        GatherOut::Rows(acc) => combine_rows(gather, src, &mut acc[start..], shape, first),
+        GatherOut::Rows(acc) => {
+            combine_rows_planned::<T, E, 1>(gather, src, &mut acc[start..], shape, first)
+        }
         GatherOut::Force(force) => {
             debug_assert!(rows == 1 && lay.lines_per_row == 1);
             let shape = Rows {
                 out_stride: 1,
                 ..shape
             };
-            combine_rows_stepped::<T, E, N>(gather, src, force, shape, first);
+            combine_rows_planned::<T, E, N>(gather, src, force, shape, first);
         }
     }
 }
@@ -659,7 +692,7 @@ fn gather_sum<'r, T: Real, E, const N: usize>(
 /// (the group's rows, one after another).
 #[inline(always)]
 fn write_rows<T: Real, const N: usize>(lay: &Layout, acc: &[T], force: &mut [[T; N]]) {
-    let (stride, pr, len) = (lay.band * lay.padded_row, lay.padded_row, lay.line_len);
+    let (stride, pr, len) = (lay.band_places, lay.padded_row, lay.line_len);
     for (g, row) in force.chunks_exact_mut(lay.row_len).enumerate() {
         for (line, &pad) in row.chunks_exact_mut(len).zip(&lay.line_pad_base) {
             // All components of a node at once: one pass, each store a whole node.
@@ -677,7 +710,7 @@ fn write_rows<T: Real, const N: usize>(lay: &Layout, acc: &[T], force: &mut [[T;
 /// The inverse of [`write_rows`]: `force` into the gather rows `acc`.
 #[inline(always)]
 fn read_rows<T: Real, const N: usize>(lay: &Layout, force: &[[T; N]], acc: &mut [T]) {
-    let (stride, pr, len) = (lay.band * lay.padded_row, lay.padded_row, lay.line_len);
+    let (stride, pr, len) = (lay.band_places, lay.padded_row, lay.line_len);
     for (g, row) in force.chunks_exact(lay.row_len).enumerate() {
         for (line, &pad) in row.chunks_exact(len).zip(&lay.line_pad_base) {
             let at = g * pr + pad;
@@ -982,7 +1015,7 @@ struct Plan<T, const M: usize, const N: usize> {
     layout: Layout,
     kinds: Vec<Kind<T, M, N>>,
     /// The transposed stencils of every body slot: node `n`'s force is this sum of flux rows.
-    gather: SignedSum<T, GatherSource>,
+    gather: PlannedSum<T, GatherSource>,
     scratch_len: ScratchLen,
     volume: T,
     scratch: Vec<Mutex<Scratch<T, M, N>>>,
@@ -1105,7 +1138,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             node_hi: 0,
             band,
             windows: if band == 1 { 3 } else { 2 },
+            scalar_bytes: std::mem::size_of::<T>(),
+            band_places: 0,
+            cache_len: 0,
         };
+        layout.band_places = layout.skewed(band * padded_row);
+        layout.cache_len = layout.skewed(rows * padded_row);
 
         // Group (term, assignment) pairs by staggered axes and stencil points.
         type Key<const M: usize> = ([bool; M], Vec<[isize; M]>);
@@ -1366,9 +1404,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             .map(|k| k.row_hi.max(0) as usize)
             .max()
             .unwrap_or(0);
-        let band_places = layout.band * layout.padded_row;
+        let band_places = layout.band_places;
         let scratch_len = ScratchLen {
-            nodes: layout.node_window_rows(layout.node_lo, layout.node_hi) * N * layout.padded_row,
+            nodes: layout.node_comp_stride(layout.node_lo, layout.node_hi) * N,
             ring: ring_slots * layout.windows * N * band_places,
             values: kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * N * BATCH,
             densities: kinds.iter().map(|k| k.evals.len()).max().unwrap_or(0) * band_places,
@@ -1389,7 +1427,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             grid: grid.clone(),
             layout,
             kinds,
-            gather,
+            gather: PlannedSum::new(gather),
             scratch_len,
             volume,
             scratch,
@@ -1665,7 +1703,13 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                                 let base =
                                     lay.ring_row(kind.first_slot + s, 0, w, rho, N) + pad + c0 + b0;
                                 let scale = kind.flux_scale[s];
-                                take_block(fluxes, sp.key, scale, &mut ring[base..], lay.band * pr);
+                                take_block(
+                                    fluxes,
+                                    sp.key,
+                                    scale,
+                                    &mut ring[base..],
+                                    lay.band_places,
+                                );
                             }
                             b0 += len;
                         }
@@ -1722,10 +1766,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         runs: impl Iterator<Item = (usize, usize)> + Clone,
         energy: &mut [T],
     ) {
-        let (pr, band_places) = (
-            self.layout.padded_row,
-            self.layout.band * self.layout.padded_row,
-        );
+        let (pr, band_places) = (self.layout.padded_row, self.layout.band_places);
         let energy = &mut energy[..K];
         for k in 0..kind.evals.len() {
             for (place, len) in runs.clone() {
@@ -1791,7 +1832,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         }
         // A few places a row, so stores one by one rather than fills; each place's index
         // checked once for all of the kind's slots and components.
-        let comp_stride = lay.band * pr;
+        let comp_stride = lay.band_places;
         for rho in rho0..rho1 {
             for &g in &kind.gaps {
                 let at = rho * pr + g;
@@ -1906,7 +1947,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ) {
         let lay = &self.layout;
         let (len, cache_len) = (at.len, lay.cache_len());
-        let band_places = lay.band * lay.padded_row;
+        let band_places = lay.band_places;
         let KernelOut { ring, densities } = out;
         let row_base =
             |s: usize, c: usize| lay.ring_row(kind.first_slot + s, c, w, 0, N) + at.ring_at;
@@ -2271,7 +2312,7 @@ fn walk_chunk<T: Real, const N: usize>(
     let (pr, row_len, line_len) = (lay.padded_row, lay.row_len, lay.line_len);
     let (lo, hi) = (reach.0 as isize, reach.1 as isize);
     let capacity = lay.node_window_rows(reach.0, reach.1);
-    let comp_stride = capacity * pr;
+    let comp_stride = lay.node_comp_stride(reach.0, reach.1);
     let sites = SiteWindows {
         first: own.start as isize - 1,
         band: lay.band,
@@ -2397,7 +2438,7 @@ struct AllPotentials<'a, 'g, T: Real, const M: usize, const N: usize> {
     assemblies: &'a [Assembly<T, M, N>],
     guards: &'a mut [Option<MutexGuard<'g, Scratch<T, M, N>>>; MAX_FUSED],
     /// [`Fused::gather`].
-    gather: Option<&'a SignedSum<T, (usize, GatherSource)>>,
+    gather: Option<&'a PlannedSum<T, (usize, GatherSource)>>,
     t: T,
 }
 
@@ -2463,7 +2504,7 @@ pub(crate) struct Fused<T: Real> {
     /// potential: one gather for all, so that adjacent runs of different potentials share a
     /// pass over the force rows. `None` where the first potential gathers nothing (its gather
     /// clears the rows, which the others' first group would not).
-    gather: Option<SignedSum<T, (usize, GatherSource)>>,
+    gather: Option<PlannedSum<T, (usize, GatherSource)>>,
     /// Per worker: the window of transposed node rows and the gather row.
     scratch: Vec<Mutex<(Vec<T>, Vec<T>)>>,
 }
@@ -2494,16 +2535,16 @@ impl<T: Real> Fused<T> {
         let plans = || assemblies.iter().map(|a| a.inner.plan());
         let gather = plans()
             .next()
-            .filter(|p| !p.gather.groups.is_empty())
+            .filter(|p| !p.gather.sum.groups.is_empty())
             .map(|_| {
                 let mut all = SignedSum {
                     groups: Vec::new(),
                     sources: Vec::new(),
                 };
                 for (k, plan) in plans().enumerate() {
-                    all.extend(plan.gather.map(|&e| (k, e)));
+                    all.extend(plan.gather.sum.map(|&e| (k, e)));
                 }
-                all
+                PlannedSum::new(all)
             });
         Some(Self {
             node_lo,
@@ -2547,15 +2588,15 @@ impl<T: Real> Fused<T> {
         force: &mut [[T; N]],
     ) {
         let lay = &assemblies[0].inner.plan().layout;
-        let window = lay.node_window_rows(self.node_lo, self.node_hi) * N * lay.padded_row;
+        let window = lay.node_comp_stride(self.node_lo, self.node_hi) * N;
         let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
         let mut mine = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
         let (nodes, acc) = &mut *mine;
         if nodes.len() != window {
             *nodes = vec![T::ZERO; window];
         }
-        if acc.len() != N * lay.band * lay.padded_row {
-            *acc = vec![T::ZERO; N * lay.band * lay.padded_row];
+        if acc.len() != N * lay.band_places {
+            *acc = vec![T::ZERO; N * lay.band_places];
         }
         let mut guards: [Option<MutexGuard<'_, Scratch<T, M, N>>>; MAX_FUSED] = Default::default();
         for (g, a) in guards.iter_mut().zip(assemblies) {
@@ -2632,6 +2673,38 @@ mod tests {
     /// An evaluation reading first derivatives `body`.
     fn eval(body: Vec<usize>) -> BatchEval {
         eval_of(body, SlotOrders::FIRST)
+    }
+
+    /// Blocks of rows (components, slots, evaluations) lie `BLOCK_SKEW` bytes past a page
+    /// multiple apart whatever the row length, band and scalar, at less than a page of memory
+    /// more than their places.
+    #[test]
+    fn blocks_of_rows_lie_off_page_multiples() {
+        for scalar_bytes in [4, 8] {
+            for padded_row in [66, 258, 512, 1000, 1026] {
+                for band in [1, 7, 8] {
+                    let lay = Layout {
+                        rows: 100,
+                        row_len: padded_row - 2,
+                        line_len: padded_row - 2,
+                        lines_per_row: 1,
+                        padded_row,
+                        line_pad_base: vec![1],
+                        node_lo: 1,
+                        node_hi: 1,
+                        band,
+                        windows: 2,
+                        scalar_bytes,
+                        band_places: 0,
+                        cache_len: 0,
+                    };
+                    let places = band * padded_row;
+                    let skewed = lay.skewed(places);
+                    assert!(skewed >= places && (skewed - places) * scalar_bytes < PAGE);
+                    assert_eq!(skewed * scalar_bytes % PAGE, BLOCK_SKEW, "{places} places");
+                }
+            }
+        }
     }
 
     /// The two slots of a face share their corners, whichever is read first; a second

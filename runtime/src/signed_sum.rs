@@ -198,51 +198,224 @@ pub(crate) fn combine_rows_stepped<'a, T: Real, E, const STEP: usize>(
     rows: Rows,
     overwrite: bool,
 ) {
+    zero_if_empty::<T, E, STEP>(sum, out, rows, overwrite);
+    let (mut g, mut at) = (0, 0);
+    while g < sum.groups.len() {
+        let (pass, next) = {
+            let mut same = |a: &E, b: &E| row(a).as_ptr() == row(b).as_ptr();
+            next_pass(sum, g, at, &mut same)
+        };
+        run_pass::<T, E, STEP>(sum, pass, &mut row, out, rows, overwrite);
+        (g, at) = next;
+    }
+}
+
+/// [`combine_rows_stepped`] of a sum whose passes were decided at set-up: the same passes,
+/// the same operations, without choosing them again for every row.
+#[inline]
+pub(crate) fn combine_rows_planned<'a, T: Real, E, const STEP: usize>(
+    planned: &PlannedSum<T, E>,
+    mut row: impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+    let sum = &planned.sum;
+    zero_if_empty::<T, E, STEP>(sum, out, rows, overwrite);
+    for &pass in &planned.passes {
+        run_pass::<T, E, STEP>(sum, pass, &mut row, out, rows, overwrite);
+    }
+}
+
+/// An empty sum that overwrites writes zeros.
+#[inline(always)]
+fn zero_if_empty<T: Real, E, const STEP: usize>(
+    sum: &SignedSum<T, E>,
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
     if sum.groups.is_empty() && overwrite {
         for c in 0..rows.components {
             let out = out_row::<T, STEP>(out, rows, c);
             write_row!(STEP, out, rows.len, true, |_i, _old| T::ZERO);
         }
     }
-    let (groups, mut at, mut g) = (&sum.groups[..], 0, 0);
-    while g < groups.len() {
-        let k = groups[g].pos + groups[g].neg;
-        let run = run_len(&groups[g..]);
-        let first = overwrite && g == 0;
-        let sources = Sources {
-            all: &sum.sources,
-            at,
+}
+
+/// A sum with its passes over rows decided once, for a sum evaluated over rows again and
+/// again (a gather, once a node row): [`combine_rows_planned`].
+#[derive(Clone, Debug)]
+pub(crate) struct PlannedSum<T, E> {
+    pub(crate) sum: SignedSum<T, E>,
+    passes: Vec<Pass>,
+}
+
+impl<T: Real, E: PartialEq> PlannedSum<T, E> {
+    /// The passes [`combine_rows_stepped`] would choose, where equal sources are one row.
+    pub(crate) fn new(sum: SignedSum<T, E>) -> Self {
+        let mut passes = Vec::new();
+        let (mut g, mut at) = (0, 0);
+        while g < sum.groups.len() {
+            let (pass, next) = next_pass(&sum, g, at, &mut |a: &E, b: &E| a == b);
+            passes.push(pass);
+            (g, at) = next;
+        }
+        Self { sum, passes }
+    }
+}
+
+/// One pass of [`combine_rows`] over the output: a run of unit groups of one shape (with a
+/// second run sharing the pass), or one group alone. `g` and `at` are its first group and
+/// source; a second run's first source is `second_at`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Pass {
+    Runs {
+        g: usize,
+        at: usize,
+        first: RunShape,
+        second: Option<(RunShape, usize)>,
+    },
+    Group {
+        g: usize,
+        at: usize,
+    },
+}
+
+/// A run of unit groups: positive and negative rows per group, how many groups, and whether
+/// every group's negative rows are one row twice (a second difference's centre, loaded once).
+type RunShape = (usize, usize, usize, bool);
+
+/// The runs that have a monomorphised pass alone ([`runs_pass`]).
+const RUN_SHAPES: [RunShape; 5] = [
+    (1, 1, 2, false),
+    (1, 1, 4, false),
+    (2, 2, 2, false),
+    (2, 2, 2, true),
+    (2, 0, 2, false),
+];
+
+/// The pairs of runs that share a monomorphised pass: those that read at most
+/// [`MAX_PASS_ROWS`] rows (a doubled side is one row); each is compiled for every scalar and
+/// caller.
+const RUN_PAIRS: [(RunShape, RunShape); 7] = [
+    ((1, 1, 2, false), (1, 1, 2, false)),
+    ((1, 1, 2, false), (2, 2, 2, false)),
+    ((1, 1, 2, false), (2, 2, 2, true)),
+    ((2, 2, 2, false), (1, 1, 2, false)),
+    ((2, 2, 2, true), (1, 1, 2, false)),
+    ((2, 2, 2, true), (2, 2, 2, true)),
+    ((1, 1, 4, false), (2, 2, 2, true)),
+];
+
+/// The pass that starts at group `g` (source `at`) and where the next one starts: two runs
+/// in one pass where both have a shape of [`RUN_PAIRS`], one run where it has a shape of
+/// [`RUN_SHAPES`], otherwise the group alone. `same(a, b)`: sources `a` and `b` are one row.
+fn next_pass<T: Real, E>(
+    sum: &SignedSum<T, E>,
+    g: usize,
+    at: usize,
+    same: &mut impl FnMut(&E, &E) -> bool,
+) -> (Pass, (usize, usize)) {
+    let groups = &sum.groups;
+    let width = |g: usize| groups[g].pos + groups[g].neg;
+    let mut shape = |g: usize, at: usize, run: usize| -> Option<RunShape> {
+        let gs = &groups[g..g + run];
+        let doubled = unit(gs) && {
+            let mut at = at;
+            gs.iter().all(|h| {
+                let neg = &sum.sources[at + h.pos..at + h.pos + h.neg];
+                at += h.pos + h.neg;
+                h.neg == 2 && same(&neg[0], &neg[1])
+            })
         };
-        // The run after this one, to share its pass where both fit one.
-        let (next_g, next_at) = (g + run, at + run * k);
+        (run >= 2 && unit(gs)).then(|| (gs[0].pos, gs[0].neg, run, doubled))
+    };
+    let run = run_len(&groups[g..]);
+    if let Some(first) = shape(g, at, run) {
+        let (next_g, next_at) = (g + run, at + run * width(g));
         let next_run = run_len(&groups[next_g..]);
-        let next = Sources {
-            all: &sum.sources,
-            at: next_at,
-        };
-        if run >= 2
-            && next_run >= 2
-            && two_runs_pass::<T, E, STEP>(
-                (&groups[g..next_g], sources),
-                (&groups[next_g..next_g + next_run], next),
-                &mut row,
+        if let Some(second) = shape(next_g, next_at, next_run) {
+            if RUN_PAIRS.contains(&(first, second)) {
+                let end = (next_g + next_run, next_at + next_run * width(next_g));
+                let second = Some((second, next_at));
+                return (
+                    Pass::Runs {
+                        g,
+                        at,
+                        first,
+                        second,
+                    },
+                    end,
+                );
+            }
+        }
+        if RUN_SHAPES.contains(&first) {
+            let second = None;
+            return (
+                Pass::Runs {
+                    g,
+                    at,
+                    first,
+                    second,
+                },
+                (next_g, next_at),
+            );
+        }
+    }
+    (Pass::Group { g, at }, (g + 1, at + width(g)))
+}
+
+/// Runs one pass of `sum` (the first group's overwriting where `overwrite`).
+#[inline(always)]
+fn run_pass<'a, T: Real, E, const STEP: usize>(
+    sum: &SignedSum<T, E>,
+    pass: Pass,
+    row: &mut impl FnMut(&E) -> &'a [T],
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+    let all = &sum.sources;
+    match pass {
+        Pass::Runs {
+            g,
+            at,
+            first,
+            second,
+        } => {
+            let first_sources = (first, Sources { all, at });
+            let second_sources = second.map(|(shape, at)| (shape, Sources { all, at }));
+            let ran = runs_pass::<T, E, STEP>(
+                first_sources,
+                second_sources,
+                row,
                 out,
                 rows,
-                first,
-            )
-        {
-            let k2 = groups[next_g].pos + groups[next_g].neg;
-            g = next_g + next_run;
-            at = next_at + next_run * k2;
-        } else if run < 2
-            || !run_pass::<T, E, STEP>(&groups[g..g + run], sources, &mut row, out, rows, first)
-        {
-            group_pass::<T, E, STEP>(&groups[g], sources, &mut row, out, rows, first);
-            g += 1;
-            at += k;
-        } else {
-            g += run;
-            at += run * k;
+                overwrite && g == 0,
+            );
+            // Every shape of the lists has a pass (a unit test checks); group by group
+            // otherwise, which gives the same sums.
+            if !ran {
+                let groups = first.2 + second.map_or(0, |s| s.0 .2);
+                let mut at = at;
+                for h in g..g + groups {
+                    let sources = Sources { all, at };
+                    group_pass::<T, E, STEP>(
+                        &sum.groups[h],
+                        sources,
+                        row,
+                        out,
+                        rows,
+                        overwrite && h == 0,
+                    );
+                    at += sum.groups[h].pos + sum.groups[h].neg;
+                }
+            }
+        }
+        Pass::Group { g, at } => {
+            let sources = Sources { all, at };
+            group_pass::<T, E, STEP>(&sum.groups[g], sources, row, out, rows, overwrite && g == 0);
         }
     }
 }
@@ -365,31 +538,40 @@ impl<E> Sources<'_, E> {
     }
 }
 
-/// Several groups of one shape in one pass over `out`, adding their values in order as
-/// single passes would (so the result is the same); `false` where the shape or count has no
-/// monomorphised pass.
+/// One run (`second` `None`) or two consecutive runs of unit groups in one pass over `out`,
+/// adding their values in order as single passes would (so the result is the same); `false`
+/// where the shapes have no monomorphised pass ([`RUN_SHAPES`], [`RUN_PAIRS`]).
 #[inline(always)]
-fn run_pass<'a, T: Real, E, const STEP: usize>(
-    groups: &[Group<T>],
-    sources: Sources<'_, E>,
+fn runs_pass<'a, T: Real, E, const STEP: usize>(
+    first: (RunShape, Sources<'_, E>),
+    second: Option<(RunShape, Sources<'_, E>)>,
     row: &mut impl FnMut(&E) -> &'a [T],
     out: &mut [T],
     rows: Rows,
     overwrite: bool,
 ) -> bool {
-    if !unit(groups) {
-        return false;
-    }
     let n = rows.span();
-    let key = (
-        (groups[0].pos, groups[0].neg, groups.len()),
-        doubled(groups, sources, row),
-    );
+    let key = (first.0, second.as_ref().map(|s| s.0));
     macro_rules! arms {
-        ($((($p:literal, $q:literal, $g:literal), $d:literal)),*) => {
+        (
+            pairs: $((($p1:literal, $q1:literal, $g1:literal, $d1:literal), ($p2:literal, $q2:literal, $g2:literal, $d2:literal))),*;
+            alone: $(($p:literal, $q:literal, $g:literal, $d:literal)),*
+        ) => {
             match key {
-                $((($p, $q, $g), $d) => {
-                    let run = run_rows::<T, E, $p, $q, $g>(sources, row, n);
+                $((($p1, $q1, $g1, $d1), Some(($p2, $q2, $g2, $d2))) => {
+                    const READS: usize = $g1 * ($p1 + if $d1 { 1 } else { $q1 })
+                        + $g2 * ($p2 + if $d2 { 1 } else { $q2 });
+                    const { assert!(READS <= MAX_PASS_ROWS) };
+                    let Some((_, second)) = second else { return false };
+                    let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.1, row, n);
+                    let run2 = run_rows::<T, E, $p2, $q2, $g2>(second, row, n);
+                    two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
+                        run1, run2, out, rows, overwrite,
+                    );
+                    true
+                })*
+                $((($p, $q, $g, $d), None) => {
+                    let run = run_rows::<T, E, $p, $q, $g>(first.1, row, n);
                     two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
                         run, no_run(), out, rows, overwrite,
                     );
@@ -400,11 +582,20 @@ fn run_pass<'a, T: Real, E, const STEP: usize>(
         };
     }
     arms!(
-        ((1, 1, 2), false),
-        ((1, 1, 4), false),
-        ((2, 2, 2), false),
-        ((2, 2, 2), true),
-        ((2, 0, 2), false)
+        pairs:
+        ((1, 1, 2, false), (1, 1, 2, false)),
+        ((1, 1, 2, false), (2, 2, 2, false)),
+        ((1, 1, 2, false), (2, 2, 2, true)),
+        ((2, 2, 2, false), (1, 1, 2, false)),
+        ((2, 2, 2, true), (1, 1, 2, false)),
+        ((2, 2, 2, true), (2, 2, 2, true)),
+        ((1, 1, 4, false), (2, 2, 2, true));
+        alone:
+        (1, 1, 2, false),
+        (1, 1, 4, false),
+        (2, 2, 2, false),
+        (2, 2, 2, true),
+        (2, 0, 2, false)
     )
 }
 
@@ -455,72 +646,6 @@ fn component_rows<'a, T: Copy, const P: usize, const Q: usize, const G: usize>(
 #[inline(always)]
 fn no_run<'a, T>() -> RunRows<'a, T, 0, 0, 0> {
     ([], [])
-}
-
-/// Two consecutive runs (each a shape [`run_pass`] takes) in one pass over `out`, adding
-/// their values in order as two passes would (so the result is the same); `false` where a
-/// shape has no monomorphised pass or their rows together exceed [`MAX_PASS_ROWS`].
-#[inline(always)]
-fn two_runs_pass<'a, T: Real, E, const STEP: usize>(
-    first: (&[Group<T>], Sources<'_, E>),
-    second: (&[Group<T>], Sources<'_, E>),
-    row: &mut impl FnMut(&E) -> &'a [T],
-    out: &mut [T],
-    rows: Rows,
-    overwrite: bool,
-) -> bool {
-    if !unit(first.0) || !unit(second.0) {
-        return false;
-    }
-    let n = rows.span();
-    let shape = |g: &[Group<T>]| (g[0].pos, g[0].neg, g.len());
-    let a = (shape(first.0), doubled(first.0, first.1, row));
-    let b = (shape(second.0), doubled(second.0, second.1, row));
-    // Only the pairs that read at most `MAX_PASS_ROWS` rows (a doubled side is one row) are
-    // monomorphised: each arm is compiled for every scalar and caller.
-    macro_rules! arms {
-        ($(((($p1:literal, $q1:literal, $g1:literal), $d1:literal), (($p2:literal, $q2:literal, $g2:literal), $d2:literal))),*) => {
-            match (a, b) {
-                $(((($p1, $q1, $g1), $d1), (($p2, $q2, $g2), $d2)) => {
-                    const READS: usize = $g1 * ($p1 + if $d1 { 1 } else { $q1 })
-                        + $g2 * ($p2 + if $d2 { 1 } else { $q2 });
-                    const { assert!(READS <= MAX_PASS_ROWS) };
-                    let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.1, row, n);
-                    let run2 = run_rows::<T, E, $p2, $q2, $g2>(second.1, row, n);
-                    two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
-                        run1, run2, out, rows, overwrite,
-                    );
-                    true
-                })*
-                _ => false,
-            }
-        };
-    }
-    arms!(
-        (((1, 1, 2), false), ((1, 1, 2), false)),
-        (((1, 1, 2), false), ((2, 2, 2), false)),
-        (((1, 1, 2), false), ((2, 2, 2), true)),
-        (((2, 2, 2), false), ((1, 1, 2), false)),
-        (((2, 2, 2), true), ((1, 1, 2), false)),
-        (((2, 2, 2), true), ((2, 2, 2), true)),
-        (((1, 1, 4), false), ((2, 2, 2), true))
-    )
-}
-
-/// Whether every group of a run lists one row twice as its negative side (a second
-/// difference's centre), so that a pass may load it once.
-#[inline(always)]
-fn doubled<'a, T: Real, E>(
-    groups: &[Group<T>],
-    sources: Sources<'_, E>,
-    row: &mut impl FnMut(&E) -> &'a [T],
-) -> bool {
-    let mut at = sources.at;
-    groups.iter().all(|g| {
-        let neg = &sources.all[at + g.pos..at + g.pos + g.neg];
-        at += g.pos + g.neg;
-        g.neg == 2 && row(&neg[0]).as_ptr() == row(&neg[1]).as_ptr()
-    })
 }
 
 /// The rows of one run of unit groups of [`two_runs_of`]: positive and negative rows per
@@ -1237,6 +1362,30 @@ mod tests {
             for i in 0..components * n {
                 assert_eq!(together[i].to_bits(), apart[i].to_bits(), "element {i}");
             }
+            // The passes decided once give the same bits as those chosen in the call.
+            let planned = PlannedSum::new(all.clone());
+            let mut planned_rows = start.clone();
+            combine_rows_planned::<f64, usize, 1>(
+                &planned,
+                row,
+                &mut planned_rows,
+                rows,
+                overwrite,
+            );
+            for i in 0..components * n {
+                assert_eq!(
+                    planned_rows[i].to_bits(),
+                    together[i].to_bits(),
+                    "planned {i}"
+                );
+            }
+            if unit && std::ptr::eq(groups, edges_then_bends) {
+                assert_eq!(
+                    planned.passes.len(),
+                    1,
+                    "the benchmark's gather is one pass"
+                );
+            }
             // Into interleaved rows (a row of nodes of three components), the same bits.
             let mut nodes: Vec<f64> = (0..components * n)
                 .map(|k| start[(k % components) * n + k / components])
@@ -1245,11 +1394,21 @@ mod tests {
                 out_stride: 1,
                 ..rows
             };
+            let mut planned_nodes = nodes.clone();
             combine_rows_stepped::<f64, usize, 3>(&all, row, &mut nodes, interleaved, overwrite);
+            combine_rows_planned::<f64, usize, 3>(
+                &planned,
+                row,
+                &mut planned_nodes,
+                interleaved,
+                overwrite,
+            );
             for c in 0..components {
                 for i in 0..n {
                     let (got, want) = (nodes[i * components + c], together[c * n + i]);
                     assert_eq!(got.to_bits(), want.to_bits(), "component {c}, place {i}");
+                    let planned = planned_nodes[i * components + c];
+                    assert_eq!(planned.to_bits(), want.to_bits(), "planned {c}, {i}");
                 }
             }
             if overwrite {
@@ -1259,6 +1418,103 @@ mod tests {
                         assert_eq!(together[c * n + i].to_bits(), p[0].to_bits());
                     }
                 }
+            }
+        }
+    }
+
+    /// Every run shape and pair of run shapes the planner may choose has a pass of its own,
+    /// which gives the bits of one pass a group.
+    #[test]
+    fn every_listed_run_shape_has_a_pass() {
+        let n = 11;
+        let data = rows_of_values(24, n, (3, 7, 5), 0.37, 1.9);
+        let row = |k: &usize| &data[*k][..];
+        let rows = Rows::one(n);
+        // A run of `shape` over sources from `first` on; doubled centres are one row twice.
+        let run = |shape: RunShape, first: usize| -> SignedSum<f64, usize> {
+            let (pos, neg, groups, doubled) = shape;
+            let mut sum = SignedSum {
+                groups: Vec::new(),
+                sources: Vec::new(),
+            };
+            let mut next = first;
+            for _ in 0..groups {
+                sum.groups.push(Group {
+                    scale: 1.0,
+                    pos,
+                    neg,
+                });
+                let mut take = || {
+                    next += 1;
+                    next - 1
+                };
+                let p: Vec<usize> = (0..pos).map(|_| take()).collect();
+                let q: Vec<usize> = if doubled {
+                    let c = take();
+                    vec![c, c]
+                } else {
+                    (0..neg).map(|_| take()).collect()
+                };
+                sum.sources.extend(p.into_iter().chain(q));
+            }
+            sum
+        };
+        let cases = RUN_SHAPES
+            .iter()
+            .map(|&a| (a, None))
+            .chain(RUN_PAIRS.iter().map(|&(a, b)| (a, Some(b))));
+        for (a, b) in cases {
+            let mut sum = run(a, 0);
+            if let Some(b) = b {
+                sum.extend(run(b, 12));
+            }
+            let first = (
+                a,
+                Sources {
+                    all: &sum.sources,
+                    at: 0,
+                },
+            );
+            let second_at = a.2 * (a.0 + a.1);
+            let second = b.map(|b| {
+                (
+                    b,
+                    Sources {
+                        all: &sum.sources,
+                        at: second_at,
+                    },
+                )
+            });
+            let mut shared = vec![0.0; n];
+            let mut r = row;
+            assert!(
+                runs_pass::<f64, usize, 1>(first, second, &mut r, &mut shared, rows, true),
+                "{a:?} {b:?}"
+            );
+            let mut apart = vec![0.0; n];
+            let (mut g, mut at) = (0, 0);
+            while g < sum.groups.len() {
+                let sources = Sources {
+                    all: &sum.sources,
+                    at,
+                };
+                group_pass::<f64, usize, 1>(
+                    &sum.groups[g],
+                    sources,
+                    &mut r,
+                    &mut apart,
+                    rows,
+                    g == 0,
+                );
+                at += sum.groups[g].pos + sum.groups[g].neg;
+                g += 1;
+            }
+            for i in 0..n {
+                assert_eq!(
+                    shared[i].to_bits(),
+                    apart[i].to_bits(),
+                    "{a:?} {b:?} place {i}"
+                );
             }
         }
     }
