@@ -211,34 +211,25 @@ pub fn sum_in_lanes<T: Real>(values: &[T]) -> T {
     sum
 }
 
-/// [`sum_in_lanes`] of `K` rows of `len` values at once, each row's additions in the same
-/// order as there, so each sum has the same bits. The rows' partial sums are independent, so
-/// one row's additions fill the latency of another's: a row of a short grid is too short for
-/// one sum's eight lanes to do that alone.
+/// [`sum_in_lanes`] of `K` rows of `len` values, each row's additions in the same order as
+/// there, so each sum has the same bits. Row after row, each in whole chunks of the lanes:
+/// interleaving the rows' chunks in one loop made the vectoriser shuffle lanes between rows.
 #[inline(always)]
 pub(crate) fn sums_in_lanes<T: Real, const K: usize>(rows: [&[T]; K], len: usize) -> [T; K] {
     const LANES: usize = 8;
-    let mut cut: [&[T]; K] = [&[]; K];
-    for k in 0..K {
-        cut[k] = &rows[k][..len];
-    }
-    let mut lanes = [[T::ZERO; LANES]; K];
-    let whole = len / LANES * LANES;
-    for at in (0..whole).step_by(LANES) {
-        for k in 0..K {
-            let chunk = &cut[k][at..at + LANES];
-            for j in 0..LANES {
-                lanes[k][j] += chunk[j];
+    let mut out = [T::ZERO; K];
+    for (sum, row) in out.iter_mut().zip(rows) {
+        let mut l = [T::ZERO; LANES];
+        let mut chunks = row[..len].chunks_exact(LANES);
+        for chunk in &mut chunks {
+            for (lane, &v) in l.iter_mut().zip(chunk) {
+                *lane += v;
             }
         }
-    }
-    let mut out = [T::ZERO; K];
-    for k in 0..K {
-        let l = &mut lanes[k];
-        for (j, &v) in cut[k][whole..].iter().enumerate() {
-            l[j] += v;
+        for (lane, &v) in l.iter_mut().zip(chunks.remainder()) {
+            *lane += v;
         }
-        out[k] = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
+        *sum = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
     }
     out
 }
