@@ -297,14 +297,13 @@ const RUN_SHAPES: [RunShape; 5] = [
 
 /// The pairs of runs that share a monomorphised pass: those that read at most
 /// [`MAX_PASS_ROWS`] rows (a doubled side is one row); each is compiled for every scalar and
-/// caller.
-const RUN_PAIRS: [(RunShape, RunShape); 7] = [
-    ((1, 1, 2, false), (1, 1, 2, false)),
+/// caller. Two runs of one shape follow each other only after a run of [`MAX_RUN`] groups
+/// (a shorter run would have taken the next group), so no pair of one shape is listed.
+const RUN_PAIRS: [(RunShape, RunShape); 5] = [
     ((1, 1, 2, false), (2, 2, 2, false)),
     ((1, 1, 2, false), (2, 2, 2, true)),
     ((2, 2, 2, false), (1, 1, 2, false)),
     ((2, 2, 2, true), (1, 1, 2, false)),
-    ((2, 2, 2, true), (2, 2, 2, true)),
     ((1, 1, 4, false), (2, 2, 2, true)),
 ];
 
@@ -583,12 +582,10 @@ fn runs_pass<'a, T: Real, E, const STEP: usize>(
     }
     arms!(
         pairs:
-        ((1, 1, 2, false), (1, 1, 2, false)),
         ((1, 1, 2, false), (2, 2, 2, false)),
         ((1, 1, 2, false), (2, 2, 2, true)),
         ((2, 2, 2, false), (1, 1, 2, false)),
         ((2, 2, 2, true), (1, 1, 2, false)),
-        ((2, 2, 2, true), (2, 2, 2, true)),
         ((1, 1, 4, false), (2, 2, 2, true));
         alone:
         (1, 1, 2, false),
@@ -1423,7 +1420,7 @@ mod tests {
     }
 
     /// Every run shape and pair of run shapes the planner may choose has a pass of its own,
-    /// which gives the bits of one pass a group.
+    /// which gives the bits of one pass a group, and the planner chooses each for its runs.
     #[test]
     fn every_listed_run_shape_has_a_pass() {
         let n = 11;
@@ -1516,6 +1513,12 @@ mod tests {
                     "{a:?} {b:?} place {i}"
                 );
             }
+            // And the planner chooses it: every listed pass is reachable.
+            assert_eq!(
+                PlannedSum::new(sum).passes.len(),
+                1,
+                "{a:?} {b:?}: one pass"
+            );
         }
     }
 
