@@ -267,9 +267,10 @@ impl Layout {
 
     /// `places` rounded up to [`BLOCK_SKEW`] bytes past a multiple of 4 KiB. A block kernel
     /// streams a dozen rows of different blocks (components, slots, evaluations) at once; where
-    /// blocks lie a whole number of pages apart, as rows of 1024 or 256 nodes make them, a
-    /// load one block on from a store it follows looks to the processor like a read of that
-    /// store's address (4 KiB aliasing) and waits for it. Only memory is added, no places.
+    /// blocks lie just past a whole number of pages apart (a band of one row of 1024 nodes of
+    /// f64 puts them 16 bytes past two pages), a load from one block looks to the processor
+    /// like a read of the address a store to another has just written (4 KiB aliasing), and
+    /// waits for it. Only memory is added, no places.
     fn skewed(&self, places: usize) -> usize {
         let bytes = places * self.scalar_bytes;
         let short = (BLOCK_SKEW + PAGE - bytes % PAGE) % PAGE;
