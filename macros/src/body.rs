@@ -538,23 +538,21 @@ impl<'a> Gen<'a> {
                 None => s,
             };
         }
-        let mut constant = scale.cloned();
-        for f in invariant {
+        let constant = self.product(scale.cloned(), invariant);
+        let product = self.product(constant, variant);
+        product.unwrap_or_else(|| self.value(s))
+    }
+
+    /// `((first · f0) · f1) · …` over the values of `factors`, from `first` where there is
+    /// one; `None` for no factors at all.
+    fn product(&mut self, first: Option<TokenStream>, factors: Vec<Id>) -> Option<TokenStream> {
+        factors.into_iter().fold(first, |p, f| {
             let v = self.value(f);
-            constant = Some(match constant {
-                Some(k) => quote!((#k * #v)),
-                None => v,
-            });
-        }
-        let mut product = constant;
-        for f in variant {
-            let v = self.value(f);
-            product = Some(match product {
+            Some(match p {
                 Some(p) => quote!((#p * #v)),
                 None => v,
-            });
-        }
-        product.unwrap_or_else(|| self.value(s))
+            })
+        })
     }
 
     /// The factors of `id` through nested scalar products, left to right.

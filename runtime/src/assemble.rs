@@ -1848,7 +1848,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
         }
-        // The chunk's own rows of these, two at a time (their sums overlap), then any last.
+        // The chunk's own rows of these, two to a call, then any last.
         let own = valid.start.max(band.own.start)..valid.end.min(band.own.end);
         let mut rho = rho0 + own.start.saturating_sub(valid.start);
         let rho_end = rho + own.len();
