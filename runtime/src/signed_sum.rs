@@ -286,26 +286,45 @@ enum Pass {
 /// every group's negative rows are one row twice (a second difference's centre, loaded once).
 type RunShape = (usize, usize, usize, bool);
 
-/// The runs that have a monomorphised pass alone ([`runs_pass`]).
-const RUN_SHAPES: [RunShape; 5] = [
-    (1, 1, 2, false),
-    (1, 1, 4, false),
-    (2, 2, 2, false),
-    (2, 2, 2, true),
-    (2, 0, 2, false),
-];
+/// Calls `$m!` with the run shapes that have a monomorphised pass: the pairs of runs that
+/// share one, then the runs alone. The one list both the planner ([`RUN_PAIRS`],
+/// [`RUN_SHAPES`]) and the passes ([`runs_pass`]) are made from. A pair is listed only where
+/// it reads at most [`MAX_PASS_ROWS`] rows (a doubled side is one row); each is compiled for
+/// every scalar and caller. Two runs of one shape follow each other only after a run of
+/// [`MAX_RUN`] groups (a shorter run would have taken the next group), so no pair of one
+/// shape is listed.
+macro_rules! with_run_shapes {
+    ($m:ident) => {
+        $m! {
+            pairs:
+            ((1, 1, 2, false), (2, 2, 2, false)),
+            ((1, 1, 2, false), (2, 2, 2, true)),
+            ((2, 2, 2, false), (1, 1, 2, false)),
+            ((2, 2, 2, true), (1, 1, 2, false)),
+            ((1, 1, 4, false), (2, 2, 2, true));
+            alone:
+            (1, 1, 2, false),
+            (1, 1, 4, false),
+            (2, 2, 2, false),
+            (2, 2, 2, true),
+            (2, 0, 2, false)
+        }
+    };
+}
 
-/// The pairs of runs that share a monomorphised pass: those that read at most
-/// [`MAX_PASS_ROWS`] rows (a doubled side is one row); each is compiled for every scalar and
-/// caller. Two runs of one shape follow each other only after a run of [`MAX_RUN`] groups
-/// (a shorter run would have taken the next group), so no pair of one shape is listed.
-const RUN_PAIRS: [(RunShape, RunShape); 5] = [
-    ((1, 1, 2, false), (2, 2, 2, false)),
-    ((1, 1, 2, false), (2, 2, 2, true)),
-    ((2, 2, 2, false), (1, 1, 2, false)),
-    ((2, 2, 2, true), (1, 1, 2, false)),
-    ((1, 1, 4, false), (2, 2, 2, true)),
-];
+macro_rules! shape_lists {
+    (
+        pairs: $(($a:tt, $b:tt)),*;
+        alone: $($one:tt),*
+    ) => {
+        /// The pairs of runs that share a monomorphised pass ([`with_run_shapes`]).
+        const RUN_PAIRS: &[(RunShape, RunShape)] = &[$(($a, $b)),*];
+        /// The runs that have a monomorphised pass alone ([`with_run_shapes`]).
+        const RUN_SHAPES: &[RunShape] = &[$($one),*];
+    };
+}
+
+with_run_shapes!(shape_lists);
 
 /// The pass that starts at group `g` (source `at`) and where the next one starts: two runs
 /// in one pass where both have a shape of [`RUN_PAIRS`], one run where it has a shape of
@@ -320,15 +339,16 @@ fn next_pass<T: Real, E>(
     let width = |g: usize| groups[g].pos + groups[g].neg;
     let mut shape = |g: usize, at: usize, run: usize| -> Option<RunShape> {
         let gs = &groups[g..g + run];
-        let doubled = unit(gs) && {
-            let mut at = at;
-            gs.iter().all(|h| {
-                let neg = &sum.sources[at + h.pos..at + h.pos + h.neg];
-                at += h.pos + h.neg;
-                h.neg == 2 && same(&neg[0], &neg[1])
-            })
-        };
-        (run >= 2 && unit(gs)).then(|| (gs[0].pos, gs[0].neg, run, doubled))
+        if run < 2 || !unit(gs) {
+            return None;
+        }
+        let mut at = at;
+        let doubled = gs.iter().all(|h| {
+            let neg = &sum.sources[at + h.pos..at + h.pos + h.neg];
+            at += h.pos + h.neg;
+            h.neg == 2 && same(&neg[0], &neg[1])
+        });
+        Some((gs[0].pos, gs[0].neg, run, doubled))
     };
     let run = run_len(&groups[g..]);
     if let Some(first) = shape(g, at, run) {
@@ -393,8 +413,8 @@ fn run_pass<'a, T: Real, E, const STEP: usize>(
                 rows,
                 overwrite && g == 0,
             );
-            // Every shape of the lists has a pass (a unit test checks); group by group
-            // otherwise, which gives the same sums.
+            // The planner chooses only shapes of [`with_run_shapes`], which all have a pass
+            // (a unit test checks); group by group otherwise, which gives the same sums.
             if !ran {
                 let groups = first.2 + second.map_or(0, |s| s.0 .2);
                 let mut at = at;
@@ -539,7 +559,7 @@ impl<E> Sources<'_, E> {
 
 /// One run (`second` `None`) or two consecutive runs of unit groups in one pass over `out`,
 /// adding their values in order as single passes would (so the result is the same); `false`
-/// where the shapes have no monomorphised pass ([`RUN_SHAPES`], [`RUN_PAIRS`]).
+/// where the shapes have no monomorphised pass ([`with_run_shapes`]).
 #[inline(always)]
 fn runs_pass<'a, T: Real, E, const STEP: usize>(
     first: (RunShape, Sources<'_, E>),
@@ -580,20 +600,7 @@ fn runs_pass<'a, T: Real, E, const STEP: usize>(
             }
         };
     }
-    arms!(
-        pairs:
-        ((1, 1, 2, false), (2, 2, 2, false)),
-        ((1, 1, 2, false), (2, 2, 2, true)),
-        ((2, 2, 2, false), (1, 1, 2, false)),
-        ((2, 2, 2, true), (1, 1, 2, false)),
-        ((1, 1, 4, false), (2, 2, 2, true));
-        alone:
-        (1, 1, 2, false),
-        (1, 1, 4, false),
-        (2, 2, 2, false),
-        (2, 2, 2, true),
-        (2, 0, 2, false)
-    )
+    with_run_shapes!(arms)
 }
 
 /// Whether every group of a run has scale 1: the shared passes add the differences
