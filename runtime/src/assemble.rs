@@ -128,11 +128,20 @@ struct Run {
 
 /// One source of the transposed stencils: node `n` reads `flux[ring_slot](n - offset)`, the
 /// offset split into rows and padded in-row places.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 struct GatherSource {
     ring_slot: usize,
     row_delta: isize,
     pad_offset: isize,
+}
+
+impl GatherSource {
+    /// How many places `other`'s row of the ring starts after this one's, where both are one
+    /// ring row ([`PlannedSum::new`]): a source reads `pad_offset` places before its row's.
+    fn offset_to(&self, other: &Self) -> Option<isize> {
+        let one_row = (self.ring_slot, self.row_delta) == (other.ring_slot, other.row_delta);
+        one_row.then_some(self.pad_offset - other.pad_offset)
+    }
 }
 
 /// Where the rows of one evaluation's block kernel come from: for each of the term's body
@@ -1428,7 +1437,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             grid: grid.clone(),
             layout,
             kinds,
-            gather: PlannedSum::new(gather),
+            gather: PlannedSum::new(gather, GatherSource::offset_to),
             scratch_len,
             volume,
             scratch,
@@ -2545,7 +2554,10 @@ impl<T: Real> Fused<T> {
                 for (k, plan) in plans().enumerate() {
                     all.extend(plan.gather.sum.map(|&e| (k, e)));
                 }
-                PlannedSum::new(all)
+                // Sources of different potentials lie in different rings.
+                PlannedSum::new(all, |a, b| {
+                    (a.0 == b.0).then(|| a.1.offset_to(&b.1)).flatten()
+                })
             });
         Some(Self {
             node_lo,

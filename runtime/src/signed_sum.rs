@@ -202,8 +202,8 @@ pub(crate) fn combine_rows_stepped<'a, T: Real, E, const STEP: usize>(
     let (mut g, mut at) = (0, 0);
     while g < sum.groups.len() {
         let (pass, next) = {
-            let mut same = |a: &E, b: &E| row(a).as_ptr() == row(b).as_ptr();
-            next_pass(sum, g, at, &mut same)
+            let mut offset = |a: &E, b: &E| place_offset(row(a), row(b));
+            next_pass(sum, g, at, &mut offset)
         };
         run_pass::<T, E, STEP>(sum, pass, &mut row, out, rows, overwrite);
         (g, at) = next;
@@ -251,13 +251,18 @@ pub(crate) struct PlannedSum<T, E> {
     passes: Vec<Pass>,
 }
 
-impl<T: Real, E: PartialEq> PlannedSum<T, E> {
-    /// The passes [`combine_rows_stepped`] would choose, where equal sources are one row.
-    pub(crate) fn new(sum: SignedSum<T, E>) -> Self {
+impl<T: Real, E> PlannedSum<T, E> {
+    /// The passes [`combine_rows_stepped`] would choose, where `offset(a, b)` is the number
+    /// of places by which source `b`'s row starts after source `a`'s in one row of data (so
+    /// `Some(0)` where they are one row), `None` where they are not in one row.
+    pub(crate) fn new(
+        sum: SignedSum<T, E>,
+        mut offset: impl FnMut(&E, &E) -> Option<isize>,
+    ) -> Self {
         let mut passes = Vec::new();
         let (mut g, mut at) = (0, 0);
         while g < sum.groups.len() {
-            let (pass, next) = next_pass(&sum, g, at, &mut |a: &E, b: &E| a == b);
+            let (pass, next) = next_pass(&sum, g, at, &mut offset);
             passes.push(pass);
             (g, at) = next;
         }
@@ -282,34 +287,84 @@ enum Pass {
     },
 }
 
-/// A run of unit groups: positive and negative rows per group, how many groups, and whether
-/// every group's negative rows are one row twice (a second difference's centre, loaded once).
-type RunShape = (usize, usize, usize, bool);
+/// A run of unit groups: positive and negative rows per group, how many groups, whether
+/// every group's negative rows are one row twice (a second difference's centre, loaded
+/// once), and which groups (bit `g` for group `g`) read consecutive places of one row: an
+/// edge-like `(1, 1)` group whose negative row starts one place after its positive one, or a
+/// second difference whose positive rows start one place before and one after its centre.
+/// Such a group is read through one pointer at fixed offsets, as the neighbours along a
+/// row's last axis are: fewer registers for the same loads, the same sums.
+type RunShape = (usize, usize, usize, bool, u8);
 
 /// Calls `$m!` with the run shapes that have a monomorphised pass: the pairs of runs that
 /// share one, then the runs alone. The one list both the planner ([`RUN_PAIRS`],
 /// [`RUN_SHAPES`]) and the passes ([`runs_pass`]) are made from. A pair is listed only where
-/// it reads at most [`MAX_PASS_ROWS`] rows (a doubled side is one row); each is compiled for
-/// every scalar and caller. Two runs of one shape follow each other only after a run of
-/// [`MAX_RUN`] groups (a shorter run would have taken the next group), so no pair of one
-/// shape is listed.
+/// it reads at most [`MAX_PASS_ROWS`] rows (a doubled side is one row, and so is a group of
+/// consecutive places); each is compiled for every scalar and caller. Two runs of one shape
+/// follow each other only after a run of [`MAX_RUN`] groups (a shorter run would have taken
+/// the next group), so no pair of one shape is listed. The shapes with consecutive places
+/// are those of a two-dimensional sheet's built-ins, one potential or several fused: stretch
+/// (`0b10`, its last axis's edges), stretch and shear (`0b0010`), bending (`0b10`). Every
+/// shape with such groups is also listed without them, which any run of its shape can take.
 macro_rules! with_run_shapes {
     ($m:ident) => {
         $m! {
             pairs:
-            ((1, 1, 2, false), (2, 2, 2, false)),
-            ((1, 1, 2, false), (2, 2, 2, true)),
-            ((2, 2, 2, false), (1, 1, 2, false)),
-            ((2, 2, 2, true), (1, 1, 2, false)),
-            ((1, 1, 4, false), (2, 2, 2, true));
+            ((1, 1, 2, false, 0), (2, 2, 2, false, 0)),
+            ((1, 1, 2, false, 0), (2, 2, 2, true, 0)),
+            ((2, 2, 2, false, 0), (1, 1, 2, false, 0)),
+            ((2, 2, 2, true, 0), (1, 1, 2, false, 0)),
+            ((1, 1, 4, false, 0), (2, 2, 2, true, 0)),
+            ((1, 1, 2, false, 0b10), (2, 2, 2, true, 0b10)),
+            ((2, 2, 2, true, 0b10), (1, 1, 2, false, 0b10)),
+            ((1, 1, 4, false, 0b0010), (2, 2, 2, true, 0b10));
             alone:
-            (1, 1, 2, false),
-            (1, 1, 4, false),
-            (2, 2, 2, false),
-            (2, 2, 2, true),
-            (2, 0, 2, false)
+            (1, 1, 2, false, 0),
+            (1, 1, 4, false, 0),
+            (2, 2, 2, false, 0),
+            (2, 2, 2, true, 0),
+            (2, 0, 2, false, 0),
+            (1, 1, 2, false, 0b10),
+            (2, 2, 2, true, 0b10)
         }
     };
+}
+
+/// The rows one pass of a run reads, per component: a doubled centre is one row, and so is
+/// a group of consecutive places.
+const fn run_reads(shape: RunShape) -> usize {
+    let (pos, neg, groups, doubled, in_row) = shape;
+    let mut reads = 0;
+    let mut g = 0;
+    while g < groups {
+        reads += if in_row & (1 << g) != 0 {
+            1
+        } else if doubled {
+            pos + 1
+        } else {
+            pos + neg
+        };
+        g += 1;
+    }
+    reads
+}
+
+/// How many places `b` starts after `a` where both lie in one slice of data (`a` reaching
+/// `b`'s start, or `b` reaching `a`'s), `None` otherwise.
+fn place_offset<T>(a: &[T], b: &[T]) -> Option<isize> {
+    let size = std::mem::size_of::<T>().max(1) as isize;
+    let (pa, pb) = (a.as_ptr() as isize, b.as_ptr() as isize);
+    let d = pb.wrapping_sub(pa);
+    if d % size != 0 {
+        return None;
+    }
+    let places = d / size;
+    let reaches = if places >= 0 {
+        (places as usize) <= a.len()
+    } else {
+        places.unsigned_abs() <= b.len()
+    };
+    reaches.then_some(places)
 }
 
 macro_rules! shape_lists {
@@ -328,12 +383,14 @@ with_run_shapes!(shape_lists);
 
 /// The pass that starts at group `g` (source `at`) and where the next one starts: two runs
 /// in one pass where both have a shape of [`RUN_PAIRS`], one run where it has a shape of
-/// [`RUN_SHAPES`], otherwise the group alone. `same(a, b)`: sources `a` and `b` are one row.
+/// [`RUN_SHAPES`], otherwise the group alone; a run's groups of consecutive places read as
+/// such where a pass for that is listed, as separate rows otherwise. `offset(a, b)`: how
+/// many places source `b`'s row starts after source `a`'s, where they are one row of data.
 fn next_pass<T: Real, E>(
     sum: &SignedSum<T, E>,
     g: usize,
     at: usize,
-    same: &mut impl FnMut(&E, &E) -> bool,
+    offset: &mut impl FnMut(&E, &E) -> Option<isize>,
 ) -> (Pass, (usize, usize)) {
     let groups = &sum.groups;
     let width = |g: usize| groups[g].pos + groups[g].neg;
@@ -342,20 +399,37 @@ fn next_pass<T: Real, E>(
         if run < 2 || !unit(gs) {
             return None;
         }
-        let mut at = at;
-        let doubled = gs.iter().all(|h| {
-            let neg = &sum.sources[at + h.pos..at + h.pos + h.neg];
+        let (mut at, mut doubled, mut edges, mut bends) = (at, true, 0u8, 0u8);
+        for (k, h) in gs.iter().enumerate() {
+            let (pos, neg) = sum.sources[at..at + h.pos + h.neg].split_at(h.pos);
             at += h.pos + h.neg;
-            h.neg == 2 && same(&neg[0], &neg[1])
-        });
-        Some((gs[0].pos, gs[0].neg, run, doubled))
+            let centred = h.neg == 2 && offset(&neg[0], &neg[1]) == Some(0);
+            doubled &= centred;
+            if (h.pos, h.neg) == (1, 1) && offset(&pos[0], &neg[0]) == Some(1) {
+                edges |= 1 << k;
+            }
+            if h.pos == 2 && centred {
+                let around = (offset(&neg[0], &pos[0]), offset(&neg[0], &pos[1]));
+                if matches!(around, (Some(-1), Some(1)) | (Some(1), Some(-1))) {
+                    bends |= 1 << k;
+                }
+            }
+        }
+        let in_row = if doubled { bends } else { edges };
+        Some((gs[0].pos, gs[0].neg, run, doubled, in_row))
     };
+    // A shape as it is, then with its consecutive places read as separate rows.
+    let forms = |s: RunShape| [s, (s.0, s.1, s.2, s.3, 0)];
     let run = run_len(&groups[g..]);
     if let Some(first) = shape(g, at, run) {
         let (next_g, next_at) = (g + run, at + run * width(g));
         let next_run = run_len(&groups[next_g..]);
         if let Some(second) = shape(next_g, next_at, next_run) {
-            if RUN_PAIRS.contains(&(first, second)) {
+            let pair = forms(first)
+                .into_iter()
+                .flat_map(|a| forms(second).map(|b| (a, b)))
+                .find(|p| RUN_PAIRS.contains(p));
+            if let Some((first, second)) = pair {
                 let end = (next_g + next_run, next_at + next_run * width(next_g));
                 let second = Some((second, next_at));
                 return (
@@ -369,7 +443,7 @@ fn next_pass<T: Real, E>(
                 );
             }
         }
-        if RUN_SHAPES.contains(&first) {
+        if let Some(first) = forms(first).into_iter().find(|s| RUN_SHAPES.contains(s)) {
             let second = None;
             return (
                 Pass::Runs {
@@ -573,25 +647,28 @@ fn runs_pass<'a, T: Real, E, const STEP: usize>(
     let key = (first.0, second.as_ref().map(|s| s.0));
     macro_rules! arms {
         (
-            pairs: $((($p1:literal, $q1:literal, $g1:literal, $d1:literal), ($p2:literal, $q2:literal, $g2:literal, $d2:literal))),*;
-            alone: $(($p:literal, $q:literal, $g:literal, $d:literal)),*
+            pairs: $((
+                ($p1:literal, $q1:literal, $g1:literal, $d1:literal, $r1:literal),
+                ($p2:literal, $q2:literal, $g2:literal, $d2:literal, $r2:literal)
+            )),*;
+            alone: $(($p:literal, $q:literal, $g:literal, $d:literal, $r:literal)),*
         ) => {
             match key {
-                $((($p1, $q1, $g1, $d1), Some(($p2, $q2, $g2, $d2))) => {
-                    const READS: usize = $g1 * ($p1 + if $d1 { 1 } else { $q1 })
-                        + $g2 * ($p2 + if $d2 { 1 } else { $q2 });
+                $((($p1, $q1, $g1, $d1, $r1), Some(($p2, $q2, $g2, $d2, $r2))) => {
+                    const READS: usize = run_reads(($p1, $q1, $g1, $d1, $r1))
+                        + run_reads(($p2, $q2, $g2, $d2, $r2));
                     const { assert!(READS <= MAX_PASS_ROWS) };
                     let Some((_, second)) = second else { return false };
-                    let run1 = run_rows::<T, E, $p1, $q1, $g1>(first.1, row, n);
-                    let run2 = run_rows::<T, E, $p2, $q2, $g2>(second, row, n);
-                    two_runs_of::<T, $p1, $q1, $g1, $d1, $p2, $q2, $g2, $d2, STEP>(
+                    let run1 = run_rows::<T, E, $p1, $q1, $g1, $r1>(first.1, row, n);
+                    let run2 = run_rows::<T, E, $p2, $q2, $g2, $r2>(second, row, n);
+                    two_runs_of::<T, $p1, $q1, $g1, $d1, $r1, $p2, $q2, $g2, $d2, $r2, STEP>(
                         run1, run2, out, rows, overwrite,
                     );
                     true
                 })*
-                $((($p, $q, $g, $d), None) => {
-                    let run = run_rows::<T, E, $p, $q, $g>(first.1, row, n);
-                    two_runs_of::<T, $p, $q, $g, $d, 0, 0, 0, false, STEP>(
+                $((($p, $q, $g, $d, $r), None) => {
+                    let run = run_rows::<T, E, $p, $q, $g, $r>(first.1, row, n);
+                    two_runs_of::<T, $p, $q, $g, $d, $r, 0, 0, 0, false, 0, STEP>(
                         run, no_run(), out, rows, overwrite,
                     );
                     true
@@ -613,9 +690,11 @@ fn unit<T: Real>(groups: &[Group<T>]) -> bool {
     groups.iter().all(|g| g.scale == T::ONE)
 }
 
-/// The rows of a run of `G` unit groups of one shape, each row cut to `n`.
+/// The rows of a run of `G` unit groups of one shape, each row cut to `n`; a group of
+/// consecutive places (bit `g` of `R`, see [`RunShape`]) has its first place's row as its
+/// first positive row, cut to `n` and the places after it ([`in_row_extra`]).
 #[inline(always)]
-fn run_rows<'a, T: Real, E, const P: usize, const Q: usize, const G: usize>(
+fn run_rows<'a, T: Real, E, const P: usize, const Q: usize, const G: usize, const R: u8>(
     sources: Sources<'_, E>,
     row: &mut impl FnMut(&E) -> &'a [T],
     n: usize,
@@ -626,13 +705,34 @@ fn run_rows<'a, T: Real, E, const P: usize, const Q: usize, const G: usize>(
         let at = g * (P + Q);
         pos[g] = sources.rows(at, row, n);
         neg[g] = sources.rows(at + P, row, n);
+        if R & (1 << g) != 0 {
+            // A second difference's first place is the earlier of its positive rows.
+            let first = if P == 2 && pos[g][1].as_ptr() < pos[g][0].as_ptr() {
+                at + 1
+            } else {
+                at
+            };
+            let whole = row(&sources.all[sources.at + first]);
+            pos[g][0] = &whole[..n + in_row_extra::<P>()];
+        }
     }
     (pos, neg)
 }
 
-/// Component `c`'s rows of a run.
+/// The places a group of consecutive places reads after its first row's `n`: one for an
+/// edge-like group, two for a second difference.
+const fn in_row_extra<const P: usize>() -> usize {
+    if P == 2 {
+        2
+    } else {
+        1
+    }
+}
+
+/// Component `c`'s rows of a run (a group of consecutive places, bit `g` of `R`, with its
+/// first row's places after the component's).
 #[inline(always)]
-fn component_rows<'a, T: Copy, const P: usize, const Q: usize, const G: usize>(
+fn component_rows<'a, T: Copy, const P: usize, const Q: usize, const G: usize, const R: u8>(
     run: &RunRows<'a, T, P, Q, G>,
     rows: Rows,
     c: usize,
@@ -642,6 +742,19 @@ fn component_rows<'a, T: Copy, const P: usize, const Q: usize, const G: usize>(
     for g in 0..G {
         pos[g] = rows.of(&run.0[g], c);
         neg[g] = rows.of(&run.1[g], c);
+        if R & (1 << g) != 0 {
+            // Every row cut from the first one, so that the compiler reads them through one
+            // pointer at fixed offsets.
+            let first = &run.0[g][0][c * rows.src_stride..][..rows.len + in_row_extra::<P>()];
+            let n = rows.len;
+            pos[g][0] = &first[..n];
+            if P == 2 {
+                pos[g][1] = &first[2..n + 2];
+            }
+            for q in 0..Q {
+                neg[g][q] = &first[1..n + 1];
+            }
+        }
     }
     (pos, neg)
 }
@@ -661,7 +774,9 @@ type RunRows<'a, T, const P: usize, const Q: usize, const G: usize> =
 /// second's, each of `G` groups of `P` positive and `Q` negative rows (a second run of no
 /// groups, [`no_run`], for one run alone). `D`: every group's negative rows are one row (a
 /// second difference's centre), loaded once and added to itself, which is what adding the
-/// same row twice gives. For every component of `rows`.
+/// same row twice gives. `R`: the groups of consecutive places ([`RunShape`]), whose rows
+/// are all cut from the first ([`component_rows`]); addition commutes exactly, so a second
+/// difference's positive rows may come in either order. For every component of `rows`.
 ///
 /// Out of line, one function for each shape of pass: inlined, the dozens of passes of a
 /// [`combine_rows`] made it one function too large for the optimiser to compile in reasonable
@@ -673,10 +788,12 @@ fn two_runs_of<
     const Q1: usize,
     const G1: usize,
     const D1: bool,
+    const R1: u8,
     const P2: usize,
     const Q2: usize,
     const G2: usize,
     const D2: bool,
+    const R2: u8,
     const STEP: usize,
 >(
     first: RunRows<'_, T, P1, Q1, G1>,
@@ -687,10 +804,11 @@ fn two_runs_of<
 ) {
     for c in 0..rows.components {
         let (first, second) = (
-            component_rows(&first, rows, c),
-            component_rows(&second, rows, c),
+            component_rows::<T, P1, Q1, G1, R1>(&first, rows, c),
+            component_rows::<T, P2, Q2, G2, R2>(&second, rows, c),
         );
-        // Every row is cut to `n` ([`Rows::of`]), so the loop indexes without checks.
+        // Every row is cut to `n` ([`Rows::of`]) or, read at consecutive places, to what
+        // they reach, so the loop indexes without checks.
         let (out, n) = (out_row::<T, STEP>(out, rows, c), rows.len);
         let ((p1, n1), (p2, n2)) = (first, second);
         let v1 = |g: usize, i: usize| {
@@ -1367,7 +1485,7 @@ mod tests {
                 assert_eq!(together[i].to_bits(), apart[i].to_bits(), "element {i}");
             }
             // The passes decided once give the same bits as those chosen in the call.
-            let planned = PlannedSum::new(all.clone());
+            let planned = PlannedSum::new(all.clone(), |a, b| (a == b).then_some(0));
             let mut planned_rows = start.clone();
             combine_rows_planned::<f64, usize, 1>(
                 &planned,
@@ -1427,33 +1545,50 @@ mod tests {
     }
 
     /// Every run shape and pair of run shapes the planner may choose has a pass of its own,
-    /// which gives the bits of one pass a group, and the planner chooses each for its runs.
+    /// which gives the bits of one pass a group, and the planner chooses each for its runs,
+    /// from the sources' places decided at set-up and from the rows' addresses alike.
     #[test]
     fn every_listed_run_shape_has_a_pass() {
         let n = 11;
-        let data = rows_of_values(24, n, (3, 7, 5), 0.37, 1.9);
-        let row = |k: &usize| &data[*k][..];
+        // Rows of `n` and two places more, for groups of consecutive places.
+        let data = rows_of_values(24, n + 2, (3, 7, 5), 0.37, 1.9);
+        // A source: a row and the place its `n` places start at.
+        let row = |k: &(usize, usize)| &data[k.0][k.1..];
+        let offset = |a: &(usize, usize), b: &(usize, usize)| {
+            (a.0 == b.0).then_some(b.1 as isize - a.1 as isize)
+        };
         let rows = Rows::one(n);
-        // A run of `shape` over sources from `first` on; doubled centres are one row twice.
-        let run = |shape: RunShape, first: usize| -> SignedSum<f64, usize> {
-            let (pos, neg, groups, doubled) = shape;
+        // A run of `shape` over rows from `first` on: doubled centres are one row twice;
+        // groups of consecutive places are one row, a second difference's positive places
+        // listed after the centre first.
+        let run = |shape: RunShape, first: usize| -> SignedSum<f64, (usize, usize)> {
+            let (pos, neg, groups, doubled, in_row) = shape;
             let mut sum = SignedSum {
                 groups: Vec::new(),
                 sources: Vec::new(),
             };
             let mut next = first;
-            for _ in 0..groups {
+            let mut take = || {
+                next += 1;
+                (next - 1, 0)
+            };
+            for g in 0..groups {
                 sum.groups.push(Group {
                     scale: 1.0,
                     pos,
                     neg,
                 });
-                let mut take = || {
-                    next += 1;
-                    next - 1
-                };
-                let p: Vec<usize> = (0..pos).map(|_| take()).collect();
-                let q: Vec<usize> = if doubled {
+                if in_row & (1 << g) != 0 {
+                    let (r, _) = take();
+                    if doubled {
+                        sum.sources.extend([(r, 2), (r, 0), (r, 1), (r, 1)]);
+                    } else {
+                        sum.sources.extend([(r, 0), (r, 1)]);
+                    }
+                    continue;
+                }
+                let p: Vec<_> = (0..pos).map(|_| take()).collect();
+                let q: Vec<_> = if doubled {
                     let c = take();
                     vec![c, c]
                 } else {
@@ -1492,7 +1627,7 @@ mod tests {
             let mut shared = vec![0.0; n];
             let mut r = row;
             assert!(
-                runs_pass::<f64, usize, 1>(first, second, &mut r, &mut shared, rows, true),
+                runs_pass::<f64, _, 1>(first, second, &mut r, &mut shared, rows, true),
                 "{a:?} {b:?}"
             );
             let mut apart = vec![0.0; n];
@@ -1502,14 +1637,7 @@ mod tests {
                     all: &sum.sources,
                     at,
                 };
-                group_pass::<f64, usize, 1>(
-                    &sum.groups[g],
-                    sources,
-                    &mut r,
-                    &mut apart,
-                    rows,
-                    g == 0,
-                );
+                group_pass::<f64, _, 1>(&sum.groups[g], sources, &mut r, &mut apart, rows, g == 0);
                 at += sum.groups[g].pos + sum.groups[g].neg;
                 g += 1;
             }
@@ -1520,12 +1648,34 @@ mod tests {
                     "{a:?} {b:?} place {i}"
                 );
             }
-            // And the planner chooses it: every listed pass is reachable.
-            assert_eq!(
-                PlannedSum::new(sum).passes.len(),
-                1,
-                "{a:?} {b:?}: one pass"
-            );
+            // And the planner chooses it, in one pass: every listed pass is reachable.
+            let want = Pass::Runs {
+                g: 0,
+                at: 0,
+                first: a,
+                second: b.map(|b| (b, second_at)),
+            };
+            let planned = PlannedSum::new(sum.clone(), offset);
+            assert_eq!(planned.passes, [want], "{a:?} {b:?}");
+            let mut by_address =
+                |x: &(usize, usize), y: &(usize, usize)| place_offset(row(x), row(y));
+            let on_the_fly = next_pass(&sum, 0, 0, &mut by_address).0;
+            assert_eq!(on_the_fly, want, "{a:?} {b:?} from addresses");
+        }
+    }
+
+    /// Rows of one slice are found consecutive by their addresses only where one reaches
+    /// the other's start; rows of different slices never are.
+    #[test]
+    fn place_offsets_come_from_one_slice_only() {
+        let (a, b) = (vec![1.0f32; 8], vec![2.0f32; 8]);
+        assert_eq!(place_offset(&a[..], &a[1..]), Some(1));
+        assert_eq!(place_offset(&a[2..], &a[..]), Some(-2));
+        assert_eq!(place_offset(&a[..], &a[..]), Some(0));
+        assert_eq!(place_offset(&a[..2], &a[3..]), None);
+        let (pa, pb) = (a.as_ptr() as usize, b.as_ptr() as usize);
+        if pa.abs_diff(pb) > 8 * 4 {
+            assert_eq!(place_offset(&a[..], &b[..]), None);
         }
     }
 
