@@ -349,8 +349,9 @@ const fn run_reads(shape: RunShape) -> usize {
     reads
 }
 
-/// How many places `b` starts after `a` where both lie in one slice of data (`a` reaching
-/// `b`'s start, or `b` reaching `a`'s), `None` otherwise.
+/// How many places `b` starts after `a` where one holds the other from some place on (as
+/// rows cut from one buffer to its end do), `None` otherwise: then every place the later row
+/// reaches, the earlier one reaches too, so a pass may read both through the earlier.
 fn place_offset<T>(a: &[T], b: &[T]) -> Option<isize> {
     let size = std::mem::size_of::<T>().max(1) as isize;
     let (pa, pb) = (a.as_ptr() as isize, b.as_ptr() as isize);
@@ -359,12 +360,12 @@ fn place_offset<T>(a: &[T], b: &[T]) -> Option<isize> {
         return None;
     }
     let places = d / size;
-    let reaches = if places >= 0 {
-        (places as usize) <= a.len()
+    let holds = if places >= 0 {
+        a.len() >= places as usize + b.len()
     } else {
-        places.unsigned_abs() <= b.len()
+        b.len() >= places.unsigned_abs() + a.len()
     };
-    reaches.then_some(places)
+    holds.then_some(places)
 }
 
 macro_rules! shape_lists {
@@ -1664,8 +1665,8 @@ mod tests {
         }
     }
 
-    /// Rows of one slice are found consecutive by their addresses only where one reaches
-    /// the other's start; rows of different slices never are.
+    /// Rows are found one row of data by their addresses only where one holds the other;
+    /// rows of different slices never are.
     #[test]
     fn place_offsets_come_from_one_slice_only() {
         let (a, b) = (vec![1.0f32; 8], vec![2.0f32; 8]);
@@ -1673,6 +1674,8 @@ mod tests {
         assert_eq!(place_offset(&a[2..], &a[..]), Some(-2));
         assert_eq!(place_offset(&a[..], &a[..]), Some(0));
         assert_eq!(place_offset(&a[..2], &a[3..]), None);
+        assert_eq!(place_offset(&a[..4], &a[1..]), None);
+        assert_eq!(place_offset(&a[1..3], &a[..]), Some(-1));
         let (pa, pb) = (a.as_ptr() as usize, b.as_ptr() as usize);
         if pa.abs_diff(pb) > 8 * 4 {
             assert_eq!(place_offset(&a[..], &b[..]), None);
