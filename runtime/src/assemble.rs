@@ -2649,6 +2649,7 @@ pub(crate) fn check_positions<T: Real, const M: usize, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::potential::{Axis, CoefficientError, TermInfo};
 
     /// A face's slot over corners at node offsets `r00, r10, r01, r11` (one step along the
     /// last axis is one place): `∂_0` or `∂_1` with spacing 1.
@@ -2686,6 +2687,88 @@ mod tests {
     /// An evaluation reading first derivatives `body`.
     fn eval(body: Vec<usize>) -> BatchEval {
         eval_of(body, SlotOrders::FIRST)
+    }
+
+    /// Terms of a sheet for the gathers of plans: stretch-like, reading `∂_j r` (edges), and
+    /// bending-like, reading `∂²_j r` (nodes). Only their reads matter here; no kernel runs.
+    struct SheetReads(&'static [TermInfo]);
+
+    const fn reads_term(reads: &'static [Slot]) -> TermInfo {
+        TermInfo {
+            source: "",
+            outer: 1,
+            inner: 0,
+            constraints: &[],
+            reads,
+            rest_reads: &[],
+            uses_q: false,
+            uses_t: false,
+            cache_scalars: 0,
+            cache_vectors: 0,
+        }
+    }
+
+    const J: Axis = Axis::Index(0);
+    static EDGES: TermInfo = reads_term(&[Slot::D1(J)]);
+    static BENDS: TermInfo = reads_term(&[Slot::D2(J, J)]);
+    static EDGES_AND_BENDS: [TermInfo; 2] = [EDGES, BENDS];
+
+    impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for SheetReads {
+        fn name(&self) -> &'static str {
+            "sheet reads"
+        }
+        fn terms(&self) -> &'static [TermInfo] {
+            self.0
+        }
+        fn term_density(&self, _: usize, _: &[usize], _: &Jet<T, M, N>, _: &Jet<T, M, N>) -> T {
+            T::ZERO
+        }
+        fn term_flux(
+            &self,
+            _: usize,
+            _: &[usize],
+            _: &Jet<T, M, N>,
+            _: &Jet<T, M, N>,
+            _: &mut Flux<T, M, N>,
+        ) -> T {
+            T::ZERO
+        }
+        fn euler_lagrange(&self) -> &'static str {
+            ""
+        }
+        fn euler_lagrange_latex(&self) -> &'static str {
+            ""
+        }
+        fn check_coefficients(&self) -> std::result::Result<(), CoefficientError> {
+            Ok(())
+        }
+    }
+
+    /// On a sheet the gather reads the last axis's edges and second differences at
+    /// consecutive places of one ring row, through one pointer: in a plan of its own and in
+    /// a fused pass of several potentials alike (whose sources lie in different rings). The
+    /// built-ins' shear joins the edges' run as two more edge-like groups only where its
+    /// face slots are paired in a block kernel, which these terms have not.
+    #[test]
+    fn a_sheets_gather_reads_its_last_axis_at_consecutive_places() {
+        let grid = Grid::<f64, 2>::from_box([0.0; 2], [1.0, 0.7], [11, 8]).unwrap();
+        let rest: Vec<[f64; 3]> = (0..grid.len())
+            .map(|i| {
+                let q = grid.q(i);
+                [q[0], q[1], 0.1 * q[0] * q[1]]
+            })
+            .collect();
+        // Both axes' edges, then both axes' second differences: the last axis's of each at
+        // consecutive places (bit 1).
+        let want = [Some(((1, 1, 2, false, 0b10), Some((2, 2, 2, true, 0b10))))];
+        let plan = Plan::<f64, 2, 3>::new(&grid, &SheetReads(&EDGES_AND_BENDS)).unwrap();
+        assert_eq!(plan.gather.run_shapes(), want);
+        // The same terms as two potentials, fused.
+        let parts = [&EDGES, &BENDS]
+            .map(|t| Assembly::new(&grid, SheetReads(std::slice::from_ref(t)), &rest).unwrap());
+        let fused = Fused::new(&parts).expect("two potentials fuse");
+        let gather = fused.gather.expect("the first potential gathers");
+        assert_eq!(gather.run_shapes(), want);
     }
 
     /// Blocks of rows (components, slots, evaluations) lie `BLOCK_SKEW` bytes past a page

@@ -268,6 +268,18 @@ impl<T: Real, E> PlannedSum<T, E> {
         }
         Self { sum, passes }
     }
+
+    /// The shapes of the passes that share runs, and `None` for a group alone, in order.
+    #[cfg(test)]
+    pub(crate) fn run_shapes(&self) -> Vec<Option<(RunShape, Option<RunShape>)>> {
+        self.passes
+            .iter()
+            .map(|p| match *p {
+                Pass::Runs { first, second, .. } => Some((first, second.map(|s| s.0))),
+                Pass::Group { .. } => None,
+            })
+            .collect()
+    }
 }
 
 /// One pass of [`combine_rows`] over the output: a run of unit groups of one shape (with a
@@ -294,7 +306,7 @@ enum Pass {
 /// second difference whose positive rows start one place before and one after its centre.
 /// Such a group is read through one pointer at fixed offsets, as the neighbours along a
 /// row's last axis are: fewer registers for the same loads, the same sums.
-type RunShape = (usize, usize, usize, bool, u8);
+pub(crate) type RunShape = (usize, usize, usize, bool, u8);
 
 /// Calls `$m!` with the run shapes that have a monomorphised pass: the pairs of runs that
 /// share one, then the runs alone. The one list both the planner ([`RUN_PAIRS`],
