@@ -136,8 +136,8 @@ struct GatherSource {
 }
 
 impl GatherSource {
-    /// How many places `other`'s row of the ring starts after this one's, where both are one
-    /// ring row ([`PlannedSum::new`]): a source reads `pad_offset` places before its row's.
+    /// How many places `other`'s row starts after this one's where both read one row of the
+    /// ring ([`PlannedSum::new`]); a source reads `pad_offset` places before its row.
     fn offset_to(&self, other: &Self) -> Option<isize> {
         let one_row = (self.ring_slot, self.row_delta) == (other.ring_slot, other.row_delta);
         one_row.then_some(self.pad_offset - other.pad_offset)

@@ -252,9 +252,9 @@ pub(crate) struct PlannedSum<T, E> {
 }
 
 impl<T: Real, E> PlannedSum<T, E> {
-    /// The passes [`combine_rows_stepped`] would choose, where `offset(a, b)` is the number
-    /// of places by which source `b`'s row starts after source `a`'s in one row of data (so
-    /// `Some(0)` where they are one row), `None` where they are not in one row.
+    /// The passes [`combine_rows_stepped`] would choose. `offset(a, b)`: how many places
+    /// source `b`'s row starts after source `a`'s where both are cut from one buffer (`Some(0)`
+    /// where they are the same row), `None` otherwise.
     pub(crate) fn new(
         sum: SignedSum<T, E>,
         mut offset: impl FnMut(&E, &E) -> Option<isize>,
@@ -397,8 +397,8 @@ with_run_shapes!(shape_lists);
 /// The pass that starts at group `g` (source `at`) and where the next one starts: two runs
 /// in one pass where both have a shape of [`RUN_PAIRS`], one run where it has a shape of
 /// [`RUN_SHAPES`], otherwise the group alone; a run's groups of consecutive places read as
-/// such where a pass for that is listed, as separate rows otherwise. `offset(a, b)`: how
-/// many places source `b`'s row starts after source `a`'s, where they are one row of data.
+/// such where a pass for that is listed, as separate rows otherwise. `offset` as for
+/// [`PlannedSum::new`].
 fn next_pass<T: Real, E>(
     sum: &SignedSum<T, E>,
     g: usize,
@@ -820,8 +820,8 @@ fn two_runs_of<
             component_rows::<T, P1, Q1, G1, R1>(&first, rows, c),
             component_rows::<T, P2, Q2, G2, R2>(&second, rows, c),
         );
-        // Every row is cut to `n` ([`Rows::of`]) or, read at consecutive places, to what
-        // they reach, so the loop indexes without checks.
+        // Every row is cut to `n` ([`Rows::of`], [`component_rows`]), so the loop indexes
+        // without checks.
         let (out, n) = (out_row::<T, STEP>(out, rows, c), rows.len);
         let ((p1, n1), (p2, n2)) = (first, second);
         let v1 = |g: usize, i: usize| {
