@@ -2693,24 +2693,9 @@ mod tests {
     /// bending-like, reading `∂²_j r` (nodes). Only their reads matter here; no kernel runs.
     struct SheetReads(&'static [TermInfo]);
 
-    const fn reads_term(reads: &'static [Slot]) -> TermInfo {
-        TermInfo {
-            source: "",
-            outer: 1,
-            inner: 0,
-            constraints: &[],
-            reads,
-            rest_reads: &[],
-            uses_q: false,
-            uses_t: false,
-            cache_scalars: 0,
-            cache_vectors: 0,
-        }
-    }
-
     const J: Axis = Axis::Index(0);
-    static EDGES: TermInfo = reads_term(&[Slot::D1(J)]);
-    static BENDS: TermInfo = reads_term(&[Slot::D2(J, J)]);
+    static EDGES: TermInfo = TermInfo::reading(&[Slot::D1(J)], 1, 0);
+    static BENDS: TermInfo = TermInfo::reading(&[Slot::D2(J, J)], 1, 0);
     static EDGES_AND_BENDS: [TermInfo; 2] = [EDGES, BENDS];
 
     impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for SheetReads {

@@ -88,6 +88,25 @@ pub struct TermInfo {
 }
 
 impl TermInfo {
+    /// A term that reads `reads`, with `outer` sum indices of its own and `inner` bound
+    /// inside it, and nothing else (no constraints, rest reads or caches): what the tests of
+    /// a term's placement need.
+    #[cfg(test)]
+    pub(crate) const fn reading(reads: &'static [Slot], outer: u8, inner: u8) -> Self {
+        Self {
+            source: "",
+            outer,
+            inner,
+            constraints: &[],
+            reads,
+            rest_reads: &[],
+            uses_q: false,
+            uses_t: false,
+            cache_scalars: 0,
+            cache_vectors: 0,
+        }
+    }
+
     /// Every assignment of the outer indices to axes `0..m` that satisfies the constraints, in
     /// lexicographic order.
     pub fn assignments(&self, m: usize) -> Vec<Vec<usize>> {

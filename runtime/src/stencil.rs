@@ -209,33 +209,18 @@ mod tests {
     use super::*;
     use crate::potential::{Constraint, Relation};
 
-    fn info(reads: &'static [Slot], outer: u8, inner: u8) -> TermInfo {
-        TermInfo {
-            source: "",
-            outer,
-            inner,
-            constraints: &[],
-            reads,
-            rest_reads: &[],
-            uses_q: false,
-            uses_t: false,
-            cache_scalars: 0,
-            cache_vectors: 0,
-        }
-    }
-
     const J: Axis = Axis::Index(0);
     const K: Axis = Axis::Index(1);
 
     #[test]
     fn reference_sites() {
-        let stretch = info(&[Slot::D1(J)], 1, 0);
+        let stretch = TermInfo::reading(&[Slot::D1(J)], 1, 0);
         let p = place::<2>(&stretch, &[1]);
         assert_eq!(p.staggered, [false, true]);
         assert_eq!(p.body, vec![SlotAt::D1(1)]);
 
         static SHEAR: [Slot; 2] = [Slot::D1(J), Slot::D1(K)];
-        let mut shear = info(&SHEAR, 2, 0);
+        let mut shear = TermInfo::reading(&SHEAR, 2, 0);
         shear.constraints = &[Constraint {
             index: 1,
             relation: Relation::Ne,
@@ -244,16 +229,16 @@ mod tests {
         let p = place::<3>(&shear, &[2, 0]);
         assert_eq!(p.staggered, [true, false, true]);
 
-        let bend = info(&[Slot::D2(J, J)], 1, 0);
+        let bend = TermInfo::reading(&[Slot::D2(J, J)], 1, 0);
         let p = place::<2>(&bend, &[0]);
         assert_eq!(p.staggered, [false, false]);
 
-        let mixed = info(&[Slot::D2(J, K)], 2, 0);
+        let mixed = TermInfo::reading(&[Slot::D2(J, K)], 2, 0);
         let p = place::<2>(&mixed, &[1, 0]);
         assert_eq!(p.body, vec![SlotAt::D2(0, 1)]);
         assert_eq!(p.staggered, [true, true]);
 
-        let laplace = info(&[Slot::D2(J, J)], 0, 1);
+        let laplace = TermInfo::reading(&[Slot::D2(J, J)], 0, 1);
         let p = place::<3>(&laplace, &[]);
         assert_eq!(
             p.body,
@@ -262,7 +247,7 @@ mod tests {
         assert_eq!(p.staggered, [false; 3]);
 
         static BOTH: [Slot; 2] = [Slot::D1(J), Slot::D2(J, J)];
-        let p = place::<2>(&info(&BOTH, 1, 0), &[0]);
+        let p = place::<2>(&TermInfo::reading(&BOTH, 1, 0), &[0]);
         assert_eq!(p.staggered, [false, false]);
     }
 
