@@ -1,0 +1,185 @@
+use super::*;
+
+/// All potentials of a fused pass, each with its own locked scratch.
+pub(super) struct AllPotentials<'a, 'g, T: Real, const M: usize, const N: usize> {
+    pub(super) assemblies: &'a [Assembly<T, M, N>],
+    pub(super) guards: &'a mut [Option<MutexGuard<'g, Scratch<T, M, N>>>; MAX_FUSED],
+    /// [`Fused::gather`].
+    pub(super) gather: Option<&'a PlannedSum<T, (usize, GatherSource)>>,
+    pub(super) t: T,
+}
+
+impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '_, T, M, N> {
+    fn site_band(
+        &mut self,
+        b: isize,
+        e: isize,
+        w: usize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+    ) {
+        for (a, g) in self.assemblies.iter().zip(self.guards.iter_mut()) {
+            let scratch = g.as_deref_mut().expect("locked for the chunk");
+            a.inner.site_band_dyn(self.t, b, e, w, own, nodes, scratch);
+        }
+    }
+
+    fn gather_rows(
+        &mut self,
+        i: usize,
+        rows: usize,
+        sites: &SiteWindows,
+        mut out: GatherOut<'_, T>,
+        first: bool,
+    ) {
+        fn ring<'r, T: Real, const M: usize, const N: usize>(
+            g: &'r Option<MutexGuard<'_, Scratch<T, M, N>>>,
+        ) -> &'r [T] {
+            &g.as_deref().expect("locked for the chunk").ring
+        }
+        let Some(gather) = self.gather else {
+            for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
+                let plan = a.inner.plan();
+                plan.gather_rows(i, rows, sites, ring(g), out.reborrow(), first && k == 0);
+            }
+            return;
+        };
+        let mut rings: [&[T]; MAX_FUSED] = [&[]; MAX_FUSED];
+        for (r, g) in rings.iter_mut().zip(self.guards.iter()) {
+            if g.is_some() {
+                *r = ring(g);
+            }
+        }
+        let lay = &self.assemblies[0].inner.plan().layout;
+        let source = |e: &(usize, GatherSource)| (rings[e.0], e.1);
+        gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, out, first);
+    }
+}
+
+/// The most potentials one fused pass ([`Fused`]) takes.
+pub(super) const MAX_FUSED: usize = 8;
+
+/// Several potentials on one grid in one pass: each chunk transposes every node row once,
+/// computes every potential's site rows, gathers all of their fluxes into one coordinate-major
+/// row and writes each force row once. Every node's force is the same sum in the same order
+/// as evaluating the potentials one after another (first overwriting, the others adding), so
+/// the result is bitwise that of [`Assembly::force`] followed by [`Assembly::add_force`].
+pub(crate) struct Fused<T: Real> {
+    node_lo: usize,
+    node_hi: usize,
+    /// Every potential's transposed stencils, in order, each source tagged with its
+    /// potential: one gather for all, so that adjacent runs of different potentials share a
+    /// pass over the force rows. `None` where the first potential gathers nothing (its gather
+    /// clears the rows, which the others' first group would not).
+    pub(super) gather: Option<PlannedSum<T, (usize, GatherSource)>>,
+    /// Per worker: the window of transposed node rows and the gather row.
+    scratch: Vec<Mutex<(Vec<T>, Vec<T>)>>,
+}
+
+impl<T: Real> Fused<T> {
+    /// A fused pass over `assemblies`, or `None` where fusing gains nothing (fewer than two)
+    /// or cannot be done (more than [`MAX_FUSED`], or different row layouts).
+    pub(crate) fn new<const M: usize, const N: usize>(
+        assemblies: &[Assembly<T, M, N>],
+    ) -> Option<Self> {
+        if assemblies.len() < 2 || assemblies.len() > MAX_FUSED {
+            return None;
+        }
+        let lay = |a: &Assembly<T, M, N>| {
+            let l = &a.inner.plan().layout;
+            (l.rows, l.row_len, l.padded_row, l.band)
+        };
+        let first = lay(&assemblies[0]);
+        if assemblies.iter().any(|a| lay(a) != first) {
+            return None;
+        }
+        let layouts = assemblies.iter().map(|a| &a.inner.plan().layout);
+        let node_lo = layouts.clone().map(|l| l.node_lo).max().unwrap_or(0);
+        let node_hi = layouts.map(|l| l.node_hi).max().unwrap_or(0);
+        let scratch = (0..SCRATCH_SLOTS)
+            .map(|_| Mutex::new((Vec::new(), Vec::new())))
+            .collect();
+        let plans = || assemblies.iter().map(|a| a.inner.plan());
+        let gather = plans()
+            .next()
+            .filter(|p| !p.gather.sum.groups.is_empty())
+            .map(|_| {
+                let mut all = SignedSum {
+                    groups: Vec::new(),
+                    sources: Vec::new(),
+                };
+                for (k, plan) in plans().enumerate() {
+                    all.extend(plan.gather.sum.map(|&e| (k, e)));
+                }
+                // Sources of different potentials lie in different rings.
+                PlannedSum::new(all, |a, b| {
+                    (a.0 == b.0).then(|| a.1.offset_to(&b.1)).flatten()
+                })
+            });
+        Some(Self {
+            node_lo,
+            node_hi,
+            gather,
+            scratch,
+        })
+    }
+
+    /// Writes `-∇E_h(x)` of all `assemblies` (those this pass was made for) into `force` and
+    /// returns their summed energy, in the order of `assemblies`.
+    pub(crate) fn force<const M: usize, const N: usize>(
+        &self,
+        assemblies: &[Assembly<T, M, N>],
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> T {
+        let lay = &assemblies[0].inner.plan().layout;
+        let chunk_rows = lay.chunk_rows();
+        force
+            .par_chunks_mut(chunk_rows * lay.row_len)
+            .enumerate()
+            .for_each(|(c, f)| {
+                let own = assemblies[0].inner.plan().own_rows(c, chunk_rows);
+                self.chunk(assemblies, x, t, own, f);
+            });
+        let mut e = T::ZERO;
+        for a in assemblies {
+            e += a.inner.plan().sum_rows();
+        }
+        e
+    }
+
+    pub(super) fn chunk<const M: usize, const N: usize>(
+        &self,
+        assemblies: &[Assembly<T, M, N>],
+        x: &[[T; N]],
+        t: T,
+        own: Range<usize>,
+        force: &mut [[T; N]],
+    ) {
+        let lay = &assemblies[0].inner.plan().layout;
+        let window = lay.node_comp_stride(self.node_lo, self.node_hi) * N;
+        let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
+        let mut mine = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
+        let (nodes, acc) = &mut *mine;
+        if nodes.len() != window {
+            *nodes = vec![T::ZERO; window];
+        }
+        if acc.len() != N * lay.band_places {
+            *acc = vec![T::ZERO; N * lay.band_places];
+        }
+        let mut guards: [Option<MutexGuard<'_, Scratch<T, M, N>>>; MAX_FUSED] = Default::default();
+        for (g, a) in guards.iter_mut().zip(assemblies) {
+            *g = Some(a.inner.plan().lock_scratch());
+        }
+        let mut all = AllPotentials {
+            assemblies,
+            guards: &mut guards,
+            gather: self.gather.as_ref(),
+            t,
+        };
+        let buffers = ChunkBuffers { nodes, acc };
+        let reach = (self.node_lo, self.node_hi);
+        walk_chunk(lay, reach, x, &own, buffers, force, true, &mut all);
+    }
+}

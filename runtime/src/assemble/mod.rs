@@ -1,0 +1,330 @@
+//! The discrete energy `E_h = Σ_sites V ℓ(site)` of one potential on a grid, and its exact
+//! gradient, in parallel and bitwise independent of the number of threads.
+//!
+//! # How a force evaluation runs
+//!
+//! Set-up groups the (term, outer assignment) pairs of a potential into *site kinds*: pairs
+//! with the same staggered axes and the same stencil points share sites and jets (see
+//! [`crate::stencil`]). For each kind it lists the sites that exist as runs along the last
+//! axis and stores the rest shape's slots at every site, so the rest shape costs nothing per
+//! evaluation.
+//!
+//! The grid is cut into chunks of *rows* (slabs of constant first coordinate; the whole grid
+//! is one row when `M = 1`). A chunk walks its rows in order, a *band* of rows at a time
+//! (about [`BAND_SITES`] places, so many short rows or one long one): it transposes the node
+//! rows the band's sites read into a window of coordinate-major rows, computes the fluxes of
+//! the band's site rows (every kind) into a window of the site ring, then gathers every node
+//! row `i` whose site rows `i - 1 ..= i + 1` are computed, with the transposed stencils. The
+//! site ring holds two windows of a band (three where a band is one row), enough for the
+//! rows a gather reads. Only the two halo rows at a chunk's ends are computed twice, by both
+//! neighbouring chunks, with the same inputs and the same code, so every node's force is the
+//! same sum in the same order whatever thread runs which chunk, and however the rows are cut
+//! into chunks and bands. Chunks write disjoint slices of the force; the energy is summed
+//! per row (evaluation by evaluation, run by run) and then over rows in order. So the cut may
+//! follow the thread pool: one chunk on one thread, about four per thread otherwise.
+//!
+//! A model with several potentials runs them in one such pass ([`Fused`]): each node row is
+//! transposed once, every potential's site rows are computed, and all their fluxes are
+//! gathered into one row before the force row is written, once.
+//!
+//! The kernel is called through the concrete potential type inside the hot loops; dynamic
+//! dispatch happens once per potential per band.
+//!
+//! # Performance design
+//!
+//! Everything that depends only on the grid, the potential and the rest shape is decided at
+//! set-up: site kinds, runs of existing sites, stencils as taps on the node window and the
+//! transposed stencils as sources in the site rings, both as *signed sums* (one scale times
+//! `Σ x⁺ − Σ x⁻`, see [`crate::signed_sum`]), the rest slots at every site, and the *rest
+//! caches* of the block kernels ([`Potential::term_rest_block`]: rest lengths, rest
+//! curvatures, rest inner products). An evaluation allocates nothing.
+//!
+//! Every buffer of the hot loops is structure-of-arrays (one contiguous run per component),
+//! so every stage is a straight loop over sites that the compiler vectorises:
+//!
+//! - Where the potential offers block kernels for every evaluation of a kind (decided at
+//!   set-up), a block of up to [`BATCH`] sites never builds a jet and each evaluation is one
+//!   kernel call over the block ([`Potential::term_flux_block_from`]). Where every line has
+//!   the same runs, one run of blocks covers a band's rows from its first site to its last:
+//!   rows are padded alike in the node window, the site ring and the rest caches, so every
+//!   stencil tap is one fixed offset, and the places between sites are computed as well;
+//!   those some node's gather reads are zeroed afterwards, and their densities are never
+//!   summed. Slots with two-point stencils (edges) and second differences are formed inside
+//!   the kernel's loop from the node window; the two slots of a face first fill `N` rows of
+//!   slot values each. The flux rows are the block's rows of the site ring itself, written
+//!   by the first evaluation that reads a slot (`FRESH`) and added to by later ones; the
+//!   rest shape enters only through the cached rows.
+//! - Otherwise sites are processed in blocks of [`BLOCK`] along a run, stage by stage: slot
+//!   values fill rows as above and are written into the block's jets; only the flux slots the
+//!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
+//!   evaluation by evaluation, so the term number and its index slice are invariant in it and
+//!   the inlined kernel's `match term` and index loads leave the loop.
+//! - Where a slot's transposed stencil is one signed group, its scale (`−V` times the
+//!   stencil's weight) is the slot's [`Kind::flux_scale`]: block kernels multiply it into
+//!   their fluxes at one multiplication a site (the per-site path as it copies fluxes into
+//!   the ring), so the gather adds `f += Σ s⁺ − Σ s⁻` without multiplying. A face's two
+//!   slots are stored paired, sum and difference ([`paired_gather`]), so each corner reads
+//!   one row. The gather takes runs of groups of one shape per pass, each source a
+//!   contiguous run of ring rows. Where a row is one line (`M ≤ 2`) and a row alone pays
+//!   a pass's set-up (at least [`ROW_BY_ROW`] nodes), or a row is gathered alone anyway,
+//!   the pass stores the force itself, a node's components interleaved, as a hand-written
+//!   kernel does. Otherwise the node rows whose site rows all lie in one window of the site
+//!   ring (all of a band's but its first one or two) are one pass over all their padded
+//!   places, into coordinate-major rows that are interleaved into the force after.
+//! - One thread computes no halo rows at all; with more, the two halo rows per chunk cost
+//!   about `2 / chunk_rows` of the work.
+//!
+//! What is still paid: on the per-site path, the jet and flux are full structs in memory;
+//! slot values of wide stencils are stored in a block buffer between the stencil and the
+//! kernel; for short rows and for `M ≥ 3`, the gather writes coordinate-major rows that are
+//! interleaved into the force after; a band's kinds are computed one after another over all
+//! its places, so the gather reads their fluxes back from the second-level cache where a
+//! hand-written kernel of short rows finds them in the first; and the places between sites
+//! are computed and zeroed (about `2 / row` of the work on a band's runs).
+
+mod band;
+mod block_kernel;
+mod block_plan;
+mod fused;
+mod gather;
+mod layout;
+mod plan;
+mod rest;
+mod site_by_site;
+#[cfg(test)]
+mod tests;
+mod walk;
+mod workspace;
+
+use band::*;
+use block_kernel::*;
+use block_plan::*;
+pub(crate) use fused::Fused;
+use gather::*;
+use layout::*;
+use plan::*;
+use site_by_site::*;
+use walk::*;
+use workspace::*;
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result, StatePart};
+use crate::grid::Grid;
+use crate::jet::{Flux, Jet};
+use crate::kernel::{sums_in_lanes, RowSlots};
+use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
+use crate::real::Real;
+use crate::signed_sum::{
+    combine_points, combine_rows, combine_rows_planned, signed_orders, CentredSlot, CentredSlots,
+    CornerSlots, Group, PlannedSum, Rows, SignedSlot, SignedSlots, SignedSum, CENTRED_ORDERS,
+    CORNER_ORDERS, MAX_SIGNED_READS,
+};
+use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
+
+/// The object-safe face of one discretised potential: the hot loops inside are monomorphised
+/// for the concrete kernel type.
+trait AssembledPotential<T: Real, const M: usize, const N: usize>: Send + Sync {
+    fn name(&self) -> &'static str;
+    fn plan(&self) -> &Plan<T, M, N>;
+    fn set_rest(&mut self, rest: &[[T; N]]);
+    /// [`Plan::site_band`] with the concrete kernel, for a pass over several potentials.
+    #[allow(clippy::too_many_arguments)]
+    fn site_band_dyn(
+        &self,
+        t: T,
+        b: isize,
+        e: isize,
+        w: usize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+        scratch: &mut Scratch<T, M, N>,
+    );
+    fn energy(&self, x: &[[T; N]], t: T) -> T;
+    fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T;
+}
+
+struct Assembled<T: Real, const M: usize, const N: usize, P> {
+    potential: P,
+    plan: Plan<T, M, N>,
+}
+
+impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPotential<T, M, N>
+    for Assembled<T, M, N, P>
+{
+    fn name(&self) -> &'static str {
+        self.potential.name()
+    }
+
+    fn plan(&self) -> &Plan<T, M, N> {
+        &self.plan
+    }
+
+    fn set_rest(&mut self, rest: &[[T; N]]) {
+        self.plan.set_rest(&self.potential, rest);
+    }
+
+    fn site_band_dyn(
+        &self,
+        t: T,
+        b: isize,
+        e: isize,
+        w: usize,
+        own: &Range<usize>,
+        nodes: &NodeRows<'_, T>,
+        scratch: &mut Scratch<T, M, N>,
+    ) {
+        self.plan
+            .site_band(&self.potential, t, b, e, w, own, nodes, scratch)
+    }
+
+    fn energy(&self, x: &[[T; N]], t: T) -> T {
+        let plan = &self.plan;
+        let chunk_rows = plan.layout.chunk_rows();
+        (0..plan.layout.rows)
+            .into_par_iter()
+            .with_min_len(chunk_rows)
+            .for_each(|r| {
+                let e = plan.density_rows(&self.potential, x, t, r..r + 1);
+                plan.set_row_energy(r, e);
+            });
+        plan.sum_rows()
+    }
+
+    fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T {
+        let plan = &self.plan;
+        let chunk_rows = plan.layout.chunk_rows();
+        force
+            .par_chunks_mut(chunk_rows * plan.layout.row_len)
+            .enumerate()
+            .for_each(|(c, f)| {
+                let own = plan.own_rows(c, chunk_rows);
+                plan.chunk_force(&self.potential, x, t, own, f, overwrite);
+            });
+        plan.sum_rows()
+    }
+}
+
+/// One potential discretised on a grid with a rest shape: its discrete energy and the exact
+/// gradient of it.
+pub struct Assembly<T: Real, const M: usize, const N: usize> {
+    inner: Box<dyn AssembledPotential<T, M, N>>,
+}
+
+impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
+    /// Plans `potential` on `grid` and stores the rest shape's jets at every site.
+    ///
+    /// `rest` holds one position per grid node (nodes outside Q are not read). Fails if a term
+    /// names an axis Q does not have, a coefficient is unusable, or `rest` has the wrong
+    /// length or a non-finite position in Q.
+    pub fn new<P: Potential<T, M, N> + 'static>(
+        grid: &Grid<T, M>,
+        potential: P,
+        rest: &[[T; N]],
+    ) -> Result<Self> {
+        check_positions(grid, rest)?;
+        let plan = Plan::new(grid, &potential)?;
+        let mut inner = Box::new(Assembled { potential, plan });
+        inner.set_rest(rest);
+        Ok(Self { inner })
+    }
+
+    /// The potential's name.
+    pub fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    /// Replaces the rest shape (recomputing the rest jets at every site).
+    pub fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
+        check_positions(&self.inner.plan().grid, rest)?;
+        self.inner.set_rest(rest);
+        Ok(())
+    }
+
+    /// Number of sites over all site kinds (a term evaluated at several kinds counts each).
+    pub fn site_count(&self) -> usize {
+        self.inner.plan().kinds.iter().map(|k| k.sites).sum()
+    }
+
+    /// Number of site kinds (distinct placements of the potential's terms).
+    pub fn kind_count(&self) -> usize {
+        self.inner.plan().kinds.len()
+    }
+
+    /// `E_h(x)` at time `t`. `x` has one entry per grid node (entries outside Q are not
+    /// read).
+    pub fn energy(&self, x: &[[T; N]], t: T) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        Ok(self.inner.energy(x, t))
+    }
+
+    /// Writes `-∇E_h(x)` into `force` (every node; zero where no site reaches) and returns
+    /// `E_h(x)`.
+    pub fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        self.check_len(force.len(), StatePart::Force)?;
+        Ok(self.inner.force(x, t, force, true))
+    }
+
+    /// Adds `-∇E_h(x)` to `force` and returns `E_h(x)`.
+    pub fn add_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        self.check_len(force.len(), StatePart::Force)?;
+        Ok(self.inner.force(x, t, force, false))
+    }
+
+    /// The grid this potential is planned on.
+    pub fn grid(&self) -> &Grid<T, M> {
+        &self.inner.plan().grid
+    }
+
+    pub(crate) fn energy_unchecked(&self, x: &[[T; N]], t: T) -> T {
+        self.inner.energy(x, t)
+    }
+
+    pub(crate) fn force_unchecked(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+        overwrite: bool,
+    ) -> T {
+        self.inner.force(x, t, force, overwrite)
+    }
+
+    fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
+        let expected = self.inner.plan().grid.len();
+        if got == expected {
+            Ok(())
+        } else {
+            Err(Error::StateLength {
+                part,
+                expected,
+                got,
+            })
+        }
+    }
+}
+
+/// Checks a per-node position array: the right length, finite at every node in Q.
+pub(crate) fn check_positions<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    rest: &[[T; N]],
+) -> Result<()> {
+    if rest.len() != grid.len() {
+        return Err(Error::RestShapeLength {
+            expected: grid.len(),
+            got: rest.len(),
+        });
+    }
+    for node in grid.nodes() {
+        if let Some(component) = rest[node].iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteRestShape { node, component });
+        }
+    }
+    Ok(())
+}
