@@ -24,7 +24,7 @@ pub mod scene;
 mod signed_sum;
 pub mod stencil;
 
-pub use assemble::Assembly;
+pub use assemble::{Assembly, Workspace};
 pub use error::{Error, Result, StatePart};
 pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;

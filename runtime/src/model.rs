@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use crate::assemble::{check_positions, Assembly, Fused};
+use crate::assemble::{check_positions, Assembly, PotentialSet, Workspace, WorkspacePool};
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
 use crate::field::Field;
@@ -248,11 +248,10 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             inv_mass[i] = T::ONE / mass[i];
         }
 
-        let fused = Fused::new(&potentials);
         Ok(Model {
             grid,
-            potentials,
-            fused,
+            potentials: PotentialSet::new(potentials),
+            workspaces: WorkspacePool::default(),
             rest,
             mass,
             inv_mass,
@@ -267,9 +266,9 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
 /// A body ready to simulate.
 pub struct Model<T: Real, const M: usize, const N: usize> {
     grid: Grid<T, M>,
-    potentials: Vec<Assembly<T, M, N>>,
-    /// One pass over the grid for all potentials, where there are several.
-    fused: Option<Fused<T>>,
+    potentials: PotentialSet<T, M, N>,
+    /// Workspaces of evaluations that bring none ([`Model::internal_force`] and the like).
+    workspaces: WorkspacePool<T, M, N>,
     rest: Vec<[T; N]>,
     mass: Vec<T>,
     /// `1 / m` at free nodes of Q, 0 at pinned nodes and outside Q.
@@ -301,7 +300,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
 
     /// The discretised potentials, in the order they were added.
     pub fn potentials(&self) -> &[Assembly<T, M, N>] {
-        &self.potentials
+        self.potentials.assemblies()
     }
 
     /// The rest shape, one position per node.
@@ -312,9 +311,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Replaces the rest shape of every potential (e.g. a rest shape that changes in time).
     pub fn set_rest_shape(&mut self, rest: Vec<[T; N]>) -> Result<()> {
         check_positions(&self.grid, &rest)?;
-        for p in &mut self.potentials {
-            p.set_rest_shape(&rest)?;
-        }
+        self.potentials.set_rest_shape(&rest)?;
         self.rest = rest;
         Ok(())
     }
@@ -394,12 +391,13 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
 
     /// The sum of the potentials' discrete energies at positions `x`, time `t`.
     pub fn internal_energy(&self, x: &[[T; N]], t: T) -> Result<T> {
+        self.workspaces.with(|ws| self.internal_energy_in(ws, x, t))
+    }
+
+    /// [`Model::internal_energy`] with the caller's workspace.
+    pub fn internal_energy_in(&self, ws: &mut Workspace<T, M, N>, x: &[[T; N]], t: T) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
-        Ok(self
-            .potentials
-            .iter()
-            .map(|p| p.energy_unchecked(x, t))
-            .fold(T::ZERO, |a, b| a + b))
+        Ok(self.potentials.energy(ws, x, t))
     }
 
     /// Internal energy plus the potential energy of gravity.
@@ -427,25 +425,31 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     }
 
     /// The internal force `-∇E_h(x)` at every node; returns the internal energy.
+    ///
+    /// Any number of threads may call this on one model at once: each call takes a workspace
+    /// of its own from the model's pool.
     pub fn internal_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        self.workspaces
+            .with(|ws| self.internal_force_in(ws, x, t, force))
+    }
+
+    /// [`Model::internal_force`] with the caller's workspace, which holds every buffer an
+    /// evaluation writes: reuse one to keep the memory in your hands.
+    pub fn internal_force_in(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
-        Ok(self.internal_force_unchecked(x, t, force))
+        Ok(self.potentials.force(ws, x, t, force))
     }
 
     fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
-        if self.potentials.is_empty() {
-            force.fill([T::ZERO; N]);
-            return T::ZERO;
-        }
-        if let Some(fused) = &self.fused {
-            return fused.force(&self.potentials, x, t, force);
-        }
-        let mut e = T::ZERO;
-        for (k, p) in self.potentials.iter().enumerate() {
-            e += p.force_unchecked(x, t, force, k == 0);
-        }
-        e
+        self.workspaces
+            .with(|ws| self.potentials.force(ws, x, t, force))
     }
 
     /// Accelerations at positions `x`, velocities `v`, time `t`: internal force over mass plus

@@ -11,7 +11,7 @@ pub(super) struct Band<'a> {
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// Site rows `b..e` (one band, at most [`Layout::band`] rows) of every kind into window `w`
     /// of the site ring, from the node rows in `nodes`, and the densities of the chunk's own
-    /// rows among them into the plan's row energies.
+    /// rows among them into the chunk's `energy`.
     ///
     /// A batched kind whose lines all have the same runs covers the band's rows with one run
     /// of block kernel calls from its first site to its last: the places between (paddings,
@@ -30,6 +30,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
+        energy: &mut RowEnergy<'_, T>,
     ) {
         let lay = &self.layout;
         let pr = lay.padded_row;
@@ -189,7 +190,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         }
         for (rho, r) in (b..e).enumerate() {
             if r >= 0 && own.contains(&(r as usize)) {
-                self.set_row_energy(r as usize, band_energy[rho]);
+                energy.set(r as usize, band_energy[rho]);
             }
         }
     }

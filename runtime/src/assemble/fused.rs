@@ -1,15 +1,16 @@
 use super::*;
 
-/// All potentials of a fused pass, each with its own locked scratch.
-pub(super) struct AllPotentials<'a, 'g, T: Real, const M: usize, const N: usize> {
+/// All potentials of a fused pass, each with its own scratch of the chunk's worker.
+pub(super) struct AllPotentials<'a, T: Real, const M: usize, const N: usize> {
     pub(super) assemblies: &'a [Assembly<T, M, N>],
-    pub(super) guards: &'a mut [Option<MutexGuard<'g, Scratch<T, M, N>>>; MAX_FUSED],
+    pub(super) scratch: &'a mut [Scratch<T, M, N>],
     /// [`Fused::gather`].
     pub(super) gather: Option<&'a PlannedSum<T, (usize, GatherSource)>>,
     pub(super) t: T,
+    pub(super) energy: RowEnergy<'a, T>,
 }
 
-impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '_, T, M, N> {
+impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, T, M, N> {
     fn site_band(
         &mut self,
         b: isize,
@@ -18,9 +19,16 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
     ) {
-        for (a, g) in self.assemblies.iter().zip(self.guards.iter_mut()) {
-            let scratch = g.as_deref_mut().expect("locked for the chunk");
-            a.inner.site_band_dyn(self.t, b, e, w, own, nodes, scratch);
+        for (k, (a, scratch)) in self
+            .assemblies
+            .iter()
+            .zip(self.scratch.iter_mut())
+            .enumerate()
+        {
+            self.energy.potential = k;
+            let energy = &mut self.energy;
+            a.inner
+                .site_band_dyn(self.t, b, e, w, own, nodes, scratch, energy);
         }
     }
 
@@ -32,23 +40,16 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, '
         mut out: GatherOut<'_, T>,
         first: bool,
     ) {
-        fn ring<'r, T: Real, const M: usize, const N: usize>(
-            g: &'r Option<MutexGuard<'_, Scratch<T, M, N>>>,
-        ) -> &'r [T] {
-            &g.as_deref().expect("locked for the chunk").ring
-        }
         let Some(gather) = self.gather else {
-            for (k, (a, g)) in self.assemblies.iter().zip(self.guards.iter()).enumerate() {
+            for (k, (a, s)) in self.assemblies.iter().zip(self.scratch.iter()).enumerate() {
                 let plan = a.inner.plan();
-                plan.gather_rows(i, rows, sites, ring(g), out.reborrow(), first && k == 0);
+                plan.gather_rows(i, rows, sites, &s.ring, out.reborrow(), first && k == 0);
             }
             return;
         };
         let mut rings: [&[T]; MAX_FUSED] = [&[]; MAX_FUSED];
-        for (r, g) in rings.iter_mut().zip(self.guards.iter()) {
-            if g.is_some() {
-                *r = ring(g);
-            }
+        for (r, s) in rings.iter_mut().zip(self.scratch.iter()) {
+            *r = &s.ring;
         }
         let lay = &self.assemblies[0].inner.plan().layout;
         let source = |e: &(usize, GatherSource)| (rings[e.0], e.1);
@@ -72,8 +73,6 @@ pub(crate) struct Fused<T: Real> {
     /// pass over the force rows. `None` where the first potential gathers nothing (its gather
     /// clears the rows, which the others' first group would not).
     pub(super) gather: Option<PlannedSum<T, (usize, GatherSource)>>,
-    /// Per worker: the window of transposed node rows and the gather row.
-    scratch: Vec<Mutex<(Vec<T>, Vec<T>)>>,
 }
 
 impl<T: Real> Fused<T> {
@@ -96,9 +95,6 @@ impl<T: Real> Fused<T> {
         let layouts = assemblies.iter().map(|a| &a.inner.plan().layout);
         let node_lo = layouts.clone().map(|l| l.node_lo).max().unwrap_or(0);
         let node_hi = layouts.map(|l| l.node_hi).max().unwrap_or(0);
-        let scratch = (0..SCRATCH_SLOTS)
-            .map(|_| Mutex::new((Vec::new(), Vec::new())))
-            .collect();
         let plans = || assemblies.iter().map(|a| a.inner.plan());
         let gather = plans()
             .next()
@@ -120,63 +116,76 @@ impl<T: Real> Fused<T> {
             node_lo,
             node_hi,
             gather,
-            scratch,
         })
     }
 
     /// Writes `-∇E_h(x)` of all `assemblies` (those this pass was made for) into `force` and
     /// returns their summed energy, in the order of `assemblies`.
-    pub(crate) fn force<const M: usize, const N: usize>(
+    pub(super) fn force<const M: usize, const N: usize>(
         &self,
         assemblies: &[Assembly<T, M, N>],
+        ws: &mut Parts<'_, T, M, N>,
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
     ) -> T {
         let lay = &assemblies[0].inner.plan().layout;
         let chunk_rows = lay.chunk_rows();
+        let (potentials, workers) = (ws.potentials, ws.workers);
         force
             .par_chunks_mut(chunk_rows * lay.row_len)
+            .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
             .enumerate()
-            .for_each(|(c, f)| {
+            .for_each(|(c, (f, rows))| {
                 let own = assemblies[0].inner.plan().own_rows(c, chunk_rows);
-                self.chunk(assemblies, x, t, own, f);
+                let energy = RowEnergy {
+                    rows,
+                    first_row: own.start,
+                    potentials,
+                    potential: 0,
+                };
+                workers.with(|worker| self.chunk(assemblies, worker, x, t, own, f, energy));
             });
         let mut e = T::ZERO;
-        for a in assemblies {
-            e += a.inner.plan().sum_rows();
+        for (k, a) in assemblies.iter().enumerate() {
+            e += ws.energy(k, a.inner.plan().volume);
         }
         e
     }
 
-    pub(super) fn chunk<const M: usize, const N: usize>(
+    #[allow(clippy::too_many_arguments)]
+    fn chunk<const M: usize, const N: usize>(
         &self,
         assemblies: &[Assembly<T, M, N>],
+        worker: &mut Worker<T, M, N>,
         x: &[[T; N]],
         t: T,
         own: Range<usize>,
         force: &mut [[T; N]],
+        energy: RowEnergy<'_, T>,
     ) {
         let lay = &assemblies[0].inner.plan().layout;
         let window = lay.node_comp_stride(self.node_lo, self.node_hi) * N;
-        let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
-        let mut mine = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
-        let (nodes, acc) = &mut *mine;
+        let Worker {
+            scratch,
+            nodes,
+            acc,
+        } = worker;
         if nodes.len() != window {
             *nodes = vec![T::ZERO; window];
         }
         if acc.len() != N * lay.band_places {
             *acc = vec![T::ZERO; N * lay.band_places];
         }
-        let mut guards: [Option<MutexGuard<'_, Scratch<T, M, N>>>; MAX_FUSED] = Default::default();
-        for (g, a) in guards.iter_mut().zip(assemblies) {
-            *g = Some(a.inner.plan().lock_scratch());
+        for (s, a) in scratch.iter_mut().zip(assemblies) {
+            s.ensure(a.inner.plan().scratch_len);
         }
         let mut all = AllPotentials {
             assemblies,
-            guards: &mut guards,
+            scratch,
             gather: self.gather.as_ref(),
             t,
+            energy,
         };
         let buffers = ChunkBuffers { nodes, acc };
         let reach = (self.node_lo, self.node_hi);

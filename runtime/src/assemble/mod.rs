@@ -89,6 +89,7 @@ mod fused;
 mod gather;
 mod layout;
 mod plan;
+mod potential_set;
 mod rest;
 mod site_by_site;
 #[cfg(test)]
@@ -103,13 +104,15 @@ pub(crate) use fused::Fused;
 use gather::*;
 use layout::*;
 use plan::*;
+pub(crate) use potential_set::PotentialSet;
 use site_by_site::*;
 use walk::*;
+pub use workspace::Workspace;
+pub(crate) use workspace::WorkspacePool;
 use workspace::*;
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -143,9 +146,20 @@ trait AssembledPotential<T: Real, const M: usize, const N: usize>: Send + Sync {
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
+        energy: &mut RowEnergy<'_, T>,
     );
-    fn energy(&self, x: &[[T; N]], t: T) -> T;
-    fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T;
+    /// `E_h` of potential `k` of the workspace's potentials.
+    fn energy(&self, x: &[[T; N]], t: T, ws: &mut Parts<'_, T, M, N>, k: usize) -> T;
+    /// `-∇E_h` into `force` (overwriting or adding), and `E_h`, of potential `k`.
+    fn force(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+        overwrite: bool,
+        ws: &mut Parts<'_, T, M, N>,
+        k: usize,
+    ) -> T;
 }
 
 struct Assembled<T: Real, const M: usize, const N: usize, P> {
@@ -177,42 +191,68 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPo
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
         scratch: &mut Scratch<T, M, N>,
+        energy: &mut RowEnergy<'_, T>,
     ) {
         self.plan
-            .site_band(&self.potential, t, b, e, w, own, nodes, scratch)
+            .site_band(&self.potential, t, b, e, w, own, nodes, scratch, energy)
     }
 
-    fn energy(&self, x: &[[T; N]], t: T) -> T {
+    fn energy(&self, x: &[[T; N]], t: T, ws: &mut Parts<'_, T, M, N>, k: usize) -> T {
         let plan = &self.plan;
         let chunk_rows = plan.layout.chunk_rows();
-        (0..plan.layout.rows)
-            .into_par_iter()
+        ws.row_energy
+            .par_chunks_mut(ws.potentials)
             .with_min_len(chunk_rows)
-            .for_each(|r| {
-                let e = plan.density_rows(&self.potential, x, t, r..r + 1);
-                plan.set_row_energy(r, e);
+            .enumerate()
+            .for_each(|(r, e)| {
+                e[k] = plan.density_rows(&self.potential, x, t, r..r + 1);
             });
-        plan.sum_rows()
+        ws.energy(k, plan.volume)
     }
 
-    fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]], overwrite: bool) -> T {
+    fn force(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+        overwrite: bool,
+        ws: &mut Parts<'_, T, M, N>,
+        k: usize,
+    ) -> T {
         let plan = &self.plan;
         let chunk_rows = plan.layout.chunk_rows();
+        let (potentials, workers) = (ws.potentials, ws.workers);
         force
             .par_chunks_mut(chunk_rows * plan.layout.row_len)
+            .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
             .enumerate()
-            .for_each(|(c, f)| {
+            .for_each(|(c, (f, rows))| {
                 let own = plan.own_rows(c, chunk_rows);
-                plan.chunk_force(&self.potential, x, t, own, f, overwrite);
+                let energy = RowEnergy {
+                    rows,
+                    first_row: own.start,
+                    potentials,
+                    potential: k,
+                };
+                workers.with(|worker| {
+                    let scratch = &mut worker.scratch[k];
+                    plan.chunk_force(&self.potential, x, t, own, f, overwrite, scratch, energy)
+                });
             });
-        plan.sum_rows()
+        ws.energy(k, plan.volume)
     }
 }
 
 /// One potential discretised on a grid with a rest shape: its discrete energy and the exact
 /// gradient of it.
+///
+/// Evaluations take `&self` and may run on any number of threads at once: what one writes
+/// lies in a [`Workspace`], the caller's (`…_in`) or one from the assembly's pool.
 pub struct Assembly<T: Real, const M: usize, const N: usize> {
     inner: Box<dyn AssembledPotential<T, M, N>>,
+    /// Tells workspaces laid out for this assembly from others ([`owner_id`]).
+    id: u64,
+    pool: WorkspacePool<T, M, N>,
 }
 
 impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
@@ -230,7 +270,11 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         let plan = Plan::new(grid, &potential)?;
         let mut inner = Box::new(Assembled { potential, plan });
         inner.set_rest(rest);
-        Ok(Self { inner })
+        Ok(Self {
+            inner,
+            id: owner_id(),
+            pool: WorkspacePool::default(),
+        })
     }
 
     /// The potential's name.
@@ -258,42 +302,69 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// `E_h(x)` at time `t`. `x` has one entry per grid node (entries outside Q are not
     /// read).
     pub fn energy(&self, x: &[[T; N]], t: T) -> Result<T> {
-        self.check_len(x.len(), StatePart::Position)?;
-        Ok(self.inner.energy(x, t))
+        self.pool.with(|ws| self.energy_in(ws, x, t))
     }
 
     /// Writes `-∇E_h(x)` into `force` (every node; zero where no site reaches) and returns
     /// `E_h(x)`.
     pub fn force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
-        self.check_len(x.len(), StatePart::Position)?;
-        self.check_len(force.len(), StatePart::Force)?;
-        Ok(self.inner.force(x, t, force, true))
+        self.pool.with(|ws| self.force_in(ws, x, t, force))
     }
 
     /// Adds `-∇E_h(x)` to `force` and returns `E_h(x)`.
     pub fn add_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        self.pool.with(|ws| self.add_force_in(ws, x, t, force))
+    }
+
+    /// [`Assembly::energy`] with the caller's workspace.
+    pub fn energy_in(&self, ws: &mut Workspace<T, M, N>, x: &[[T; N]], t: T) -> Result<T> {
+        self.check_len(x.len(), StatePart::Position)?;
+        let rows = self.inner.plan().layout.rows;
+        Ok(self
+            .inner
+            .energy(x, t, &mut ws.prepare(self.id, 1, rows), 0))
+    }
+
+    /// [`Assembly::force`] with the caller's workspace.
+    pub fn force_in(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> Result<T> {
+        self.force_either(ws, x, t, force, true)
+    }
+
+    /// [`Assembly::add_force`] with the caller's workspace.
+    pub fn add_force_in(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> Result<T> {
+        self.force_either(ws, x, t, force, false)
+    }
+
+    fn force_either(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+        overwrite: bool,
+    ) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
-        Ok(self.inner.force(x, t, force, false))
+        let rows = self.inner.plan().layout.rows;
+        let mut parts = ws.prepare(self.id, 1, rows);
+        Ok(self.inner.force(x, t, force, overwrite, &mut parts, 0))
     }
 
     /// The grid this potential is planned on.
     pub fn grid(&self) -> &Grid<T, M> {
         &self.inner.plan().grid
-    }
-
-    pub(crate) fn energy_unchecked(&self, x: &[[T; N]], t: T) -> T {
-        self.inner.energy(x, t)
-    }
-
-    pub(crate) fn force_unchecked(
-        &self,
-        x: &[[T; N]],
-        t: T,
-        force: &mut [[T; N]],
-        overwrite: bool,
-    ) -> T {
-        self.inner.force(x, t, force, overwrite)
     }
 
     fn check_len(&self, got: usize, part: StatePart) -> Result<()> {

@@ -125,10 +125,6 @@ pub(super) struct Plan<T, const M: usize, const N: usize> {
     pub(super) gather: PlannedSum<T, GatherSource>,
     pub(super) scratch_len: ScratchLen,
     pub(super) volume: T,
-    pub(super) scratch: Vec<Mutex<Scratch<T, M, N>>>,
-    /// The density summed over each row's sites, written by the chunk that owns the row, as
-    /// the bits of its `f64` value (exact for `f32` too): an atomic store per row, not a lock.
-    pub(super) row_energy: Vec<AtomicU64>,
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
@@ -457,17 +453,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             densities: kinds.iter().map(|k| k.evals.len()).max().unwrap_or(0) * band_places,
             acc: N * band_places,
         };
-        let warm = rayon::current_num_threads().min(SCRATCH_SLOTS);
-        let scratch = (0..SCRATCH_SLOTS)
-            .map(|i| {
-                let mut s = Scratch::empty();
-                if i < warm {
-                    s.ensure(scratch_len);
-                }
-                Mutex::new(s)
-            })
-            .collect();
-        let row_energy = (0..layout.rows).map(|_| AtomicU64::new(0)).collect();
         Ok(Self {
             grid: grid.clone(),
             layout,
@@ -475,8 +460,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             gather: PlannedSum::new(gather, GatherSource::offset_to),
             scratch_len,
             volume,
-            scratch,
-            row_energy,
         })
     }
 }

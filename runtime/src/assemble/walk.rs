@@ -142,6 +142,7 @@ pub(super) struct OnePotential<'a, T: Real, const M: usize, const N: usize, P> {
     pub(super) potential: &'a P,
     pub(super) t: T,
     pub(super) scratch: &'a mut Scratch<T, M, N>,
+    pub(super) energy: RowEnergy<'a, T>,
 }
 
 impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
@@ -155,8 +156,17 @@ impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
         own: &Range<usize>,
         nodes: &NodeRows<'_, T>,
     ) {
-        self.plan
-            .site_band(self.potential, self.t, b, e, w, own, nodes, self.scratch);
+        self.plan.site_band(
+            self.potential,
+            self.t,
+            b,
+            e,
+            w,
+            own,
+            nodes,
+            self.scratch,
+            &mut self.energy,
+        );
     }
 
     fn gather_rows(
@@ -177,18 +187,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         c * chunk_rows..((c + 1) * chunk_rows).min(self.layout.rows)
     }
 
-    pub(super) fn set_row_energy(&self, r: usize, e: T) {
-        // Relaxed: the pool's join orders these stores before `sum_rows`.
-        self.row_energy[r].store(e.to_f64().to_bits(), Ordering::Relaxed);
-    }
-
-    pub(super) fn lock_scratch(&self) -> MutexGuard<'_, Scratch<T, M, N>> {
-        let slot = rayon::current_thread_index().unwrap_or(0) % self.scratch.len();
-        let mut guard = self.scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
-        guard.ensure(self.scratch_len);
-        guard
-    }
-
+    /// One chunk of [`Assembly::force`]: the force of rows `own` into `force`, their
+    /// energies into `energy`, with a worker's `scratch` of this potential.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn chunk_force<P: Potential<T, M, N>>(
         &self,
         p: &P,
@@ -197,10 +198,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         own: Range<usize>,
         force: &mut [[T; N]],
         overwrite: bool,
+        scratch: &mut Scratch<T, M, N>,
+        energy: RowEnergy<'_, T>,
     ) {
         let lay = &self.layout;
-        let mut guard = self.lock_scratch();
-        let scratch = &mut *guard;
+        scratch.ensure(self.scratch_len);
         let mut nodes = std::mem::take(&mut scratch.nodes);
         let mut acc = std::mem::take(&mut scratch.acc);
         let mut one = OnePotential {
@@ -208,6 +210,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             potential: p,
             t,
             scratch,
+            energy,
         };
         let buffers = ChunkBuffers {
             nodes: &mut nodes,
@@ -225,15 +228,5 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         );
         scratch.nodes = nodes;
         scratch.acc = acc;
-    }
-
-    /// `E_h`: the row energies summed in row order, times the cell volume, so that the
-    /// result does not depend on how rows were cut into chunks.
-    pub(super) fn sum_rows(&self) -> T {
-        let mut total = T::ZERO;
-        for e in &self.row_energy {
-            total += T::from_f64(f64::from_bits(e.load(Ordering::Relaxed)));
-        }
-        total * self.volume
     }
 }

@@ -7,6 +7,7 @@
 mod common;
 mod reference;
 
+mod concurrency;
 mod continuum;
 mod determinism;
 mod dynamics;

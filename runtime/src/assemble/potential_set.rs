@@ -1,0 +1,73 @@
+//! A model's potentials evaluated together: in one fused pass where they can be, one after
+//! another otherwise, with one workspace for all.
+
+use super::*;
+
+/// The potentials of one model on one grid.
+pub(crate) struct PotentialSet<T: Real, const M: usize, const N: usize> {
+    assemblies: Vec<Assembly<T, M, N>>,
+    /// One pass over the grid for all potentials, where there are several.
+    fused: Option<Fused<T>>,
+    /// Tells workspaces laid out for this set from others ([`owner_id`]).
+    id: u64,
+    rows: usize,
+}
+
+impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
+    pub(crate) fn new(assemblies: Vec<Assembly<T, M, N>>) -> Self {
+        let fused = Fused::new(&assemblies);
+        let rows = assemblies.first().map_or(0, |a| a.inner.plan().layout.rows);
+        Self {
+            assemblies,
+            fused,
+            id: owner_id(),
+            rows,
+        }
+    }
+
+    pub(crate) fn assemblies(&self) -> &[Assembly<T, M, N>] {
+        &self.assemblies
+    }
+
+    /// Replaces the rest shape of every potential; `rest` has been checked.
+    pub(crate) fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
+        for a in &mut self.assemblies {
+            a.set_rest_shape(rest)?;
+        }
+        Ok(())
+    }
+
+    /// The summed `E_h` of every potential, in order. Lengths have been checked.
+    pub(crate) fn energy(&self, ws: &mut Workspace<T, M, N>, x: &[[T; N]], t: T) -> T {
+        let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
+        let mut e = T::ZERO;
+        for (k, a) in self.assemblies.iter().enumerate() {
+            e += a.inner.energy(x, t, &mut parts, k);
+        }
+        e
+    }
+
+    /// Writes the summed `-∇E_h` of every potential into `force` (zero without potentials)
+    /// and returns the summed energy. Lengths have been checked.
+    pub(crate) fn force(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> T {
+        if self.assemblies.is_empty() {
+            force.fill([T::ZERO; N]);
+            return T::ZERO;
+        }
+        let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
+        if let Some(fused) = &self.fused {
+            return fused.force(&self.assemblies, &mut parts, x, t, force);
+        }
+        let mut e = T::ZERO;
+        for (k, a) in self.assemblies.iter().enumerate() {
+            e += a.inner.force(x, t, force, k == 0, &mut parts, k);
+        }
+        e
+    }
+}
