@@ -148,6 +148,54 @@ for Bending<T, M> {
         }
     }
     #[inline]
+    fn __kernels(self) -> ::frechet::block::Kernels<T, M, N>
+    where
+        Self: ::core::marker::Sized + 'static,
+    {
+        ::frechet::block::Kernels::blocked(self)
+    }
+    #[inline]
+    fn euler_lagrange(&self) -> &'static str {
+        Self::EULER_LAGRANGE
+    }
+    #[inline]
+    fn euler_lagrange_latex(&self) -> &'static str {
+        Self::EULER_LAGRANGE_LATEX
+    }
+    #[inline]
+    fn check_coefficients(
+        &self,
+    ) -> ::core::result::Result<(), ::frechet::CoefficientError> {
+        for (a, v) in self.c.iter().enumerate() {
+            let v: T = *v;
+            if !(<T as ::frechet::Real>::is_finite(v) && v >= T::ZERO) {
+                return ::core::result::Result::Err(::frechet::CoefficientError {
+                    potential: "Bending",
+                    name: "c",
+                    at: ::std::format!("[{}]", a),
+                    value: <T as ::frechet::Real>::to_f64(v),
+                });
+            }
+        }
+        ::core::result::Result::Ok(())
+    }
+}
+#[allow(
+    unused_variables,
+    unused_mut,
+    unused_parens,
+    unused_braces,
+    non_snake_case,
+    clippy::all,
+    clippy::pedantic,
+    clippy::nursery
+)]
+impl<
+    T: ::frechet::Real,
+    const M: usize,
+    const N: usize,
+> ::frechet::block::BlockKernels<T, M, N> for Bending<T, M> {
+    #[inline]
     fn term_rest_block(
         &self,
         term: usize,
@@ -189,60 +237,23 @@ for Bending<T, M> {
         }
     }
     #[inline]
-    fn term_flux_block(
-        &self,
-        term: usize,
-        index: &[usize],
-        reads: &[&[T]],
-        cache: &[&[T]],
-        flux: &mut [&mut [T]],
-        sites: usize,
-    ) -> ::core::option::Option<T> {
-        let ones = ::std::vec![T::ONE; reads.len() / N.max(1)];
-        let reads = ::frechet::kernel::RowSlots::new(reads);
-        let mut densities = ::std::vec![T::ZERO; sites];
-        let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
-        let done = <Self as ::frechet::Potential<
-            T,
-            M,
-            N,
-        >>::term_flux_block_from::<
-            _,
-            false,
-            false,
-        >(
-            self,
-            term,
-            index,
-            &reads,
-            cache,
-            &mut buffer,
-            &at,
-            &ones,
-            &mut densities,
-            sites,
-        );
-        ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
-        done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
-    }
-    #[inline]
-    fn term_flux_block_from<
+    fn term_flux_block<
         'a,
         S: ::frechet::SlotSource<'a, T, N>,
-        const FRESH: bool,
-        const PAIRED: bool,
-    >(
-        &self,
-        term: usize,
-        index: &[usize],
-        reads: &S,
-        cache: &[&[T]],
-        flux: &mut [T],
-        flux_at: &[usize],
-        flux_scale: &[T],
-        densities: &mut [T],
-        sites: usize,
-    ) -> ::core::option::Option<()> {
+        W: ::frechet::block::FluxWrite,
+        F: ::frechet::block::FacePairing,
+    >(&self, call: ::frechet::block::BlockCall<'_, T, S>) -> ::core::option::Option<()> {
+        let ::frechet::block::BlockCall {
+            term,
+            index,
+            reads,
+            cache,
+            flux,
+            flux_at,
+            flux_scale,
+            densities,
+            sites,
+        } = call;
         match term {
             0 => {
                 let ix_j_0: usize = index[0];
@@ -252,7 +263,7 @@ for Bending<T, M> {
                 } {
                     return ::core::option::Option::None;
                 }
-                if PAIRED {
+                if F::PAIRED {
                     ::frechet::kernel::unpaired_term(0, 1);
                 }
                 let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(reads);
@@ -299,7 +310,7 @@ for Bending<T, M> {
                     let x4: T = x2 - x3;
                     let x5: T = x4 * x4;
                     let x6: T = x0 * x5;
-                    let mut a0: [T; N] = if FRESH || PAIRED {
+                    let mut a0: [T; N] = if W::FRESH || F::PAIRED {
                         [-T::ZERO; N]
                     } else {
                         ::core::array::from_fn(|c| flux[f0[c] + i])
@@ -324,30 +335,5 @@ for Bending<T, M> {
                 )
             }
         }
-    }
-    #[inline]
-    fn euler_lagrange(&self) -> &'static str {
-        Self::EULER_LAGRANGE
-    }
-    #[inline]
-    fn euler_lagrange_latex(&self) -> &'static str {
-        Self::EULER_LAGRANGE_LATEX
-    }
-    #[inline]
-    fn check_coefficients(
-        &self,
-    ) -> ::core::result::Result<(), ::frechet::CoefficientError> {
-        for (a, v) in self.c.iter().enumerate() {
-            let v: T = *v;
-            if !(<T as ::frechet::Real>::is_finite(v) && v >= T::ZERO) {
-                return ::core::result::Result::Err(::frechet::CoefficientError {
-                    potential: "Bending",
-                    name: "c",
-                    at: ::std::format!("[{}]", a),
-                    value: <T as ::frechet::Real>::to_f64(v),
-                });
-            }
-        }
-        ::core::result::Result::Ok(())
     }
 }

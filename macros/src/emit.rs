@@ -403,7 +403,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             // `-0 + x` is `x` for every `x`, so a fresh sum starts from its first term with
             // no addition; from `+0` it would add, to turn a `-0` term into `+0`. Paired rows
             // hold sums of both reads, so the site's own fluxes are summed first.
-            let mut #a: [T; N] = if FRESH || PAIRED {
+            let mut #a: [T; N] = if W::FRESH || F::PAIRED {
                 [-T::ZERO; N]
             } else {
                 ::core::array::from_fn(|c| flux[#fw[c] + i])
@@ -412,7 +412,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         g.accumulate(&ct.plan);
         let plain = quote! {
             #(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*
-            #(if FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*
+            #(if W::FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*
         };
         let store = if nr == 2 {
             // Both reads' fluxes, a read without any being zero.
@@ -426,11 +426,11 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             let (u, v) = (site_flux(0), site_flux(1));
             let (f0, f1) = (block_row("f", 0), block_row("f", 1));
             quote! {
-                if PAIRED {
+                if F::PAIRED {
                     let (u, v): ([T; N], [T; N]) = (#u, #v);
                     for c in 0..N {
                         let (sum, difference) = (u[c] + v[c], u[c] - v[c]);
-                        if FRESH {
+                        if W::FRESH {
                             flux[#f0[c] + i] = sum;
                             flux[#f1[c] + i] = difference;
                         } else {
@@ -461,7 +461,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             quote!()
         } else {
             quote! {
-                if PAIRED {
+                if F::PAIRED {
                     ::frechet::kernel::unpaired_term(#i, #nrl);
                 }
             }
@@ -621,59 +621,11 @@ pub fn potential(c: &Compiled) -> TokenStream {
             }
 
             #[inline]
-            fn term_rest_block(
-                &self,
-                term: usize,
-                index: &[usize],
-                rest: &[&[T]],
-                cache: &mut [&mut [T]],
-                sites: usize,
-            ) -> ::core::option::Option<()> {
-                #rest_block
-            }
-
-            #[inline]
-            fn term_flux_block(
-                &self,
-                term: usize,
-                index: &[usize],
-                reads: &[&[T]],
-                cache: &[&[T]],
-                flux: &mut [&mut [T]],
-                sites: usize,
-            ) -> ::core::option::Option<T> {
-                // Unscaled fluxes: one scale of 1 a read (a ragged `reads` is reported by the
-                // kernel's check of its rows, before this length matters).
-                let ones = ::std::vec![T::ONE; reads.len() / N.max(1)];
-                let reads = ::frechet::kernel::RowSlots::new(reads);
-                let mut densities = ::std::vec![T::ZERO; sites];
-                let (mut buffer, at) = ::frechet::kernel::flux_rows_to_buffer(flux, sites);
-                let done = <Self as ::frechet::Potential<T, M, N>>::term_flux_block_from::<_, false, false>(
-                    self, term, index, &reads, cache, &mut buffer, &at, &ones, &mut densities, sites,
-                );
-                ::frechet::kernel::flux_buffer_to_rows(&buffer, flux, sites);
-                done.map(|()| ::frechet::kernel::sum_in_lanes(&densities))
-            }
-
-            #[inline]
-            fn term_flux_block_from<
-                'a,
-                S: ::frechet::SlotSource<'a, T, N>,
-                const FRESH: bool,
-                const PAIRED: bool,
-            >(
-                &self,
-                term: usize,
-                index: &[usize],
-                reads: &S,
-                cache: &[&[T]],
-                flux: &mut [T],
-                flux_at: &[usize],
-                flux_scale: &[T],
-                densities: &mut [T],
-                sites: usize,
-            ) -> ::core::option::Option<()> {
-                #block
+            fn __kernels(self) -> ::frechet::block::Kernels<T, M, N>
+            where
+                Self: ::core::marker::Sized + 'static,
+            {
+                ::frechet::block::Kernels::blocked(self)
             }
 
             #[inline]
@@ -689,6 +641,47 @@ pub fn potential(c: &Compiled) -> TokenStream {
             #check
 
             #dimensions
+        }
+
+        #allows
+        impl<T: ::frechet::Real, const M: usize, const N: usize> ::frechet::block::BlockKernels<T, M, N>
+            for #name<T, M>
+        {
+            #[inline]
+            fn term_rest_block(
+                &self,
+                term: usize,
+                index: &[usize],
+                rest: &[&[T]],
+                cache: &mut [&mut [T]],
+                sites: usize,
+            ) -> ::core::option::Option<()> {
+                #rest_block
+            }
+
+            #[inline]
+            fn term_flux_block<
+                'a,
+                S: ::frechet::SlotSource<'a, T, N>,
+                W: ::frechet::block::FluxWrite,
+                F: ::frechet::block::FacePairing,
+            >(
+                &self,
+                call: ::frechet::block::BlockCall<'_, T, S>,
+            ) -> ::core::option::Option<()> {
+                let ::frechet::block::BlockCall {
+                    term,
+                    index,
+                    reads,
+                    cache,
+                    flux,
+                    flux_at,
+                    flux_scale,
+                    densities,
+                    sites,
+                } = call;
+                #block
+            }
         }
     }
 }
@@ -766,7 +759,7 @@ mod tests {
         let out =
             expand("struct S { c: per_axis } density = sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2;");
         let compact: String = out.split_whitespace().collect();
-        let block = &compact[compact.find("fnterm_flux_block_from").unwrap()..];
+        let block = &compact[compact.find("fnterm_flux_block<").unwrap()..];
         assert!(
             block.contains("axpy_unit(&muta0,(((sc0*T::TWO)*x0)*x"),
             "{block}"
@@ -828,8 +821,7 @@ mod tests {
         );
         let rest =
             &out[out.find("fn term_rest_block").unwrap()..out.find("fn term_flux_block").unwrap()];
-        let flux =
-            &out[out.find("fn term_flux_block").unwrap()..out.find("fn euler_lagrange").unwrap()];
+        let flux = &out[out.find("fn term_flux_block").unwrap()..];
         assert!(!flux.contains("rest"), "{flux}");
         assert!(
             flux.contains("let cs0: &[T] = &cache[0][..sites];"),

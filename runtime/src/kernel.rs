@@ -145,7 +145,7 @@ pub fn rows<'a, T, const D: usize>(rows: &[&'a [T]], first: usize, sites: usize)
 }
 
 /// Rows of slot values as a [`SlotSource`]: read `k` is `rows[k * N .. (k + 1) * N]`, the
-/// layout of [`crate::Potential::term_flux_block`].
+/// layout of [`crate::block::flux_block`].
 #[derive(Clone, Copy)]
 pub struct RowSlots<'a, T> {
     rows: &'a [&'a [T]],
@@ -291,7 +291,7 @@ pub fn short_density_row(term: usize, sites: usize, len: usize) -> ! {
 }
 
 /// The rows `flux`, each cut to `sites`, one after another in one buffer, and where each
-/// starts: the flux buffer of `term_flux_block_from` for a caller that holds separate rows.
+/// starts: the flux buffer of a block kernel for a caller that holds separate rows.
 pub fn flux_rows_to_buffer<T: Copy>(flux: &[&mut [T]], sites: usize) -> (Vec<T>, Vec<usize>) {
     let mut buffer = Vec::with_capacity(flux.len() * sites);
     for row in flux {

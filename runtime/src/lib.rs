@@ -8,6 +8,8 @@
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
 pub mod assemble;
+#[doc(hidden)]
+pub mod block;
 pub mod error;
 pub mod external;
 pub mod field;

@@ -79,8 +79,8 @@ pub struct TermInfo {
     pub uses_t: bool,
     /// Number of scalars in the term's *rest cache*: the largest subexpressions of the term
     /// that depend only on the rest shape and constant coefficients (`|d(s, j)|`,
-    /// `<d(s, j), d(s, k)>`), which [`Potential::term_rest_block`] computes once per rest
-    /// shape and [`Potential::term_flux_block`] reads. Zero where the term has no block
+    /// `<d(s, j), d(s, k)>`), which a block kernel computes once per rest shape and reads
+    /// at every evaluation ([`crate::block::BlockKernels`]). Zero where the term has no block
     /// kernels.
     pub cache_scalars: u8,
     /// Number of vectors of `R^N` in the term's rest cache (`N` rows each).
@@ -232,8 +232,11 @@ pub struct DimensionError {
 
 /// An energy density `ℓ(q, t, r, ∂r, ∂²r; s, coefficients)`, summed over terms.
 ///
-/// The code generator implements this for every `potential!`. All methods are pointwise:
-/// *where* and *how often* they run is the discretisation's business.
+/// The code generator implements this for every `potential!`; a person may implement it by
+/// hand (see the tests' potentials for examples): the metadata (`name`, `terms`), the
+/// pointwise density and its fluxes, the Euler–Lagrange text and the checks are the whole
+/// contract. All methods are pointwise: *where* and *how often* they run is the
+/// discretisation's business.
 pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// The potential's name as declared.
     fn name(&self) -> &'static str;
@@ -264,133 +267,6 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         flux: &mut Flux<T, M, N>,
     ) -> T;
 
-    /// The rest shape's part of one term, for one assignment of its outer indices, at `sites`
-    /// sites at once: the values of the term's *rest cache* (see [`TermInfo::cache_scalars`]),
-    /// or `None` where the potential has no block kernels for this term.
-    ///
-    /// Rows are coordinate-major (structure of arrays): `rest[k * N + c]` holds component `c`
-    /// of the rest slot `terms()[term].rest_reads[k]` (resolved with `index`) at the sites
-    /// `0..sites`. `cache` has [`TermInfo::cache_rows`]`(N)` rows, each at least `sites` long,
-    /// and is **overwritten**: first the cached scalars, one row each, then the cached vectors,
-    /// `N` rows each.
-    ///
-    /// A discretisation calls this once per rest shape, so that what depends only on the rest
-    /// shape and the coefficients (rest lengths, rest curvatures, rest inner products) costs
-    /// nothing per evaluation. Whether the answer is `Some` depends only on `term`, exactly as
-    /// for [`Potential::term_flux_block`]; the two answer `Some` for the same terms.
-    ///
-    /// The provided method answers `None` for every term.
-    fn term_rest_block(
-        &self,
-        term: usize,
-        index: &[usize],
-        rest: &[&[T]],
-        cache: &mut [&mut [T]],
-        sites: usize,
-    ) -> Option<()> {
-        let _ = (term, index, rest, cache, sites);
-        None
-    }
-
-    /// [`Potential::term_flux`] for one term and one assignment of its outer indices at
-    /// `sites` sites at once, on coordinate-major rows of slot values (structure of arrays), or
-    /// `None` where the potential does not offer it for this term.
-    ///
-    /// - `reads[k * N + c]` holds component `c` of the body slot `terms()[term].reads[k]`
-    ///   (resolved with `index`) at the sites `0..sites`.
-    /// - `cache` holds the rows [`Potential::term_rest_block`] wrote for the same term, index
-    ///   and sites.
-    /// - `flux[k * N + c]` receives component `c` of the partial derivative with respect to
-    ///   `reads[k]`, **added** (`+=`) to what it holds, as [`Potential::term_flux`] adds into a
-    ///   [`Flux`].
-    /// - The returned density is the sum over the sites, in an order fixed by `sites` alone
-    ///   (generated kernels: [`crate::kernel::sum_in_lanes`]), so it is deterministic but may
-    ///   differ from the site-order sum in the last bits.
-    ///
-    /// Every row is at least `sites` long; the slots of one call resolve to distinct jet
-    /// entries (`d(r, j, k)` and `d(r, k, j)` count as one), so the flux rows are disjoint.
-    /// Whether the answer is `Some` depends only on `term` (never on the data or `sites`), so a
-    /// caller may ask once with `sites = 0`. Terms that read `q` or `t`, or hold sums inside
-    /// their body, are never offered: they go through [`Potential::term_flux`].
-    ///
-    /// Each site's fluxes equal [`Potential::term_flux`]'s bit for bit, so a discretisation
-    /// may mix the two entries freely.
-    ///
-    /// The provided method answers `None` for every term.
-    #[allow(clippy::too_many_arguments)]
-    fn term_flux_block(
-        &self,
-        term: usize,
-        index: &[usize],
-        reads: &[&[T]],
-        cache: &[&[T]],
-        flux: &mut [&mut [T]],
-        sites: usize,
-    ) -> Option<T> {
-        let _ = (term, index, reads, cache, flux, sites);
-        None
-    }
-
-    /// [`Potential::term_flux_block`] with the body slots read from any [`SlotSource`]
-    /// instead of rows of values: a discretisation passes one that forms each slot value
-    /// from its stencil inside the kernel's site loop, so slot values never go through
-    /// memory. `reads.rows(k, sites)` stands for `reads[k * N .. (k + 1) * N]` there; all else
-    /// is as there, and generated potentials implement `term_flux_block` by this method over
-    /// [`crate::kernel::RowSlots`] with `FRESH = false`.
-    ///
-    /// With `FRESH = true` the flux rows are written (`=`) instead of added to, and what they
-    /// held is never read: a discretisation whose first evaluation at a site writes a slot need
-    /// not clear its rows first. A fresh row holds the sum of the site's terms alone, so where
-    /// that is a zero its sign may differ from `term_flux`'s, which adds to `+0`.
-    ///
-    /// The flux rows lie in one buffer, `flux`: row `k * N + c` (component `c` of read `k`) is
-    /// `flux[flux_at[k * N + c]..][..sites]`, the rows disjoint. One buffer rather than a slice
-    /// of rows, so that the optimiser knows the kernel's stores alias none of its loads.
-    ///
-    /// With `PAIRED = true`, for terms of exactly two reads (a face's two slots), the rows of
-    /// read 0 take the sum `u + v` of the two reads' fluxes and those of read 1 their
-    /// difference `u − v`, each added to what the rows hold (written, with `FRESH`): a
-    /// discretisation whose stencils give a face's corners `±u ± v` then reads one row a
-    /// corner instead of two. A term of other reads panics with `PAIRED`.
-    ///
-    /// Read `k`'s fluxes come out times `flux_scale[k]` (one scale per read): the kernel
-    /// multiplies the scalar factor of each contribution (`s` of `s · v`), one multiplication
-    /// a site, so that a discretisation folds its transposed stencil's weight into the flux
-    /// instead of multiplying every node's sum. A scale of 1 gives the fluxes unchanged, bit
-    /// for bit.
-    ///
-    /// Instead of returning the summed density, it writes each site's density into
-    /// `densities` (at least `sites` long), whatever that held, and answers `Some(())`: a
-    /// discretisation keeps one such row and sums the sites in the groups it needs (the rows
-    /// of a grid, say). Generated potentials' `term_flux_block` allocates this row and sums
-    /// it with [`crate::kernel::sum_in_lanes`].
-    ///
-    /// Generated potentials answer `None` for a term that reads a slot of an order `S` does
-    /// not stand for ([`SlotSource::ORDERS`]), and have no code for the term there.
-    ///
-    /// The provided method answers `None` for every term.
-    #[allow(clippy::too_many_arguments)]
-    fn term_flux_block_from<'a, S: SlotSource<'a, T, N>, const FRESH: bool, const PAIRED: bool>(
-        &self,
-        term: usize,
-        index: &[usize],
-        reads: &S,
-        cache: &[&[T]],
-        flux: &mut [T],
-        flux_at: &[usize],
-        flux_scale: &[T],
-        densities: &mut [T],
-        sites: usize,
-    ) -> Option<()>
-    where
-        Self: Sized,
-    {
-        let _ = (
-            term, index, reads, cache, flux, flux_at, flux_scale, densities, sites,
-        );
-        None
-    }
-
     /// The Euler–Lagrange operator `δE/δr` derived from the density, as plain text.
     fn euler_lagrange(&self) -> &'static str;
 
@@ -407,6 +283,18 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     /// Generated potentials override it; a potential without literals needs nothing.
     fn check_dimensions(&self) -> Result<(), DimensionError> {
         Ok(())
+    }
+
+    /// How a discretisation calls this potential: through the pointwise methods above, unless
+    /// the potential has block kernels (those `potential!` generates). Not part of the
+    /// contract a person implements by hand; the provided method is right for every such
+    /// potential.
+    #[doc(hidden)]
+    fn __kernels(self) -> crate::block::Kernels<T, M, N>
+    where
+        Self: Sized + 'static,
+    {
+        crate::block::Kernels::pointwise(self)
     }
 
     /// The whole density at one point: every term, every assignment of its sum indices.
@@ -476,8 +364,9 @@ impl SlotOrders {
     }
 }
 
-/// The body slots a block kernel reads ([`Potential::term_flux_block_from`]): read `k` of the
-/// term (in [`TermInfo::reads`] order) as a [`SlotRows`] over the block's sites.
+/// The body slots a block kernel reads ([`crate::block::BlockKernels::term_flux_block`]):
+/// read `k` of the term (in [`TermInfo::reads`] order) as a [`SlotRows`] over the block's
+/// sites.
 pub trait SlotSource<'a, T: Real, const N: usize> {
     /// The orders of slot this source can stand for. A block kernel compiled for this source
     /// compiles only the terms whose reads are all of these orders and answers `None` for the

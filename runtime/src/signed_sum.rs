@@ -695,7 +695,7 @@ fn runs_pass<'a, T: Real, E, const STEP: usize>(
 
 /// Whether every group of a run has scale 1: the shared passes add the differences
 /// unscaled, so that a discretisation which folds its stencils' scales into the fluxes
-/// ([`crate::potential::Potential::term_flux_block_from`]'s `flux_scale`) pays no
+/// ([`crate::block::BlockCall::flux_scale`]) pays no
 /// multiplication here. Other groups take one pass each, with their scale; since `1 · x` is
 /// `x`, both give the same bits for a unit group.
 #[inline(always)]

@@ -1,9 +1,9 @@
 //! Block kernels against the per-site kernels: for every term and assignment of its outer
 //! indices that a generated potential offers block kernels for, `term_rest_block` on
 //! coordinate-major rest rows fills exactly the cache rows `TermInfo` promises, and
-//! `term_flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
+//! `flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
 //! as `term_flux` site by site and returns the same density as their sum, up to the order of
-//! summation; `term_flux_block_from` with `FRESH` writes every flux row instead (what it held
+//! summation; `term_flux_block` with `Overwrite` writes every flux row instead (what it held
 //! is never read), and scales each read's fluxes by its `flux_scale`; terms with inner sums or
 //! reading `q` or `t` are not offered and have no rest cache.
 
@@ -12,8 +12,12 @@ use crate::common::custom::{
 };
 use crate::common::jets::{jet_pair, Rng, SHAPES};
 use crate::common::{bending, shear, stretch};
+use frechet::block::{
+    flux_block, Accumulate, BlockCall, BlockKernels, FacePairing, FluxWrite, Overwrite, Separate,
+    SumAndDifference,
+};
 use frechet::kernel::{sum_in_lanes, RowSlots};
-use frechet::{Axis, Flux, Jet, Potential, Slot, SlotOrders, SlotSource};
+use frechet::{Axis, Flux, Jet, Slot, SlotOrders, SlotSource};
 
 fn axis(a: Axis, index: &[usize]) -> usize {
     match a {
@@ -100,7 +104,7 @@ const UNWRITTEN: u64 = 0x7ff4_dead_beef_0001;
 
 /// Checks every term of `p` on `SITES` random sites; returns how many (term, assignment)
 /// pairs ran as blocks.
-fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u64) -> usize {
+fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u64) -> usize {
     // Not a multiple of the vector width, so the loops' remainders run too.
     const SITES: usize = 301;
     let mut pairs: Vec<(Jet<f64, M, N>, Jet<f64, M, N>)> = (0..SITES)
@@ -138,7 +142,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 p.name()
             );
             if !offered {
-                let none = p.term_flux_block(term, &index, &[], &[], &mut [], 0);
+                let none = flux_block(p, term, &index, &[], &[], &mut [], 0);
                 assert!(none.is_none(), "{}: term {term} offers a block", p.name());
                 continue;
             }
@@ -182,9 +186,16 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .collect();
             let mut fluxes = prior.clone();
             let mut flux_out: Vec<&mut [f64]> = fluxes.iter_mut().map(Vec::as_mut_slice).collect();
-            let density = p
-                .term_flux_block(term, &index, &read_refs, &cache_refs, &mut flux_out, SITES)
-                .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            let density = flux_block(
+                p,
+                term,
+                &index,
+                &read_refs,
+                &cache_refs,
+                &mut flux_out,
+                SITES,
+            )
+            .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
             blocks += 1;
             let (mut want, mut scale) = (0.0, 0.0);
             for (i, (jet, rest)) in pairs.iter().enumerate() {
@@ -209,7 +220,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 p.name()
             );
 
-            // `FRESH`: every flux row is written, whatever it held, with what `term_flux` adds
+            // `Overwrite`: every flux row is written, whatever it held, with what `term_flux` adds
             // to a zero `Flux` (up to the sign of a zero); every site's density is written over
             // what its row held, and they sum to the block's density. The rows lie in one
             // buffer, last row first, with a gap before each that the kernel must leave alone.
@@ -230,7 +241,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 flux_at: &flux_at,
                 sites: SITES,
             };
-            block.run::<_, M, N, true, false>(p, &mut buffer, &ones, &mut densities);
+            block.run::<_, M, N, Overwrite, Separate>(p, &mut buffer, &ones, &mut densities);
             for k in 0..rows {
                 let before = &buffer[flux_at[k] - gap..flux_at[k]];
                 assert!(
@@ -253,7 +264,12 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                 .collect();
             let mut scaled = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
             let mut scaled_densities = vec![f64::NAN; SITES];
-            block.run::<_, M, N, true, false>(p, &mut scaled, &scales, &mut scaled_densities);
+            block.run::<_, M, N, Overwrite, Separate>(
+                p,
+                &mut scaled,
+                &scales,
+                &mut scaled_densities,
+            );
             for k in 0..rows {
                 for i in 0..SITES {
                     let (got, unscaled) = (scaled[flux_at[k] + i], buffer[flux_at[k] + i]);
@@ -277,9 +293,13 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
                     let mut out = start.to_vec();
                     let mut dens = vec![f64::NAN; SITES];
                     if fresh {
-                        block.run::<_, M, N, true, true>(p, &mut out, &ones, &mut dens);
+                        block.run::<_, M, N, Overwrite, SumAndDifference>(
+                            p, &mut out, &ones, &mut dens,
+                        );
                     } else {
-                        block.run::<_, M, N, false, true>(p, &mut out, &ones, &mut dens);
+                        block.run::<_, M, N, Accumulate, SumAndDifference>(
+                            p, &mut out, &ones, &mut dens,
+                        );
                     }
                     assert_eq!(sum_in_lanes(&dens).to_bits(), density.to_bits());
                     out
@@ -322,7 +342,7 @@ fn check<P: Potential<f64, M, N>, const M: usize, const N: usize>(p: &P, seed: u
     blocks
 }
 
-/// The inputs of one term's `term_flux_block_from` calls over the test's sites that stay
+/// The inputs of one term's `term_flux_block` calls over the test's sites that stay
 /// the same from call to call.
 struct Block<'b> {
     term: usize,
@@ -334,14 +354,14 @@ struct Block<'b> {
 }
 
 impl Block<'_> {
-    /// The call with these flux rows, scales and densities, `FRESH` and `PAIRED` or not;
-    /// panics where the term offers no block kernel.
+    /// The call with these flux rows, scales and densities, written or added (`W`) and
+    /// paired or not (`F`); panics where the term offers no block kernel.
     fn run<
-        P: Potential<f64, M, N>,
+        P: BlockKernels<f64, M, N>,
         const M: usize,
         const N: usize,
-        const FRESH: bool,
-        const PAIRED: bool,
+        W: FluxWrite,
+        F: FacePairing,
     >(
         &self,
         p: &P,
@@ -350,18 +370,19 @@ impl Block<'_> {
         densities: &mut [f64],
     ) {
         let term = self.term;
-        p.term_flux_block_from::<_, FRESH, PAIRED>(
+        let call = BlockCall {
             term,
-            self.index,
-            self.source,
-            self.cache,
+            index: self.index,
+            reads: self.source,
+            cache: self.cache,
             flux,
-            self.flux_at,
+            flux_at: self.flux_at,
             flux_scale,
             densities,
-            self.sites,
-        )
-        .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
+            sites: self.sites,
+        };
+        p.term_flux_block::<_, W, F>(call)
+            .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
     }
 }
 
@@ -394,7 +415,7 @@ fn blocks_equal_sites_bitwise() {
 /// Stretch's block kernel (term 0, one read, in `R^3`) over four sites with valid reads and
 /// cache, given the flux rows at `flux_at` and the scales `flux_scale`, fresh, paired or not:
 /// the checks below give it one wrong input each.
-fn stretch_block<const PAIRED: bool>(flux_at: &[usize], flux_scale: &[f64]) {
+fn stretch_block<F: FacePairing>(flux_at: &[usize], flux_scale: &[f64]) {
     let p = frechet::potentials::Stretch::<f64, 2>::new([1.0, 2.0]);
     let sites = 4;
     let read = vec![0.5; sites];
@@ -402,18 +423,18 @@ fn stretch_block<const PAIRED: bool>(flux_at: &[usize], flux_scale: &[f64]) {
     let cache = [&read[..]];
     let mut buffer = vec![0.0; 3 * sites];
     let mut densities = vec![0.0; sites];
-    let _ = <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, PAIRED>(
-        &p,
-        0,
-        &[0],
-        &RowSlots::new(&reads),
-        &cache,
-        &mut buffer,
+    let call = BlockCall {
+        term: 0,
+        index: &[0],
+        reads: &RowSlots::new(&reads),
+        cache: &cache,
+        flux: &mut buffer,
         flux_at,
         flux_scale,
-        &mut densities,
+        densities: &mut densities,
         sites,
-    );
+    };
+    let _ = <_ as BlockKernels<f64, 2, 3>>::term_flux_block::<_, Overwrite, F>(&p, call);
 }
 
 /// A block kernel given the wrong number of flux rows stops with a message naming the term
@@ -421,14 +442,14 @@ fn stretch_block<const PAIRED: bool>(flux_at: &[usize], flux_scale: &[f64]) {
 #[test]
 #[should_panic(expected = "term 0 takes 3 `flux_at` rows, but 2 were given")]
 fn wrong_flux_row_count_is_named() {
-    stretch_block::<false>(&[0, 4], &[1.0]);
+    stretch_block::<Separate>(&[0, 4], &[1.0]);
 }
 
 /// Only a term of two reads stores its fluxes paired; another says so.
 #[test]
 #[should_panic(expected = "term 0 reads 1 slots, but only a term of two stores its fluxes paired")]
 fn pairing_a_term_of_one_read_is_named() {
-    stretch_block::<true>(&[0, 4, 8], &[1.0]);
+    stretch_block::<SumAndDifference>(&[0, 4, 8], &[1.0]);
 }
 
 /// A block kernel given the wrong number of flux scales stops with a message naming the
@@ -436,7 +457,7 @@ fn pairing_a_term_of_one_read_is_named() {
 #[test]
 #[should_panic(expected = "term 0 takes 1 `flux_scale` values (one a read), but 2 were given")]
 fn wrong_flux_scale_count_is_named() {
-    stretch_block::<false>(&[0, 4, 8], &[1.0, 1.0]);
+    stretch_block::<Separate>(&[0, 4, 8], &[1.0, 1.0]);
 }
 
 /// [`RowSlots`] standing only for the slot orders `ORDERS`.
@@ -485,19 +506,19 @@ fn stretch_from<'a, S: SlotSource<'a, f64, 3>>(
     let mut flux = vec![0.0; 3 * sites];
     let mut densities = vec![0.0; sites];
     let at = [0, sites, 2 * sites];
-    <_ as Potential<f64, 2, 3>>::term_flux_block_from::<_, true, false>(
-        &p,
-        0,
-        &[0],
-        source,
+    let call = BlockCall {
+        term: 0,
+        index: &[0],
+        reads: source,
         cache,
-        &mut flux,
-        &at,
-        &[1.0],
-        &mut densities,
+        flux: &mut flux,
+        flux_at: &at,
+        flux_scale: &[1.0],
+        densities: &mut densities,
         sites,
-    )
-    .map(|()| (flux, densities))
+    };
+    <_ as BlockKernels<f64, 2, 3>>::term_flux_block::<_, Overwrite, Separate>(&p, call)
+        .map(|()| (flux, densities))
 }
 
 /// A source that does not stand for a term's reads gets no kernel for it (`None`, so the

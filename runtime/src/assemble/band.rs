@@ -20,9 +20,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// kinds run row by row and run by run. Either way a row's density is summed evaluation
     /// by evaluation and run by run, so it does not depend on how the rows were banded.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn site_band<P: Potential<T, M, N>>(
+    pub(super) fn site_band(
         &self,
-        p: &P,
+        p: &dyn ErasedKernels<T, M, N>,
         t: T,
         b: isize,
         e: isize,
@@ -145,16 +145,17 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                                 }
                             }
                             // Evaluation by evaluation, so that the term and its index are
-                            // invariant in the site loop and the inlined kernel's `match` and
-                            // index loads leave it.
+                            // invariant in the kernel's site loop and its `match` and index
+                            // loads leave it.
                             let mut dens = T::ZERO;
                             for (term, range) in &kind.evals {
                                 let index = &kind.indices[range.clone()];
-                                for ((jet, rest), flux) in
-                                    jets.iter().zip(rests.iter()).zip(fluxes.iter_mut())
-                                {
-                                    dens += p.term_flux(*term, index, jet, rest, flux);
-                                }
+                                let block = SiteBlock {
+                                    jets,
+                                    rests,
+                                    fluxes,
+                                };
+                                p.flux_sites(*term, index, block, &mut dens);
                             }
                             if counted {
                                 band_energy[rho] += dens;

@@ -131,9 +131,9 @@ pub(super) fn fill_slot<T: Real, const N: usize>(
 }
 
 /// Rows of slot values as a [`SlotSource`]: read `k` is `rows[k * N .. (k + 1) * N]`.
-pub(super) struct ValueRows<'a, T> {
-    pub(super) rows: [&'a [T]; MAX_ROWS],
-    pub(super) count: usize,
+pub(crate) struct ValueRows<'a, T> {
+    pub(crate) rows: [&'a [T]; MAX_ROWS],
+    pub(crate) count: usize,
 }
 
 impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for ValueRows<'a, T> {
@@ -182,9 +182,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// rows summed into `band_energy`.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    pub(super) fn rows_batched<P: Potential<T, M, N>>(
+    pub(super) fn rows_batched(
         &self,
-        p: &P,
+        p: &dyn ErasedKernels<T, M, N>,
         kind: &Kind<T, M, N>,
         band: &Band<'_>,
         valid: Range<usize>,
@@ -263,9 +263,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// inside the kernel where the kind has a [`signed_shape`] and written to `values` first
     /// otherwise; each evaluation's site densities into its row of `densities`.
     #[inline(always)]
-    pub(super) fn block_batched<P: Potential<T, M, N>>(
+    pub(super) fn block_batched(
         &self,
-        p: &P,
+        p: &dyn ErasedKernels<T, M, N>,
         kind: &Kind<T, M, N>,
         w: usize,
         at: &Block,
@@ -293,19 +293,23 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         };
         let body = &kind.body;
         match kind.in_kernel {
-            Some(InKernel::Signed(1, 1)) => self
-                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<1, 1, N>(body, be)),
-            Some(InKernel::Signed(1, 0)) => self
-                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<1, 0, N>(body, be)),
-            Some(InKernel::Signed(2, 0)) => self
-                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<2, 0, N>(body, be)),
-            Some(InKernel::Signed(2, 2)) => self
-                .evals::<_, _, false>(p, kind, w, at, rows, |be| block.signed::<2, 2, N>(body, be)),
+            Some(InKernel::Signed(1, 1)) => {
+                self.evals(p, kind, w, at, rows, |be| block.signed::<1, 1, N>(body, be))
+            }
+            Some(InKernel::Signed(1, 0)) => {
+                self.evals(p, kind, w, at, rows, |be| block.signed::<1, 0, N>(body, be))
+            }
+            Some(InKernel::Signed(2, 0)) => {
+                self.evals(p, kind, w, at, rows, |be| block.signed::<2, 0, N>(body, be))
+            }
+            Some(InKernel::Signed(2, 2)) => {
+                self.evals(p, kind, w, at, rows, |be| block.signed::<2, 2, N>(body, be))
+            }
             Some(InKernel::Centred) => {
-                self.evals::<_, _, false>(p, kind, w, at, rows, |be| block.centred::<N>(body, be))
+                self.evals(p, kind, w, at, rows, |be| block.centred::<N>(body, be))
             }
             Some(InKernel::Corners) => {
-                self.evals::<_, _, true>(p, kind, w, at, rows, |be| block.corners::<N>(body, be))
+                self.evals(p, kind, w, at, rows, |be| block.corners::<N>(body, be))
             }
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
@@ -313,7 +317,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     fill_slot::<T, N>(&sp.taps, nodes, at.node_at, len, out, BATCH);
                 }
                 let values = &*values;
-                self.evals::<_, _, false>(p, kind, w, at, rows, |be| {
+                self.evals(p, kind, w, at, rows, |be| {
                     let mut rows: [&[T]; MAX_ROWS] = [&[]; MAX_ROWS];
                     for (k, &s) in be.body.iter().enumerate() {
                         for c in 0..N {
@@ -333,9 +337,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// `source(evaluation)`, its fluxes added into window `w` of the site ring, its site
     /// densities into its row of `out.densities`.
     #[inline(always)]
-    pub(super) fn evals<'a, K: Potential<T, M, N>, S: SlotSource<'a, T, N>, const PAIRED: bool>(
+    pub(super) fn evals<'a, S: KernelSource<'a, T, N>>(
         &self,
-        p: &K,
+        p: &dyn ErasedKernels<T, M, N>,
         kind: &Kind<T, M, N>,
         w: usize,
         at: &Block,
@@ -368,16 +372,18 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let (cache, flux_at) = (&cache[..be.cache_rows], &flux_at[..nb]);
             let scale = &scale[..be.body.len()];
             let dens = &mut densities[k * band_places + at.ring_at..][..len];
-            let offered = if be.fresh {
-                p.term_flux_block_from::<S, true, PAIRED>(
-                    *term, index, &reads, cache, ring, flux_at, scale, dens, len,
-                )
-            } else {
-                p.term_flux_block_from::<S, false, PAIRED>(
-                    *term, index, &reads, cache, ring, flux_at, scale, dens, len,
-                )
+            let call = BlockCall {
+                term: *term,
+                index,
+                reads: &reads,
+                cache,
+                flux: ring,
+                flux_at,
+                flux_scale: scale,
+                densities: dens,
+                sites: len,
             };
-            offered.expect("a block kernel offered at set-up");
+            S::call(p, call, be.fresh).expect("a block kernel offered at set-up");
         }
     }
 }

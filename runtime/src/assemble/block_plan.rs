@@ -4,9 +4,9 @@ use super::*;
 /// unless every evaluation qualifies: its term reads neither `q` nor `t`, each of its slots
 /// resolves to one slot (no inner sums), its body slots are distinct, its rows (body slots
 /// times `N`, and rest-cache rows) are at most [`MAX_ROWS`], and the potential offers both
-/// [`Potential::term_rest_block`] and [`Potential::term_flux_block_from`] for the term.
-pub(super) fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
-    potential: &P,
+/// [`BlockKernels::term_rest_block`] and [`BlockKernels::term_flux_block`] for the term.
+pub(super) fn batch_evals<T: Real, const M: usize, const N: usize>(
+    kernels: &dyn ErasedKernels<T, M, N>,
     body: &[SlotAt],
     rest: &[SlotAt],
     evals: &[(usize, Vec<usize>)],
@@ -14,7 +14,7 @@ pub(super) fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<
     let mut out = Vec::new();
     let mut cache_at = 0;
     for (term, index) in evals {
-        let info = &potential.terms()[*term];
+        let info = &kernels.potential().terms()[*term];
         if info.uses_q || info.uses_t {
             return Vec::new();
         }
@@ -44,27 +44,29 @@ pub(super) fn batch_evals<T: Real, const M: usize, const N: usize, P: Potential<
             return Vec::new();
         }
         let empty: &[T] = &[];
-        let reads = vec![empty; b.len() * N];
+        let reads = ValueRows {
+            rows: [empty; MAX_ROWS],
+            count: b.len() * N,
+        };
         let rests = vec![empty; r.len() * N];
         let cache = vec![empty; cache_rows];
         let flux_at = vec![0; b.len() * N];
         let mut cache_out: Vec<&mut [T]> = (0..cache_rows).map(|_| Default::default()).collect();
-        let offered = potential
-            .term_rest_block(*term, index, &rests, &mut cache_out, 0)
+        let probe = BlockCall {
+            term: *term,
+            index,
+            reads: &reads,
+            cache: &cache,
+            flux: &mut [],
+            flux_at: &flux_at,
+            flux_scale: &vec![T::ONE; b.len()],
+            densities: &mut [],
+            sites: 0,
+        };
+        let offered = kernels
+            .rest_block(*term, index, &rests, &mut cache_out, 0)
             .is_some()
-            && potential
-                .term_flux_block_from::<_, false, false>(
-                    *term,
-                    index,
-                    &RowSlots::new(&reads),
-                    &cache,
-                    &mut [],
-                    &flux_at,
-                    &vec![T::ONE; b.len()],
-                    &mut [],
-                    0,
-                )
-                .is_some();
+            && kernels.values(probe, false).is_some();
         if !offered {
             return Vec::new();
         }
@@ -194,7 +196,7 @@ pub(super) fn in_kernel_shape<T: Real>(
 }
 
 /// The gather of a face kind whose kernels store its two slots paired
-/// ([`Potential::term_flux_block_from`]'s `PAIRED`): the sum `P = u + v` of read 0's and read
+/// ([`crate::block::SumAndDifference`]): the sum `P = u + v` of read 0's and read
 /// 1's fluxes in read 0's slot rows and the difference `Q = u − v` in read 1's. Each corner
 /// takes `±u ± v`, so it reads `±P` where both signs agree and `±Q` where they differ: one
 /// tap a corner instead of two. `None` unless every evaluation reads both slots in one order

@@ -27,8 +27,9 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, T
         {
             self.energy.potential = k;
             let energy = &mut self.energy;
-            a.inner
-                .site_band_dyn(self.t, b, e, w, own, nodes, scratch, energy);
+            let kernels = &*a.kernels.inner;
+            a.plan
+                .site_band(kernels, self.t, b, e, w, own, nodes, scratch, energy);
         }
     }
 
@@ -42,7 +43,7 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, T
     ) {
         let Some(gather) = self.gather else {
             for (k, (a, s)) in self.assemblies.iter().zip(self.scratch.iter()).enumerate() {
-                let plan = a.inner.plan();
+                let plan = &a.plan;
                 plan.gather_rows(i, rows, sites, &s.ring, out.reborrow(), first && k == 0);
             }
             return;
@@ -51,7 +52,7 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, T
         for (r, s) in rings.iter_mut().zip(self.scratch.iter()) {
             *r = &s.ring;
         }
-        let lay = &self.assemblies[0].inner.plan().layout;
+        let lay = &self.assemblies[0].plan.layout;
         let source = |e: &(usize, GatherSource)| (rings[e.0], e.1);
         gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, out, first);
     }
@@ -85,17 +86,17 @@ impl<T: Real> Fused<T> {
             return None;
         }
         let lay = |a: &Assembly<T, M, N>| {
-            let l = &a.inner.plan().layout;
+            let l = &a.plan.layout;
             (l.rows, l.row_len, l.padded_row, l.band)
         };
         let first = lay(&assemblies[0]);
         if assemblies.iter().any(|a| lay(a) != first) {
             return None;
         }
-        let layouts = assemblies.iter().map(|a| &a.inner.plan().layout);
+        let layouts = assemblies.iter().map(|a| &a.plan.layout);
         let node_lo = layouts.clone().map(|l| l.node_lo).max().unwrap_or(0);
         let node_hi = layouts.map(|l| l.node_hi).max().unwrap_or(0);
-        let plans = || assemblies.iter().map(|a| a.inner.plan());
+        let plans = || assemblies.iter().map(|a| &a.plan);
         let gather = plans()
             .next()
             .filter(|p| !p.gather.sum.groups.is_empty())
@@ -129,7 +130,7 @@ impl<T: Real> Fused<T> {
         t: T,
         force: &mut [[T; N]],
     ) -> T {
-        let lay = &assemblies[0].inner.plan().layout;
+        let lay = &assemblies[0].plan.layout;
         let chunk_rows = lay.chunk_rows();
         let (potentials, workers) = (ws.potentials, ws.workers);
         force
@@ -137,7 +138,7 @@ impl<T: Real> Fused<T> {
             .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
             .enumerate()
             .for_each(|(c, (f, rows))| {
-                let own = assemblies[0].inner.plan().own_rows(c, chunk_rows);
+                let own = assemblies[0].plan.own_rows(c, chunk_rows);
                 let energy = RowEnergy {
                     rows,
                     first_row: own.start,
@@ -148,7 +149,7 @@ impl<T: Real> Fused<T> {
             });
         let mut e = T::ZERO;
         for (k, a) in assemblies.iter().enumerate() {
-            e += ws.energy(k, a.inner.plan().volume);
+            e += ws.energy(k, a.plan.volume);
         }
         e
     }
@@ -164,7 +165,7 @@ impl<T: Real> Fused<T> {
         force: &mut [[T; N]],
         energy: RowEnergy<'_, T>,
     ) {
-        let lay = &assemblies[0].inner.plan().layout;
+        let lay = &assemblies[0].plan.layout;
         let window = lay.node_comp_stride(self.node_lo, self.node_hi) * N;
         let Worker {
             scratch,
@@ -178,7 +179,7 @@ impl<T: Real> Fused<T> {
             *acc = vec![T::ZERO; N * lay.band_places];
         }
         for (s, a) in scratch.iter_mut().zip(assemblies) {
-            s.ensure(a.inner.plan().scratch_len);
+            s.ensure(a.plan.scratch_len);
         }
         let mut all = AllPotentials {
             assemblies,

@@ -36,7 +36,7 @@
 //! set-up: site kinds, runs of existing sites, stencils as taps on the node window and the
 //! transposed stencils as sources in the site rings, both as *signed sums* (one scale times
 //! `Σ x⁺ − Σ x⁻`, see [`crate::signed_sum`]), the rest slots at every site, and the *rest
-//! caches* of the block kernels ([`Potential::term_rest_block`]: rest lengths, rest
+//! caches* of the block kernels ([`crate::block::BlockKernels::term_rest_block`]: rest lengths, rest
 //! curvatures, rest inner products). An evaluation allocates nothing.
 //!
 //! Every buffer of the hot loops is structure-of-arrays (one contiguous run per component),
@@ -44,7 +44,7 @@
 //!
 //! - Where the potential offers block kernels for every evaluation of a kind (decided at
 //!   set-up), a block of up to [`BATCH`] sites never builds a jet and each evaluation is one
-//!   kernel call over the block ([`Potential::term_flux_block_from`]). Where every line has
+//!   kernel call over the block ([`crate::block::BlockKernels::term_flux_block`]). Where every line has
 //!   the same runs, one run of blocks covers a band's rows from its first site to its last:
 //!   rows are padded alike in the node window, the site ring and the rest caches, so every
 //!   stencil tap is one fixed offset, and the places between sites are computed as well;
@@ -87,6 +87,7 @@ mod block_kernel;
 mod block_plan;
 mod fused;
 mod gather;
+mod kernels;
 mod layout;
 mod plan;
 mod potential_set;
@@ -102,6 +103,8 @@ use block_kernel::*;
 use block_plan::*;
 pub(crate) use fused::Fused;
 use gather::*;
+use kernels::*;
+pub(crate) use kernels::{Blocked, ErasedKernels, Pointwise};
 use layout::*;
 use plan::*;
 pub(crate) use potential_set::PotentialSet;
@@ -116,10 +119,12 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::block::Kernels;
+use crate::block::{BlockCall, SiteBlock};
 use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
-use crate::kernel::{sums_in_lanes, RowSlots};
+use crate::kernel::sums_in_lanes;
 use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -129,127 +134,14 @@ use crate::signed_sum::{
 };
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
-/// The object-safe face of one discretised potential: the hot loops inside are monomorphised
-/// for the concrete kernel type.
-trait AssembledPotential<T: Real, const M: usize, const N: usize>: Send + Sync {
-    fn name(&self) -> &'static str;
-    fn plan(&self) -> &Plan<T, M, N>;
-    fn set_rest(&mut self, rest: &[[T; N]]);
-    /// [`Plan::site_band`] with the concrete kernel, for a pass over several potentials.
-    #[allow(clippy::too_many_arguments)]
-    fn site_band_dyn(
-        &self,
-        t: T,
-        b: isize,
-        e: isize,
-        w: usize,
-        own: &Range<usize>,
-        nodes: &NodeRows<'_, T>,
-        scratch: &mut Scratch<T, M, N>,
-        energy: &mut RowEnergy<'_, T>,
-    );
-    /// `E_h` of potential `k` of the workspace's potentials.
-    fn energy(&self, x: &[[T; N]], t: T, ws: &mut Parts<'_, T, M, N>, k: usize) -> T;
-    /// `-∇E_h` into `force` (overwriting or adding), and `E_h`, of potential `k`.
-    fn force(
-        &self,
-        x: &[[T; N]],
-        t: T,
-        force: &mut [[T; N]],
-        overwrite: bool,
-        ws: &mut Parts<'_, T, M, N>,
-        k: usize,
-    ) -> T;
-}
-
-struct Assembled<T: Real, const M: usize, const N: usize, P> {
-    potential: P,
-    plan: Plan<T, M, N>,
-}
-
-impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> AssembledPotential<T, M, N>
-    for Assembled<T, M, N, P>
-{
-    fn name(&self) -> &'static str {
-        self.potential.name()
-    }
-
-    fn plan(&self) -> &Plan<T, M, N> {
-        &self.plan
-    }
-
-    fn set_rest(&mut self, rest: &[[T; N]]) {
-        self.plan.set_rest(&self.potential, rest);
-    }
-
-    fn site_band_dyn(
-        &self,
-        t: T,
-        b: isize,
-        e: isize,
-        w: usize,
-        own: &Range<usize>,
-        nodes: &NodeRows<'_, T>,
-        scratch: &mut Scratch<T, M, N>,
-        energy: &mut RowEnergy<'_, T>,
-    ) {
-        self.plan
-            .site_band(&self.potential, t, b, e, w, own, nodes, scratch, energy)
-    }
-
-    fn energy(&self, x: &[[T; N]], t: T, ws: &mut Parts<'_, T, M, N>, k: usize) -> T {
-        let plan = &self.plan;
-        let chunk_rows = plan.layout.chunk_rows();
-        ws.row_energy
-            .par_chunks_mut(ws.potentials)
-            .with_min_len(chunk_rows)
-            .enumerate()
-            .for_each(|(r, e)| {
-                e[k] = plan.density_rows(&self.potential, x, t, r..r + 1);
-            });
-        ws.energy(k, plan.volume)
-    }
-
-    fn force(
-        &self,
-        x: &[[T; N]],
-        t: T,
-        force: &mut [[T; N]],
-        overwrite: bool,
-        ws: &mut Parts<'_, T, M, N>,
-        k: usize,
-    ) -> T {
-        let plan = &self.plan;
-        let chunk_rows = plan.layout.chunk_rows();
-        let (potentials, workers) = (ws.potentials, ws.workers);
-        force
-            .par_chunks_mut(chunk_rows * plan.layout.row_len)
-            .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
-            .enumerate()
-            .for_each(|(c, (f, rows))| {
-                let own = plan.own_rows(c, chunk_rows);
-                let energy = RowEnergy {
-                    rows,
-                    first_row: own.start,
-                    potentials,
-                    potential: k,
-                };
-                workers.with(|worker| {
-                    let scratch = &mut worker.scratch[k];
-                    plan.chunk_force(&self.potential, x, t, own, f, overwrite, scratch, energy)
-                });
-            });
-        ws.energy(k, plan.volume)
-    }
-}
-
 /// One potential discretised on a grid with a rest shape: its discrete energy and the exact
 /// gradient of it.
 ///
 /// Evaluations take `&self` and may run on any number of threads at once: what one writes
 /// lies in a [`Workspace`], the caller's (`…_in`) or one from the assembly's pool.
 pub struct Assembly<T: Real, const M: usize, const N: usize> {
-    inner: Box<dyn AssembledPotential<T, M, N>>,
+    kernels: Kernels<T, M, N>,
+    plan: Plan<T, M, N>,
     /// Tells workspaces laid out for this assembly from others ([`owner_id`]).
     id: u64,
     pool: WorkspacePool<T, M, N>,
@@ -267,11 +159,12 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         rest: &[[T; N]],
     ) -> Result<Self> {
         check_positions(grid, rest)?;
-        let plan = Plan::new(grid, &potential)?;
-        let mut inner = Box::new(Assembled { potential, plan });
-        inner.set_rest(rest);
+        let kernels = potential.__kernels();
+        let mut plan = Plan::new(grid, &*kernels.inner)?;
+        plan.set_rest(&*kernels.inner, rest);
         Ok(Self {
-            inner,
+            kernels,
+            plan,
             id: owner_id(),
             pool: WorkspacePool::default(),
         })
@@ -279,24 +172,24 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
 
     /// The potential's name.
     pub fn name(&self) -> &'static str {
-        self.inner.name()
+        self.kernels.potential().name()
     }
 
     /// Replaces the rest shape (recomputing the rest jets at every site).
     pub fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
-        check_positions(&self.inner.plan().grid, rest)?;
-        self.inner.set_rest(rest);
+        check_positions(&self.plan.grid, rest)?;
+        self.plan.set_rest(&*self.kernels.inner, rest);
         Ok(())
     }
 
     /// Number of sites over all site kinds (a term evaluated at several kinds counts each).
     pub fn site_count(&self) -> usize {
-        self.inner.plan().kinds.iter().map(|k| k.sites).sum()
+        self.plan.kinds.iter().map(|k| k.sites).sum()
     }
 
     /// Number of site kinds (distinct placements of the potential's terms).
     pub fn kind_count(&self) -> usize {
-        self.inner.plan().kinds.len()
+        self.plan.kinds.len()
     }
 
     /// `E_h(x)` at time `t`. `x` has one entry per grid node (entries outside Q are not
@@ -319,10 +212,8 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// [`Assembly::energy`] with the caller's workspace.
     pub fn energy_in(&self, ws: &mut Workspace<T, M, N>, x: &[[T; N]], t: T) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
-        let rows = self.inner.plan().layout.rows;
-        Ok(self
-            .inner
-            .energy(x, t, &mut ws.prepare(self.id, 1, rows), 0))
+        let rows = self.plan.layout.rows;
+        Ok(self.energy_of(x, t, &mut ws.prepare(self.id, 1, rows), 0))
     }
 
     /// [`Assembly::force`] with the caller's workspace.
@@ -357,18 +248,66 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     ) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
-        let rows = self.inner.plan().layout.rows;
+        let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
-        Ok(self.inner.force(x, t, force, overwrite, &mut parts, 0))
+        Ok(self.force_of(x, t, force, overwrite, &mut parts, 0))
     }
 
     /// The grid this potential is planned on.
     pub fn grid(&self) -> &Grid<T, M> {
-        &self.inner.plan().grid
+        &self.plan.grid
+    }
+
+    /// `E_h` of potential `k` of the workspace's potentials.
+    fn energy_of(&self, x: &[[T; N]], t: T, ws: &mut Parts<'_, T, M, N>, k: usize) -> T {
+        let (plan, kernels) = (&self.plan, &*self.kernels.inner);
+        let chunk_rows = plan.layout.chunk_rows();
+        ws.row_energy
+            .par_chunks_mut(ws.potentials)
+            .with_min_len(chunk_rows)
+            .enumerate()
+            .for_each(|(r, e)| {
+                e[k] = plan.density_rows(kernels, x, t, r..r + 1);
+            });
+        ws.energy(k, plan.volume)
+    }
+
+    /// `-∇E_h` into `force` (overwriting or adding), and `E_h`, of potential `k` of the
+    /// workspace's potentials.
+    fn force_of(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+        overwrite: bool,
+        ws: &mut Parts<'_, T, M, N>,
+        k: usize,
+    ) -> T {
+        let (plan, kernels) = (&self.plan, &*self.kernels.inner);
+        let chunk_rows = plan.layout.chunk_rows();
+        let (potentials, workers) = (ws.potentials, ws.workers);
+        force
+            .par_chunks_mut(chunk_rows * plan.layout.row_len)
+            .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
+            .enumerate()
+            .for_each(|(c, (f, rows))| {
+                let own = plan.own_rows(c, chunk_rows);
+                let energy = RowEnergy {
+                    rows,
+                    first_row: own.start,
+                    potentials,
+                    potential: k,
+                };
+                workers.with(|worker| {
+                    let scratch = &mut worker.scratch[k];
+                    plan.chunk_force(kernels, x, t, own, f, overwrite, scratch, energy)
+                });
+            });
+        ws.energy(k, plan.volume)
     }
 
     fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
-        let expected = self.inner.plan().grid.len();
+        let expected = self.plan.grid.len();
         if got == expected {
             Ok(())
         } else {

@@ -79,7 +79,7 @@ pub(super) struct Kind<T, const M: usize, const N: usize> {
     pub(super) evals: Vec<(usize, Range<usize>)>,
     pub(super) indices: Vec<usize>,
     /// One entry per evaluation where every evaluation runs as a block kernel
-    /// ([`Potential::term_flux_block_from`]); empty where the kind runs site by site.
+    /// ([`crate::block::BlockKernels::term_flux_block`]); empty where the kind runs site by site.
     pub(super) batch: Vec<BatchEval>,
     /// How [`Plan::block_batched`] forms the body slots inside the kernel, where it can;
     /// `None` where the slot values are written to rows first.
@@ -109,7 +109,7 @@ pub(super) struct Kind<T, const M: usize, const N: usize> {
     pub(super) flux_scale: Vec<T>,
     /// The rest slots at every site, slot-major: slot `s` of site `i` is `[s * sites + i]`.
     pub(super) rest_data: Vec<[T; N]>,
-    /// The rest caches of the batched evaluations ([`Potential::term_rest_block`]): row `k`
+    /// The rest caches of the batched evaluations ([`crate::block::BlockKernels::term_rest_block`]): row `k`
     /// at `k * Layout::cache_len()`, each site at its [`Layout::cache_place`].
     pub(super) cache_data: Vec<T>,
     pub(super) first_slot: usize,
@@ -128,7 +128,8 @@ pub(super) struct Plan<T, const M: usize, const N: usize> {
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
-    pub(super) fn new<P: Potential<T, M, N>>(grid: &Grid<T, M>, potential: &P) -> Result<Self> {
+    pub(super) fn new(grid: &Grid<T, M>, kernels: &dyn ErasedKernels<T, M, N>) -> Result<Self> {
+        let potential = kernels.potential();
         for info in potential.terms() {
             if let Some(axis) = info.max_fixed_axis() {
                 if axis >= M {
@@ -278,7 +279,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             };
             let body = plan_slots(&proto.body);
             let rest = plan_slots(&proto.rest);
-            let batch = batch_evals(potential, &proto.body, &proto.rest, &proto.evals);
+            let batch = batch_evals(kernels, &proto.body, &proto.rest, &proto.evals);
             let mut in_kernel = in_kernel(&body, &batch);
             let mut flux_scale = Vec::with_capacity(proto.body.len());
             let mut transposed_slots = Vec::with_capacity(proto.body.len());

@@ -16,7 +16,7 @@ pub(crate) struct PotentialSet<T: Real, const M: usize, const N: usize> {
 impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
     pub(crate) fn new(assemblies: Vec<Assembly<T, M, N>>) -> Self {
         let fused = Fused::new(&assemblies);
-        let rows = assemblies.first().map_or(0, |a| a.inner.plan().layout.rows);
+        let rows = assemblies.first().map_or(0, |a| a.plan.layout.rows);
         Self {
             assemblies,
             fused,
@@ -42,7 +42,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
-            e += a.inner.energy(x, t, &mut parts, k);
+            e += a.energy_of(x, t, &mut parts, k);
         }
         e
     }
@@ -66,7 +66,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         }
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
-            e += a.inner.force(x, t, force, k == 0, &mut parts, k);
+            e += a.force_of(x, t, force, k == 0, &mut parts, k);
         }
         e
     }

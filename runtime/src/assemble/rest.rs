@@ -2,8 +2,8 @@ use super::*;
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// Stores the rest shape's slots at every site and, for batched kinds, every
-    /// evaluation's rest cache ([`Potential::term_rest_block`]).
-    pub(super) fn set_rest<P: Potential<T, M, N>>(&mut self, p: &P, rest: &[[T; N]]) {
+    /// evaluation's rest cache ([`crate::block::BlockKernels::term_rest_block`]).
+    pub(super) fn set_rest(&mut self, p: &dyn ErasedKernels<T, M, N>, rest: &[[T; N]]) {
         let cache_len = self.layout.cache_len();
         let lay = &self.layout;
         for kind in &mut self.kinds {
@@ -62,7 +62,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             .chunks_mut(cache_len)
                             .map(|row| &mut row[place..place + len])
                             .collect();
-                        p.term_rest_block(*term, &indices[range.clone()], &reads, &mut cache, len)
+                        p.rest_block(*term, &indices[range.clone()], &reads, &mut cache, len)
                             .expect("a rest block kernel offered at set-up");
                     }
                 }

@@ -123,9 +123,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     }
 
     /// The densities of one potential summed over the sites of rows `rows` (no fluxes).
-    pub(super) fn density_rows<P: Potential<T, M, N>>(
+    pub(super) fn density_rows(
         &self,
-        p: &P,
+        p: &dyn ErasedKernels<T, M, N>,
         x: &[[T; N]],
         t: T,
         rows: Range<usize>,
@@ -155,7 +155,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                         jet.q = self.site_q(kind, g);
                     }
                     for (term, range) in &kind.evals {
-                        total += p.term_density(*term, &kind.indices[range.clone()], &jet, &rest);
+                        total += p.potential().term_density(
+                            *term,
+                            &kind.indices[range.clone()],
+                            &jet,
+                            &rest,
+                        );
                     }
                 }
             }

@@ -95,7 +95,8 @@ fn a_sheets_gather_reads_its_last_axis_at_consecutive_places() {
     // Both axes' edges, then both axes' second differences: the last axis's of each at
     // consecutive places (bit 1).
     let want = [Some(((1, 1, 2, false, 0b10), Some((2, 2, 2, true, 0b10))))];
-    let plan = Plan::<f64, 2, 3>::new(&grid, &SheetReads(&EDGES_AND_BENDS)).unwrap();
+    let kernels = Pointwise(SheetReads(&EDGES_AND_BENDS));
+    let plan = Plan::<f64, 2, 3>::new(&grid, &kernels).unwrap();
     assert_eq!(plan.gather.run_shapes(), want);
     // The same terms as two potentials, fused.
     let parts = [&EDGES, &BENDS]

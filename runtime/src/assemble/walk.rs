@@ -136,18 +136,16 @@ pub(super) fn walk_chunk<T: Real, const N: usize>(
     }
 }
 
-/// One potential's rows, with its concrete kernel.
-pub(super) struct OnePotential<'a, T: Real, const M: usize, const N: usize, P> {
+/// One potential's rows.
+pub(super) struct OnePotential<'a, T: Real, const M: usize, const N: usize> {
     pub(super) plan: &'a Plan<T, M, N>,
-    pub(super) potential: &'a P,
+    pub(super) potential: &'a dyn ErasedKernels<T, M, N>,
     pub(super) t: T,
     pub(super) scratch: &'a mut Scratch<T, M, N>,
     pub(super) energy: RowEnergy<'a, T>,
 }
 
-impl<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>> RowWork<T>
-    for OnePotential<'_, T, M, N, P>
-{
+impl<T: Real, const M: usize, const N: usize> RowWork<T> for OnePotential<'_, T, M, N> {
     fn site_band(
         &mut self,
         b: isize,
@@ -190,9 +188,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// One chunk of [`Assembly::force`]: the force of rows `own` into `force`, their
     /// energies into `energy`, with a worker's `scratch` of this potential.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn chunk_force<P: Potential<T, M, N>>(
+    pub(super) fn chunk_force(
         &self,
-        p: &P,
+        p: &dyn ErasedKernels<T, M, N>,
         x: &[[T; N]],
         t: T,
         own: Range<usize>,
