@@ -109,7 +109,11 @@ pub fn reverse(dag: &mut Dag, root: Id, seed: Id) -> Vec<(Id, Id)> {
             }
             Op::Powi(a, k) => {
                 let k1 = dag.constant(f64::from(k));
-                let p = dag.powi(a, k - 1);
+                // `a^(k-1)`; at `k = i32::MIN`, where `k - 1` does not fit, `a^k / a`.
+                let p = match k.checked_sub(1) {
+                    Some(k) => dag.powi(a, k),
+                    None => dag.div(n, a),
+                };
                 let kp = dag.mul(k1, p);
                 let ga = dag.mul(g, kp);
                 acc(dag, a, ga);
@@ -444,6 +448,40 @@ mod tests {
                     assert_eq!(*x, 0.0);
                 }
             }
+        }
+    }
+
+    /// Folded exponents reach `i32::MIN` (`64^5 · −2`), whose `k − 1` does not fit: the flux
+    /// is still `k x^(k−1)`.
+    #[test]
+    fn extreme_exponents_differentiate_exactly() {
+        let p = checked(
+            "struct P {} density = ((((((r[0])^64)^64)^64)^64)^64)^-2 + (r[1]^-2147483647)^2;",
+        );
+        let compiled = compile(p);
+        let mut jet = Jet::zero(1, 2);
+        let (x, y) = (1.0 + 2e-8, 1.0 + 1e-9);
+        jet.r = vec![x, y];
+        let rest = Jet::zero(1, 2);
+        let mut flux = Jet::zero(1, 2);
+        for ct in &compiled.terms {
+            let mut env = Env {
+                m: 1,
+                n: 2,
+                jet: &jet,
+                rest: &rest,
+                coefs: &[],
+                index: vec![0; 64],
+            };
+            run_plan(&ct.dag, &ct.plan, &mut env, &mut flux);
+        }
+        // `x^k` with `k = −2^31`, and `(y^l)^2` with `2l` past `i32::MIN`.
+        let (k, l) = (f64::from(i32::MIN), -f64::from(i32::MAX));
+        let want = [k * x.powf(k - 1.0), 2.0 * l * y.powf(2.0 * l - 1.0)];
+        for (got, want) in flux.r.iter().zip(want) {
+            assert!(want.is_finite() && want != 0.0);
+            // `powi` by squaring loses about `k ε` relative; a wrong exponent is off by far more.
+            assert!((got - want).abs() <= 1e-6 * want.abs(), "{got} vs {want}");
         }
     }
 

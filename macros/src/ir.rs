@@ -165,6 +165,24 @@ pub fn operands(op: &Op) -> Vec<Id> {
     }
 }
 
+/// `x^n` by IEEE multiplications only, so the same on every host: repeated multiplication
+/// up to the exponents a density spells (`|p| <= 64`), by squaring beyond, where folded
+/// exponents may reach `2^31`.
+fn const_powi(x: f64, n: u32) -> f64 {
+    if n <= 64 {
+        return (0..n).fold(1.0, |p, _| p * x);
+    }
+    let (mut base, mut n, mut p) = (x, n, 1.0);
+    while n > 0 {
+        if n & 1 == 1 {
+            p *= base;
+        }
+        base *= base;
+        n >>= 1;
+    }
+    p
+}
+
 fn bit(ax: Ax) -> u64 {
     match ax {
         Ax::Var(v) => 1u64 << v,
@@ -488,11 +506,7 @@ impl Dag {
             return a;
         }
         if let Some(x) = self.as_const(a) {
-            // Repeated multiplication: the same result on every host.
-            let mut p = 1.0;
-            for _ in 0..n.unsigned_abs() {
-                p *= x;
-            }
+            let p = const_powi(x, n.unsigned_abs());
             return self.constant(if n < 0 { 1.0 / p } else { p });
         }
         // `|v|^(2i)` is `<v, v>^i`: no square root, and a gradient without division.
@@ -502,6 +516,7 @@ impl Dag {
                 return self.powi(vv, n / 2);
             }
         }
+        // `(x^m)^n` is `x^(mn)` where `mn` fits; otherwise the nested form, which is exact.
         if let Op::Powi(x, m) = *self.op(a) {
             if let Some(k) = m.checked_mul(n) {
                 return self.powi(x, k);
@@ -736,6 +751,35 @@ mod tests {
         let e = dag.basis(Ax::Fixed(1), x, Shape::Vector(Space::N));
         assert_eq!(dag.component(e, Ax::Fixed(1)), x);
         assert_eq!(dag.component(e, Ax::Fixed(0)), zero);
+    }
+
+    /// Folding `(x^m)^n` keeps the nested form where `mn` overflows, and folds constants
+    /// of any exponent without overflow or a loop of 2^31 steps.
+    #[test]
+    fn exponents_never_overflow() {
+        let mut dag = Dag::new();
+        let v = d1(&mut dag, 0);
+        let x = dag.component(v, Ax::Fixed(0));
+        let big = dag.powi(x, 1 << 30);
+        assert_eq!(*dag.op(big), Op::Powi(x, 1 << 30));
+        let min = dag.powi(big, -2);
+        assert_eq!(*dag.op(min), Op::Powi(x, i32::MIN));
+        let nested = dag.powi(big, 4);
+        assert_eq!(*dag.op(nested), Op::Powi(big, 4));
+        let nested = dag.powi(min, -1);
+        assert_eq!(*dag.op(nested), Op::Powi(min, -1));
+        let c = dag.constant(-1.0);
+        assert_eq!(dag.powi(c, i32::MIN), dag.constant(1.0));
+        assert_eq!(dag.powi(c, i32::MAX), c);
+        let half = dag.constant(0.5);
+        assert_eq!(dag.powi(half, -1000), dag.constant(2f64.powi(1000)));
+        // Up to 64, repeated multiplication, as before.
+        let c = dag.constant(1.1);
+        let p = dag.powi(c, 7);
+        assert_eq!(
+            dag.as_const(p),
+            Some(1.1 * 1.1 * 1.1 * 1.1 * 1.1 * 1.1 * 1.1)
+        );
     }
 
     #[test]
