@@ -72,6 +72,31 @@ pub struct CoefDecl {
 pub struct Expr {
     pub kind: ExprKind,
     pub sp: Sp,
+    /// The height of the node's tree: 1 for a leaf. The parser bounds it, since every later
+    /// stage recurses along it.
+    pub depth: u16,
+}
+
+impl Expr {
+    /// A node over its children, with its height.
+    pub fn new(kind: ExprKind, sp: Sp) -> Expr {
+        let below = match &kind {
+            ExprKind::Num(..) | ExprKind::Name(_) => 0,
+            ExprKind::Index(e, _)
+            | ExprKind::D(e, _)
+            | ExprKind::Norm(e)
+            | ExprKind::Neg(e)
+            | ExprKind::Sum(_, e)
+            | ExprKind::Paren(e) => e.depth,
+            ExprKind::Inner(a, b) | ExprKind::Binary(_, a, b) => a.depth.max(b.depth),
+            ExprKind::Call(_, args) => args.iter().map(|a| a.depth).max().unwrap_or(0),
+        };
+        Expr {
+            kind,
+            sp,
+            depth: below.saturating_add(1),
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

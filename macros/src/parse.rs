@@ -11,7 +11,7 @@
 //! primary := number | Ident | Ident '(' args ')' | '(' expr ')' | '|' expr '|' | '<' expr ',' expr '>'
 //! ```
 
-use proc_macro2::TokenStream;
+use proc_macro2::{Spacing, Span, TokenStream};
 use syn::parse::{ParseStream, Parser};
 use syn::{token, Token};
 
@@ -70,7 +70,7 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
     let density = if s.is_empty() || s.peek(Token![;]) {
         None
     } else {
-        Some(expr(s)?)
+        Some(expr(s, 0)?)
     };
     if !s.peek(Token![;]) {
         return Err(s.error("expected `;` or an operator"));
@@ -86,73 +86,120 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
     })
 }
 
-fn binary(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
+/// The deepest expression accepted: the height of its syntax tree, one level for every
+/// operator, parenthesis, norm, inner product, call, index and sum. Parsing and every later
+/// stage recurse along that height, so the bound keeps them well inside the compiler's stack
+/// (about 1000 levels overflow it); densities people write stay far below it.
+pub const MAX_DEPTH: u16 = 256;
+
+fn too_deep(at: Span) -> syn::Error {
+    syn::Error::new(
+        at,
+        format!(
+            "expression nested too deeply: at most {MAX_DEPTH} levels, one for every operator, parenthesis, norm, call, index and sum"
+        ),
+    )
+}
+
+/// The nesting level inside one more recursive descent from the next token: the recursion
+/// stops at the limit before it can exhaust the stack.
+fn enter(s: ParseStream, level: u16) -> syn::Result<u16> {
+    if level >= MAX_DEPTH {
+        return Err(too_deep(s.span()));
+    }
+    Ok(level + 1)
+}
+
+/// `e`, or the depth error at `at` (the token that made it too deep): chains of operators
+/// grow the tree without recursing.
+fn bounded(e: Expr, at: Span) -> syn::Result<Expr> {
+    if e.depth > MAX_DEPTH {
+        return Err(too_deep(at));
+    }
+    Ok(e)
+}
+
+fn binary(op: BinOp, lhs: Expr, rhs: Expr, at: Span) -> syn::Result<Expr> {
     let sp = lhs.sp.to(rhs.sp);
-    Expr {
-        kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
-        sp,
-    }
+    bounded(
+        Expr::new(ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)), sp),
+        at,
+    )
 }
 
-pub(crate) fn expr(s: ParseStream) -> syn::Result<Expr> {
-    let mut lhs = product(s)?;
+pub(crate) fn expr(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let mut lhs = product(s, level)?;
     loop {
-        let op = if s.peek(Token![+]) {
-            s.parse::<Token![+]>()?;
-            BinOp::Add
+        let (op, at) = if s.peek(Token![+]) {
+            (BinOp::Add, s.parse::<Token![+]>()?.span)
         } else if s.peek(Token![-]) && !s.peek(Token![->]) {
-            s.parse::<Token![-]>()?;
-            BinOp::Sub
+            (BinOp::Sub, s.parse::<Token![-]>()?.span)
         } else {
             return Ok(lhs);
         };
-        let rhs = product(s)?;
-        lhs = binary(op, lhs, rhs);
+        let rhs = product(s, level)?;
+        lhs = binary(op, lhs, rhs, at)?;
     }
 }
 
-fn product(s: ParseStream) -> syn::Result<Expr> {
-    let mut lhs = unary(s)?;
-    loop {
-        let op = if s.peek(Token![*]) {
-            s.parse::<Token![*]>()?;
-            BinOp::Mul
-        } else if s.peek(Token![/]) {
-            s.parse::<Token![/]>()?;
-            BinOp::Div
-        } else {
-            return Ok(lhs);
-        };
-        let rhs = unary(s)?;
-        lhs = binary(op, lhs, rhs);
-    }
-}
-
-fn negation(s: ParseStream, operand: fn(ParseStream) -> syn::Result<Expr>) -> syn::Result<Expr> {
-    let minus = s.parse::<Token![-]>()?;
-    let e = operand(s)?;
-    let sp = Sp::single(minus.span).to(e.sp);
-    Ok(Expr {
-        kind: ExprKind::Neg(Box::new(e)),
-        sp,
+/// The span of a `**` at the cursor: a power in Rust's `pow` or Python's syntax, a mistake here.
+fn double_star(s: ParseStream) -> Option<Sp> {
+    let (first, next) = s.cursor().punct()?;
+    let (second, _) = next.punct()?;
+    let joint = first.as_char() == '*' && first.spacing() == Spacing::Joint;
+    (joint && second.as_char() == '*').then(|| Sp {
+        lo: first.span(),
+        hi: second.span(),
     })
 }
 
-fn unary(s: ParseStream) -> syn::Result<Expr> {
+fn product(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let mut lhs = unary(s, level)?;
+    loop {
+        let (op, at) = if s.peek(Token![*]) {
+            if let Some(stars) = double_star(s) {
+                return Err(
+                    stars.error("`**` is not an operator: write `^` for powers, as in `x^2`")
+                );
+            }
+            (BinOp::Mul, s.parse::<Token![*]>()?.span)
+        } else if s.peek(Token![/]) {
+            (BinOp::Div, s.parse::<Token![/]>()?.span)
+        } else {
+            return Ok(lhs);
+        };
+        let rhs = unary(s, level)?;
+        lhs = binary(op, lhs, rhs, at)?;
+    }
+}
+
+fn negation(
+    s: ParseStream,
+    level: u16,
+    operand: fn(ParseStream, u16) -> syn::Result<Expr>,
+) -> syn::Result<Expr> {
+    let minus = s.parse::<Token![-]>()?;
+    let e = operand(s, level)?;
+    let sp = Sp::single(minus.span).to(e.sp);
+    bounded(Expr::new(ExprKind::Neg(Box::new(e)), sp), minus.span)
+}
+
+fn unary(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let level = enter(s, level)?;
     if s.peek(Token![-]) {
-        return negation(s, unary);
+        return negation(s, level, unary);
     }
     if s.peek(syn::Ident) && s.peek2(token::Paren) {
         let fork = s.fork();
         let name: syn::Ident = fork.parse()?;
         if name == "sum" {
-            return sum(s);
+            return sum(s, level);
         }
     }
-    power(s)
+    power(s, level)
 }
 
-fn sum(s: ParseStream) -> syn::Result<Expr> {
+fn sum(s: ParseStream, level: u16) -> syn::Result<Expr> {
     let kw: syn::Ident = s.parse()?;
     let content;
     syn::parenthesized!(content in s);
@@ -179,12 +226,12 @@ fn sum(s: ParseStream) -> syn::Result<Expr> {
         }
         content.parse::<Token![,]>()?;
     }
-    let body = product(s)?;
+    let body = product(s, level)?;
     let sp = Sp::single(kw.span()).to(body.sp);
-    Ok(Expr {
-        kind: ExprKind::Sum(binders, Box::new(body)),
-        sp,
-    })
+    bounded(
+        Expr::new(ExprKind::Sum(binders, Box::new(body)), sp),
+        kw.span(),
+    )
 }
 
 fn relation(s: ParseStream) -> syn::Result<Rel> {
@@ -209,25 +256,26 @@ fn relation(s: ParseStream) -> syn::Result<Rel> {
     Ok(rel)
 }
 
-fn power(s: ParseStream) -> syn::Result<Expr> {
-    let base = postfix(s)?;
+fn power(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let base = postfix(s, level)?;
     if s.peek(Token![^]) {
-        s.parse::<Token![^]>()?;
-        let exponent = exponent(s)?;
-        return Ok(binary(BinOp::Pow, base, exponent));
+        let caret = s.parse::<Token![^]>()?;
+        let exponent = exponent(s, level)?;
+        return binary(BinOp::Pow, base, exponent, caret.span);
     }
     Ok(base)
 }
 
-fn exponent(s: ParseStream) -> syn::Result<Expr> {
+fn exponent(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let level = enter(s, level)?;
     if s.peek(Token![-]) {
-        return negation(s, exponent);
+        return negation(s, level, exponent);
     }
-    power(s)
+    power(s, level)
 }
 
-fn postfix(s: ParseStream) -> syn::Result<Expr> {
-    let mut e = primary(s)?;
+fn postfix(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let mut e = primary(s, level)?;
     while s.peek(token::Bracket) {
         let content;
         let bracket = syn::bracketed!(content in s);
@@ -236,10 +284,10 @@ fn postfix(s: ParseStream) -> syn::Result<Expr> {
             return Err(content.error("expected `]`: an index is one sum index or integer literal"));
         }
         let sp = e.sp.to(Sp::single(bracket.span.close()));
-        e = Expr {
-            kind: ExprKind::Index(Box::new(e), index),
-            sp,
-        };
+        e = bounded(
+            Expr::new(ExprKind::Index(Box::new(e), index), sp),
+            bracket.span.open(),
+        )?;
     }
     Ok(e)
 }
@@ -267,7 +315,7 @@ fn axis(s: ParseStream) -> syn::Result<AxisArg> {
     Err(s.error("expected a sum index or an integer literal"))
 }
 
-fn primary(s: ParseStream) -> syn::Result<Expr> {
+fn primary(s: ParseStream, level: u16) -> syn::Result<Expr> {
     if s.peek(syn::Lit) {
         return number(s);
     }
@@ -277,60 +325,60 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
         if content.is_empty() {
             return Err(syn::Error::new(paren.span.join(), "expected an expression"));
         }
-        let e = expr(&content)?;
+        let e = expr(&content, level)?;
         if !content.is_empty() {
             return Err(content.error("expected `)` or an operator"));
         }
-        return Ok(Expr {
-            kind: ExprKind::Paren(Box::new(e)),
-            sp: Sp {
-                lo: paren.span.open(),
-                hi: paren.span.close(),
-            },
-        });
+        let sp = Sp {
+            lo: paren.span.open(),
+            hi: paren.span.close(),
+        };
+        return bounded(
+            Expr::new(ExprKind::Paren(Box::new(e)), sp),
+            paren.span.open(),
+        );
     }
     if s.peek(Token![|]) {
         let open = s.parse::<Token![|]>()?;
-        let e = expr(s)?;
+        let e = expr(s, level)?;
         if !s.peek(Token![|]) {
             return Err(s.error("expected `|` to close the norm"));
         }
         let close = s.parse::<Token![|]>()?;
-        return Ok(Expr {
-            kind: ExprKind::Norm(Box::new(e)),
-            sp: Sp {
-                lo: open.span,
-                hi: close.span,
-            },
-        });
+        let sp = Sp {
+            lo: open.span,
+            hi: close.span,
+        };
+        return bounded(Expr::new(ExprKind::Norm(Box::new(e)), sp), open.span);
     }
     if s.peek(Token![<]) {
         let open = s.parse::<Token![<]>()?;
-        let a = expr(s)?;
+        let a = expr(s, level)?;
         if !s.peek(Token![,]) {
             return Err(s.error("expected `,` in the inner product `<a, b>`"));
         }
         s.parse::<Token![,]>()?;
-        let b = expr(s)?;
+        let b = expr(s, level)?;
         if !s.peek(Token![>]) {
             return Err(s.error("expected `>` to close the inner product `<a, b>`"));
         }
         let close = s.parse::<Token![>]>()?;
-        return Ok(Expr {
-            kind: ExprKind::Inner(Box::new(a), Box::new(b)),
-            sp: Sp {
-                lo: open.span,
-                hi: close.span,
-            },
-        });
+        let sp = Sp {
+            lo: open.span,
+            hi: close.span,
+        };
+        return bounded(
+            Expr::new(ExprKind::Inner(Box::new(a), Box::new(b)), sp),
+            open.span,
+        );
     }
     if s.peek(syn::Ident) {
         let name: syn::Ident = s.parse()?;
         if !s.peek(token::Paren) {
-            return Ok(Expr {
-                sp: Sp::single(name.span()),
-                kind: ExprKind::Name(name),
-            });
+            return Ok(Expr::new(
+                ExprKind::Name(name.clone()),
+                Sp::single(name.span()),
+            ));
         }
         let content;
         let paren = syn::parenthesized!(content in s);
@@ -345,7 +393,7 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
                     "expected `r` or `s` and axes, e.g. `d(r, j)`",
                 ));
             }
-            let of = expr(&content)?;
+            let of = expr(&content, level)?;
             let mut axes = Vec::new();
             while !content.is_empty() {
                 if !content.peek(Token![,]) {
@@ -359,14 +407,11 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
                 }
                 axes.push(axis(&content)?);
             }
-            return Ok(Expr {
-                kind: ExprKind::D(Box::new(of), axes),
-                sp,
-            });
+            return bounded(Expr::new(ExprKind::D(Box::new(of), axes), sp), name.span());
         }
         let mut args = Vec::new();
         while !content.is_empty() {
-            args.push(expr(&content)?);
+            args.push(expr(&content, level)?);
             if content.is_empty() {
                 break;
             }
@@ -375,10 +420,10 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
             }
             content.parse::<Token![,]>()?;
         }
-        return Ok(Expr {
-            kind: ExprKind::Call(name, args),
-            sp,
-        });
+        return bounded(
+            Expr::new(ExprKind::Call(name.clone(), args), sp),
+            name.span(),
+        );
     }
     Err(s.error("expected an expression"))
 }
@@ -388,7 +433,21 @@ fn number(s: ParseStream) -> syn::Result<Expr> {
     let span = lit.span();
     let (value, text) = match &lit {
         syn::Lit::Int(i) if i.suffix().is_empty() => {
-            (i.base10_parse::<f64>()?, i.base10_digits().to_string())
+            let digits = i.base10_digits();
+            let value = i.base10_parse::<f64>()?;
+            // Beyond 2^53 an integer may round: `^99999999999999999999` would be `^1e20`.
+            let exact = digits
+                .parse::<u128>()
+                .is_ok_and(|n| value < 1e38 && value as u128 == n);
+            if !exact {
+                return Err(syn::Error::new(
+                    span,
+                    format!(
+                        "integer literal `{digits}` is not exact in floating point: write it as a float, as in `{value:e}`"
+                    ),
+                ));
+            }
+            (value, digits.to_string())
         }
         syn::Lit::Float(f) if f.suffix().is_empty() => {
             (f.base10_parse::<f64>()?, f.base10_digits().to_string())
@@ -402,12 +461,20 @@ fn number(s: ParseStream) -> syn::Result<Expr> {
         _ => return Err(syn::Error::new(span, "expected a number")),
     };
     if !value.is_finite() {
-        return Err(syn::Error::new(span, "numeric literal out of range"));
+        return Err(syn::Error::new(
+            span,
+            format!("numeric literal `{text}` is out of range: the largest finite value is about 1.8e308"),
+        ));
     }
-    Ok(Expr {
-        kind: ExprKind::Num(value, text),
-        sp: Sp::single(span),
-    })
+    // A nonzero mantissa that rounds to zero (`1e-400`) would silently drop a term.
+    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+    if value == 0.0 && mantissa.bytes().any(|b| (b'1'..=b'9').contains(&b)) {
+        return Err(syn::Error::new(
+            span,
+            format!("numeric literal `{text}` is out of range: it rounds to 0"),
+        ));
+    }
+    Ok(Expr::new(ExprKind::Num(value, text), Sp::single(span)))
 }
 
 #[cfg(test)]
