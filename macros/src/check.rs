@@ -48,6 +48,31 @@ const RESERVED: [&str; 6] = ["r", "s", "q", "t", "d", "sum"];
 /// Most sum indices one term may bind (they are tracked as bits).
 const MAX_INDICES: usize = 64;
 
+/// The generated code's generic parameters: the scalar `T` and the dimensions `M`, `N`.
+const GENERIC_PARAMETERS: [&str; 3] = ["T", "M", "N"];
+
+/// Primitive types; the generated code names some of them (`usize`, `str`, `bool`)
+/// unqualified, and a struct of that name would shadow them in its module.
+const PRIMITIVE_TYPES: [&str; 17] = [
+    "bool", "char", "str", "u8", "u16", "u32", "u64", "u128", "usize", "i8", "i16", "i32", "i64",
+    "i128", "isize", "f32", "f64",
+];
+
+/// Why `name` cannot name a potential, if it cannot.
+fn bad_potential_name(name: &str) -> Option<String> {
+    if GENERIC_PARAMETERS.contains(&name) {
+        return Some(format!(
+            "`{name}` cannot name a potential: the generated code uses `T`, `M` and `N` as its generic parameters (the scalar and the dimensions)"
+        ));
+    }
+    if PRIMITIVE_TYPES.contains(&name) {
+        return Some(format!(
+            "`{name}` cannot name a potential: it is a primitive type, which the struct would shadow in the generated code"
+        ));
+    }
+    None
+}
+
 pub fn check(input: &Input) -> Result<Vec<Potential>, syn::Error> {
     let cx = Ctxt::default();
     let mut names = HashSet::new();
@@ -58,6 +83,9 @@ pub fn check(input: &Input) -> Result<Vec<Potential>, syn::Error> {
                 decl.name.span().into(),
                 format!("duplicate potential `{}`", decl.name),
             );
+        }
+        if let Some(message) = bad_potential_name(&decl.name.to_string()) {
+            cx.error(decl.name.span().into(), message);
         }
         if let Some(p) = check_decl(&cx, decl) {
             out.push(p);
@@ -78,6 +106,13 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
                 format!("`{name}` is reserved and cannot name a coefficient"),
             );
             poisoned.insert(name.clone());
+            ok = false;
+        } else if GENERIC_PARAMETERS.contains(&name.as_str()) {
+            // Accepted with its uses, which are fine: only the generated code cannot have it.
+            cx.error(
+                c.name.span().into(),
+                format!("`{name}` cannot name a coefficient: the generated code uses `T`, `M` and `N` as its generic parameters (the scalar and the dimensions)"),
+            );
             ok = false;
         } else if coeffs.iter().any(|o| o.name == c.name) {
             cx.error(
@@ -206,6 +241,8 @@ struct Checker<'a> {
 struct Scope {
     names: Vec<(String, u8)>,
     all: Vec<String>,
+    /// Whether the term binds more than [`MAX_INDICES`] (reported once, at the first too many).
+    too_many: bool,
 }
 
 impl Scope {
@@ -242,6 +279,7 @@ impl Checker<'_> {
         let mut scope = Scope {
             names: Vec::new(),
             all: Vec::new(),
+            too_many: false,
         };
         let mut constraints = Vec::new();
         // The leading chain of sums (through parentheses and negations) gives the outer
@@ -255,7 +293,7 @@ impl Checker<'_> {
                     body = inner;
                 }
                 ExprKind::Sum(binders, inner) => {
-                    for (var, rel, other) in self.bind(binders, &mut scope) {
+                    for (var, rel, other) in self.bind(binders, &mut scope).1 {
                         if let Ax::Var(other) = other {
                             constraints.push((var, rel, other));
                         }
@@ -265,14 +303,10 @@ impl Checker<'_> {
                 _ => break,
             }
         }
-        let outer = scope.all.len() as u8;
+        // Both fit: `bind` numbers at most `MAX_INDICES` indices.
+        let count = |n: usize| u8::try_from(n.min(MAX_INDICES)).unwrap_or(u8::MAX);
+        let outer = count(scope.all.len());
         let (texpr, ty) = self.expr(body, &mut scope);
-        if scope.all.len() > MAX_INDICES {
-            self.cx.error(
-                e.sp,
-                format!("too many sum indices in one term (at most {MAX_INDICES})"),
-            );
-        }
         match ty {
             Ty::Scalar | Ty::Error => {}
             Ty::Vector(_) => self.cx.error(
@@ -287,19 +321,31 @@ impl Checker<'_> {
             source,
             negate,
             outer,
-            inner: (scope.all.len() as u8).saturating_sub(outer),
+            inner: count(scope.all.len()).saturating_sub(outer),
             constraints,
             index_names: scope.all,
             body: texpr,
         })
     }
 
-    /// Binds the indices of one `sum(...)`; returns `(index, relation, other)` constraints.
-    fn bind(&self, binders: &[Binder], scope: &mut Scope) -> Vec<(u8, Rel, Ax)> {
+    /// Binds the indices of one `sum(...)`; returns their numbers and the `(index, relation,
+    /// other)` constraints.
+    fn bind(&self, binders: &[Binder], scope: &mut Scope) -> (Vec<u8>, Vec<(u8, Rel, Ax)>) {
         let mut out = Vec::new();
+        let mut numbers = Vec::new();
         for b in binders {
             let name = b.name.to_string();
-            let number = scope.all.len() as u8;
+            // Indices past the limit are still bound, so their uses add no errors; they all
+            // share the number past the last, and the term is never lowered.
+            if scope.all.len() == MAX_INDICES && !scope.too_many {
+                scope.too_many = true;
+                self.cx.error(
+                    b.name.span().into(),
+                    format!("too many sum indices in one term: at most {MAX_INDICES}"),
+                );
+            }
+            let number = u8::try_from(scope.all.len().min(MAX_INDICES)).unwrap_or(u8::MAX);
+            numbers.push(number);
             if let Some((rel, other)) = &b.constraint {
                 match scope.lookup(&other.to_string()) {
                     Some(o) => out.push((number, *rel, Ax::Var(o))),
@@ -330,7 +376,7 @@ impl Checker<'_> {
             scope.names.push((name.clone(), number));
             scope.all.push(name);
         }
-        out
+        (numbers, out)
     }
 
     fn axis(&self, a: &AxisArg, scope: &Scope) -> Option<Ax> {
@@ -435,12 +481,11 @@ impl Checker<'_> {
             ExprKind::Binary(op, a, b) => self.binary(e.sp, *op, a, b, scope),
             ExprKind::Sum(binders, body) => {
                 let depth = scope.names.len();
-                let first = scope.all.len() as u8;
-                let constraints = self.bind(binders, scope);
+                let (numbers, constraints) = self.bind(binders, scope);
                 let (mut x, ty) = self.expr(body, scope);
                 scope.names.truncate(depth);
                 // One sum node per index, innermost first.
-                for var in (first..first + binders.len() as u8).rev() {
+                for &var in numbers.iter().rev() {
                     x = TExpr::Sum {
                         var,
                         constraints: constraints
