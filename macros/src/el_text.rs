@@ -5,7 +5,7 @@
 //! specialised term by term: every flux of the simplified plan is printed inside the
 //! derivatives its slot calls for, under the term's sums.
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 use crate::diff::Accum;
 use crate::ir::{Ax, Body, Dag, Fn1, Id, Op, Rel, SlotKey, SumDef};
@@ -26,6 +26,15 @@ pub struct TermFlux<'a> {
     pub outer: Vec<(u8, Vec<(Rel, u8)>)>,
 }
 
+/// The longest operator printed, in bytes. Text grows faster than the density (each flux
+/// repeats the subexpressions around its slot, and a chain rule multiplies them), so a
+/// pathological density is cut here, with a note, rather than giving megabytes of text.
+pub const MAX_TEXT: usize = 1 << 16;
+
+/// The most text the printer builds on the way, intermediate strings included, before it
+/// stops: this bounds the time as `MAX_TEXT` bounds the result.
+const MAX_WORK: usize = 64 * MAX_TEXT;
+
 pub struct Printer<'a> {
     pub style: Style,
     pub coeffs: &'a [(String, CoefKind)],
@@ -35,6 +44,9 @@ pub struct Printer<'a> {
     /// as: a sum whose index name is taken (the flux of `d(r, j, j)` under `Σ_j` containing
     /// `Σ_j ∂_j∂_j r` again) binds a fresh name instead of shadowing.
     scope: RefCell<Vec<(u8, String)>>,
+    /// What is left of [`MAX_WORK`], shared by the printers of one operator; at 0 everything
+    /// prints as `…`.
+    budget: &'a Cell<usize>,
 }
 
 /// A factor of a product as printed.
@@ -49,16 +61,19 @@ const FRESH: [&str; 8] = ["k", "l", "i", "p", "a", "b", "u", "v"];
 
 /// The whole operator.
 pub fn euler_lagrange(style: Style, coeffs: &[(String, CoefKind)], terms: &[TermFlux]) -> String {
+    let budget = Cell::new(MAX_WORK);
     let mut parts: Vec<(bool, String)> = Vec::new();
+    // How many leading parts were printed before the budget ran out.
+    let mut complete = 0;
     for t in terms {
-        let p = Printer::new(style, coeffs, t.index_names, t.dag);
+        let p = Printer::new(style, coeffs, t.index_names, t.dag, &budget);
         let mut prefix = String::new();
         for (var, cons) in &t.outer {
             let cons: Vec<(Rel, Ax)> = cons.iter().map(|(r, o)| (*r, Ax::Var(*o))).collect();
             p.bind(*var);
             prefix.push_str(&p.sigma(*var, &cons));
         }
-        p.flatten(t.plan, &prefix, &mut parts);
+        p.flatten(t.plan, &prefix, &mut parts, &mut complete);
     }
     let head = match style {
         Style::Text => "δE/δr = ",
@@ -68,11 +83,27 @@ pub fn euler_lagrange(style: Style, coeffs: &[(String, CoefKind)], terms: &[Term
     if parts.is_empty() {
         out.push('0');
     }
+    let minus = match style {
+        Style::Text => "−",
+        Style::Latex => "-",
+    };
     for (i, (negative, s)) in parts.iter().enumerate() {
-        let minus = match style {
-            Style::Text => "−",
-            Style::Latex => "-",
-        };
+        // Room for the joint and the note.
+        if i == complete || out.len() + s.len() + 200 > MAX_TEXT {
+            let note = format!(
+                "{} of {} parts shown: the operator is too long to print",
+                i,
+                parts.len()
+            );
+            if i > 0 {
+                out.push_str(" + ");
+            }
+            match style {
+                Style::Text => out.push_str(&format!("… ({note})")),
+                Style::Latex => out.push_str(&format!("\\dots \\text{{ ({note})}}")),
+            }
+            break;
+        }
         match (i, negative) {
             (0, false) => {}
             (0, true) => out.push_str(minus),
@@ -94,6 +125,7 @@ impl<'a> Printer<'a> {
         coeffs: &'a [(String, CoefKind)],
         index_names: &'a [String],
         dag: &'a Dag,
+        budget: &'a Cell<usize>,
     ) -> Self {
         Printer {
             style,
@@ -101,7 +133,15 @@ impl<'a> Printer<'a> {
             index_names,
             dag,
             scope: RefCell::default(),
+            budget,
         }
+    }
+
+    /// Charges `n` to the budget; whether any was left.
+    fn spend(&self, n: usize) -> bool {
+        let left = self.budget.get();
+        self.budget.set(left.saturating_sub(n));
+        left > 0
     }
 
     fn minus(&self) -> &'static str {
@@ -208,7 +248,15 @@ impl<'a> Printer<'a> {
 
     /// One part per flux of the plan, each with its sign taken out front so that the parts
     /// join as `a − b` rather than `a + −b`.
-    fn flatten(&self, plan: &[Accum], prefix: &str, out: &mut Vec<(bool, String)>) {
+    /// `complete` counts the parts printed in full so far: it stops at the first part
+    /// printed after the budget ran out.
+    fn flatten(
+        &self,
+        plan: &[Accum],
+        prefix: &str,
+        out: &mut Vec<(bool, String)>,
+        complete: &mut usize,
+    ) {
         for a in plan {
             match a {
                 Accum::Slot { slot, adj } => {
@@ -246,13 +294,16 @@ impl<'a> Printer<'a> {
                             ),
                         ),
                     };
+                    if *complete == out.len() && self.budget.get() > 0 {
+                        *complete += 1;
+                    }
                     out.push((negative != flipped, text));
                 }
                 Accum::Loop { sum, body } => {
                     let def: &SumDef = self.dag.sum_def(*sum);
                     self.bind(def.var);
                     let inner = format!("{prefix}{}", self.sigma(def.var, &def.constraints));
-                    self.flatten(body, &inner, out);
+                    self.flatten(body, &inner, out, complete);
                     self.unbind();
                 }
             }
@@ -317,6 +368,15 @@ impl<'a> Printer<'a> {
     /// The node as `(negative, text, precedence)`: `text` is its magnitude, the sign taken out
     /// of products and negations so the caller can place it.
     fn signed(&self, id: Id) -> (bool, String, u8) {
+        if !self.spend(1) {
+            return (false, "…".into(), 5);
+        }
+        let (negative, text, prec) = self.signed_unbounded(id);
+        self.spend(text.len());
+        (negative, text, prec)
+    }
+
+    fn signed_unbounded(&self, id: Id) -> (bool, String, u8) {
         match *self.dag.op(id) {
             Op::Const(bits) if f64::from_bits(bits) < 0.0 => {
                 (true, self.number(-f64::from_bits(bits)), 5)
@@ -370,6 +430,9 @@ impl<'a> Printer<'a> {
         num: &mut Vec<Factor>,
         den: &mut Vec<Factor>,
     ) {
+        if !self.spend(1) {
+            return;
+        }
         let mut push = |f: Factor| {
             if inverted {
                 den.push(f)
