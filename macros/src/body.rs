@@ -12,6 +12,7 @@ use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote, ToTokens};
 
 use crate::diff::Accum;
+use crate::flux_parts::{flux_parts, Part};
 use crate::ir::{Ax, Body, Dag, Fn1, Id, Op, Rel, Shape, SlotKey, Space};
 use crate::rest_cache::RestCache;
 use crate::typed::{CoefKind, Term};
@@ -52,51 +53,6 @@ struct Block {
     /// Nodes read from the rest cache instead of computed, with the expression that reads
     /// them at site `i`.
     cached: HashMap<Id, TokenStream>,
-}
-
-/// How `flux += adj` is spelled (see [`Gen::accumulate`]): the pieces of a sum of
-/// adjoints, each read with the kernel helper that avoids building a vector only to add it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Part {
-    /// `axpy(flux, s, v)`.
-    Axpy(Id, Id),
-    /// `axpy_unit(flux, s, v, n)`.
-    AxpyUnit(Id, Id, Id),
-    /// `flux[ax] += s`.
-    Component(Ax, Id),
-    /// `accumulate(flux, v)`.
-    Whole(Id),
-}
-
-impl Part {
-    /// The nodes whose values the piece reads.
-    pub fn operands(self) -> Vec<Id> {
-        match self {
-            Part::Axpy(s, v) => vec![s, v],
-            Part::AxpyUnit(s, v, n) => vec![s, v, n],
-            Part::Component(_, s) | Part::Whole(s) => vec![s],
-        }
-    }
-}
-
-/// The pieces of `flux += adj`, in emission order.
-pub fn flux_parts(dag: &Dag, adj: Id) -> Vec<Part> {
-    let mut out = Vec::new();
-    let mut stack = vec![adj];
-    while let Some(id) = stack.pop() {
-        match *dag.op(id) {
-            Op::Add(a, b) => {
-                // Depth first, left before right.
-                stack.push(b);
-                stack.push(a);
-            }
-            Op::Scale(s, v) => out.push(Part::Axpy(s, v)),
-            Op::NormGrad(s, v, n) => out.push(Part::AxpyUnit(s, v, n)),
-            Op::Basis(ax, s) => out.push(Part::Component(ax, s)),
-            _ => out.push(Part::Whole(id)),
-        }
-    }
-    out
 }
 
 /// The identifier of sum index `var`.

@@ -12,6 +12,7 @@ mod diff;
 mod el_text;
 mod emit;
 mod expand;
+mod flux_parts;
 mod ir;
 mod lower;
 mod parse;
