@@ -58,8 +58,15 @@ const PRIMITIVE_TYPES: [&str; 17] = [
     "i128", "isize", "f32", "f64",
 ];
 
-/// Why `name` cannot name a potential, if it cannot.
-fn bad_potential_name(name: &str) -> Option<String> {
+/// Whether `name` is one of the generated code's generic parameters, which cannot name a
+/// coefficient (the stand-ins of `stub` leave such a coefficient out).
+pub fn is_generic_parameter(name: &str) -> bool {
+    GENERIC_PARAMETERS.contains(&name)
+}
+
+/// Why `name` cannot name a potential, if it cannot (the stand-ins of `stub` leave such a
+/// potential out).
+pub fn bad_potential_name(name: &str) -> Option<String> {
     if GENERIC_PARAMETERS.contains(&name) {
         return Some(format!(
             "`{name}` cannot name a potential: the generated code uses `T`, `M` and `N` as its generic parameters (the scalar and the dimensions)"
@@ -107,7 +114,7 @@ fn check_decl(cx: &Ctxt, decl: &Decl) -> Option<Potential> {
             );
             poisoned.insert(name.clone());
             ok = false;
-        } else if GENERIC_PARAMETERS.contains(&name.as_str()) {
+        } else if is_generic_parameter(&name) {
             // Accepted with its uses, which are fine: only the generated code cannot have it.
             cx.error(
                 c.name.span().into(),
@@ -1013,6 +1020,61 @@ mod tests {
             error("r: scalar", "|d(r, 0)|"),
             "`r` is reserved and cannot name a coefficient"
         );
+    }
+
+    #[test]
+    fn names_the_generated_code_reserves() {
+        for name in ["T", "M", "N"] {
+            assert_eq!(
+                errors(&format!("struct {name} {{}} density = |r|;")),
+                [format!("`{name}` cannot name a potential: the generated code uses `T`, `M` and `N` as its generic parameters (the scalar and the dimensions)")]
+            );
+            assert_eq!(
+                error(&format!("{name}: scalar"), &format!("{name} * |r|")),
+                format!("`{name}` cannot name a coefficient: the generated code uses `T`, `M` and `N` as its generic parameters (the scalar and the dimensions)")
+            );
+        }
+        assert_eq!(
+            errors("struct usize {} density = |r|;"),
+            ["`usize` cannot name a potential: it is a primitive type, which the struct would shadow in the generated code"]
+        );
+        // Only the generic parameters are reserved: other names, even close ones, are fine.
+        assert!(
+            errors("struct Tt { usize: scalar, m: scalar } density = usize * m * |r|;").is_empty()
+        );
+    }
+
+    /// Past 64 indices in one term, however they are spread over nested sums, the first one
+    /// too many is reported once (the numbering of indices is a `u8`, which 256 overflows).
+    #[test]
+    fn too_many_sum_indices() {
+        let names = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+        let src = format!(
+            "struct P {{}} density = sum({}) sum({}) sum({}) |d(r, a0, c299)|;",
+            names("a", 40).join(", "),
+            names("b", 40).join(", "),
+            names("c", 300).join(", ")
+        );
+        let tokens: proc_macro2::TokenStream = src.parse().unwrap();
+        let ast = crate::parse::parse(tokens).unwrap();
+        let Err(e) = super::check(&ast) else {
+            panic!("checked")
+        };
+        let all: Vec<syn::Error> = e.into_iter().collect();
+        assert_eq!(all.len(), 1);
+        assert_eq!(
+            all[0].to_string(),
+            "too many sum indices in one term: at most 64"
+        );
+        let col = all[0].span().start().column;
+        assert_eq!(&src[col..col + 3], "b24");
+        // 64 are fine, inner ones included.
+        let src = format!(
+            "struct P {{}} density = sum({}) |sum({}) d(r, a0, b31)|;",
+            names("a", 32).join(", "),
+            names("b", 32).join(", ")
+        );
+        assert!(errors(&src).is_empty());
     }
 
     #[test]

@@ -712,6 +712,42 @@ mod tests {
         );
     }
 
+    /// Text grows faster than the density; past `MAX_TEXT` the parts that do not fit are
+    /// cut, with a note, and the printer stops early rather than building them.
+    #[test]
+    fn bounded_text() {
+        // Each level writes the one below twice: a 2.6 KB density whose operator would
+        // otherwise be 4.4 MB.
+        let mut e = "r".to_string();
+        for _ in 0..8 {
+            e = format!("(|{e}| * ({e}))");
+        }
+        let src = format!("struct P {{}} density = |{e}|^2 + |d(r, 0)|^2 + |d(r, 1)|^2;");
+        assert!(src.len() > 2500, "{}", src.len());
+        let start = std::time::Instant::now();
+        let (text, latex) = operator(&src);
+        assert!(start.elapsed().as_secs() < 10);
+        for t in [&text, &latex] {
+            assert!(t.len() <= super::MAX_TEXT, "{}", t.len());
+            assert!(
+                t.contains("of 3 parts shown: the operator is too long to print"),
+                "{}",
+                &t[t.len().saturating_sub(200)..]
+            );
+        }
+        // The parts that fit are printed in full: here the ones after the first.
+        let src = "struct P {} density = |d(r, 0)|^2 + sin(sin(sin(sin(r[0])))) + |r|^2;";
+        let (text, _) = operator(src);
+        assert!(!text.contains('…'), "{text}");
+        let src = format!("struct P {{}} density = |d(r, 0)|^2 + |{e}|^2;");
+        let (text, _) = operator(&src);
+        assert!(
+            text.starts_with("δE/δr = −∂_0 { 2 ∂_0 r } + … (1 of 2 parts shown"),
+            "{}",
+            &text[..text.len().min(200)]
+        );
+    }
+
     /// Signs come out of products to join the parts; a quotient is always last.
     #[test]
     fn signs_and_quotients() {

@@ -167,6 +167,51 @@ mod tests {
         }
     }
 
+    /// Densities at (within three levels of) the nesting limit, of every construct, go through every stage (all of
+    /// which recurse along the tree) on the stack the compiler runs macros with, and one level
+    /// more is an error.
+    #[test]
+    fn the_deepest_densities_compile() {
+        let run = || {
+            let max = crate::parse::MAX_DEPTH as usize;
+            let n = max - 2;
+            let cases = [
+                format!("{}|r|{}", "(".repeat(n - 1), ")".repeat(n - 1)),
+                format!("{}r[0]{}", "sin(".repeat(n), ")".repeat(n)),
+                format!("{}|r|", "-".repeat(n)),
+                format!("r[0]{}", "^r[0]".repeat(n)),
+                vec!["r[0]"; n].join(" + "),
+                vec!["r[0]"; n].join(" * "),
+                format!("{}|r|{}", "|r * ".repeat(n / 2), "|".repeat(n / 2)),
+                format!(
+                    "{}<r, r>{}",
+                    "<r, r * ".repeat(n / 2 - 1),
+                    ">".repeat(n / 2 - 1)
+                ),
+                format!(
+                    "{}|d(r, 0)|^2{}",
+                    "sqrt(1 + ".repeat(n / 2 - 1),
+                    ")".repeat(n / 2 - 1)
+                ),
+            ];
+            for density in cases {
+                let src = format!("struct P {{}} density = {density};");
+                let out = expand(src.parse().unwrap()).to_string();
+                assert!(!out.contains("compile_error"), "{density}");
+                // Four levels more: each case is within three of the limit.
+                let deeper = format!("struct P {{}} density = -(-({density}));");
+                let out = expand(deeper.parse().unwrap()).to_string();
+                assert!(out.contains("expression nested too deeply"), "{density}");
+            }
+        };
+        std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn(run)
+            .expect("a thread")
+            .join()
+            .expect("no panic");
+    }
+
     #[test]
     fn errors_become_compile_errors() {
         let out = expand("struct P {} density = |t|;".parse().unwrap()).to_string();

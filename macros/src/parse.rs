@@ -10,6 +10,8 @@
 //! postfix := primary ('[' axis ']')*
 //! primary := number | Ident | Ident '(' args ')' | '(' expr ')' | '|' expr '|' | '<' expr ',' expr '>'
 //! ```
+//!
+//! The syntax tree is at most [`MAX_DEPTH`] high.
 
 use proc_macro2::{Spacing, Span, TokenStream};
 use syn::parse::{ParseStream, Parser};
@@ -88,9 +90,10 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
 
 /// The deepest expression accepted: the height of its syntax tree, one level for every
 /// operator, parenthesis, norm, inner product, call, index and sum. Parsing and every later
-/// stage recurse along that height, so the bound keeps them well inside the compiler's stack
-/// (about 1000 levels overflow it); densities people write stay far below it.
-pub const MAX_DEPTH: u16 = 256;
+/// stage recurse along that height; built unoptimised, the macro overflows the compiler's stack
+/// somewhere between 600 and 1500 levels, so this leaves a wide margin, and densities people
+/// write stay far below it.
+pub const MAX_DEPTH: u16 = 128;
 
 fn too_deep(at: Span) -> syn::Error {
     syn::Error::new(
@@ -645,5 +648,108 @@ mod tests {
             parse_error("struct P {} density = sum(j k) |r|;"),
             "expected `,`, `)` or a relation `!=`, `<`, `<=`, `>`, `>=`"
         );
+        assert_eq!(
+            parse_error("struct P {} density = (r[0] - 1)**2;"),
+            "`**` is not an operator: write `^` for powers, as in `x^2`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = * * |r|;"),
+            "expected an expression"
+        );
+    }
+
+    #[test]
+    fn literals_are_exact_and_finite() {
+        assert_eq!(
+            parse_error("struct P {} density = |r|^99999999999999999999;"),
+            "integer literal `99999999999999999999` is not exact in floating point: write it as a float, as in `1e20`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| * 9007199254740993;"),
+            "integer literal `9007199254740993` is not exact in floating point: write it as a float, as in `9.007199254740992e15`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| * 1e400;"),
+            "numeric literal `1e400` is out of range: the largest finite value is about 1.8e308"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| * 0.1e-399;"),
+            "numeric literal `0.1e-399` is out of range: it rounds to 0"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r[18446744073709551616]|;"),
+            "an axis or component must be below 256"
+        );
+        // Exact integers, zeros and floats that round are fine.
+        for ok in ["9007199254740992", "0", "0.0e-400", "1e20", "0.1", "1e-300"] {
+            let ExprKind::Num(value, text) = density(ok).kind else {
+                panic!("{ok}")
+            };
+            assert_eq!(value, ok.parse::<f64>().unwrap());
+            assert_eq!(text, ok);
+        }
+    }
+
+    /// A tree `MAX_DEPTH` high parses; one level more is an error at the token that crosses
+    /// the limit, however deep the input goes and whichever construct nests.
+    #[test]
+    fn nesting_is_bounded() {
+        // syn's token buffer recurses into groups, as the compiler's parser does: 5000
+        // nested parentheses need the stack the compiler runs macros with.
+        std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn(nesting_is_bounded_on_a_compiler_stack)
+            .expect("a thread")
+            .join()
+            .expect("no panic");
+    }
+
+    fn nesting_is_bounded_on_a_compiler_stack() {
+        let max = MAX_DEPTH as usize;
+        // (opening, leaf, closing, levels per repetition, height of the leaf)
+        let forms = [
+            ("(", "t", ")", 1, 1),
+            ("sin(", "t", ")", 1, 1),
+            ("|", "r", "|", 1, 1),
+            ("<r, ", "r", ">", 1, 1),
+            ("-", "t", "", 1, 1),
+            ("t^", "t", "", 1, 1),
+            ("t * ", "t", "", 1, 1),
+            ("t + ", "t", "", 1, 1),
+            ("sum(j) ", "t", "", 1, 1),
+            ("|r * ", "|r|", "|", 2, 2),
+        ];
+        for (open, leaf, close, per, leaf_height) in forms {
+            let nest = |n: usize| format!("{}{leaf}{}", open.repeat(n), close.repeat(n));
+            let fits = (max - leaf_height) / per;
+            let e = density(&nest(fits));
+            assert!(usize::from(e.depth) <= max, "{open}: {}", e.depth);
+            for n in [fits + 1, 5000] {
+                let src = format!("struct P {{}} density = {};", nest(n));
+                assert_eq!(
+                    parse_error(&src),
+                    format!("expression nested too deeply: at most {max} levels, one for every operator, parenthesis, norm, call, index and sum"),
+                    "{open} x {n}"
+                );
+            }
+        }
+        // Chains are left-deep: the operator that makes the tree too high is underlined.
+        let src = format!("struct P {{}} density = {};", vec!["t"; 300].join(" + "));
+        let Err(e) = parse(src.parse().unwrap()) else {
+            panic!()
+        };
+        let col = e.span().start().column;
+        assert_eq!(&src[col..col + 1], "+");
+        assert_eq!(src[..col].matches('+').count(), max - 1);
+        // Nested parentheses: the first one past the limit.
+        let src = format!(
+            "struct P {{}} density = {}t{};",
+            "(".repeat(300),
+            ")".repeat(300)
+        );
+        let Err(e) = parse(src.parse().unwrap()) else {
+            panic!()
+        };
+        assert_eq!(e.span().start().column, 22 + max);
     }
 }

@@ -13,8 +13,8 @@
 //! Nodes that read no jet at all (constants, coefficients and what is built of them) are not
 //! cached: they are the same at every site, so a row of them would only cost memory traffic.
 
-use crate::flux_parts::flux_parts;
 use crate::diff::Accum;
+use crate::flux_parts::flux_parts;
 use crate::ir::{Body, Dag, Id, Op, Shape, Space};
 
 /// The nodes a term's block kernels pass through the cache, each list in id (topological)

@@ -45,7 +45,7 @@ fn headers(input: TokenStream) -> Vec<Header> {
         let Some(TokenTree::Ident(name)) = tokens.get(i + 1) else {
             continue;
         };
-        if !is_ident(name) {
+        if !is_ident(name) || crate::check::bad_potential_name(&name.to_string()).is_some() {
             continue;
         }
         let coeffs = match tokens.get(i + 2) {
@@ -99,7 +99,11 @@ fn coefficients(body: TokenStream) -> Vec<(Ident, Option<CoefKind>)> {
         let [TokenTree::Ident(kind)] = tail else {
             continue;
         };
-        if colon.as_char() != ':' || !is_ident(name) || out.iter().any(|(n, _)| n == name) {
+        if colon.as_char() != ':'
+            || !is_ident(name)
+            || crate::check::is_generic_parameter(&name.to_string())
+            || out.iter().any(|(n, _)| n == name)
+        {
             continue;
         }
         out.push((name.clone(), CoefKind::from_name(&kind.to_string())));
