@@ -10,8 +10,10 @@
 //! postfix := primary ('[' axis ']')*
 //! primary := number | Ident | Ident '(' args ')' | '(' expr ')' | '|' expr '|' | '<' expr ',' expr '>'
 //! ```
+//!
+//! The syntax tree is at most [`MAX_DEPTH`] high.
 
-use proc_macro2::TokenStream;
+use proc_macro2::{Spacing, Span, TokenStream};
 use syn::parse::{ParseStream, Parser};
 use syn::{token, Token};
 
@@ -70,7 +72,7 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
     let density = if s.is_empty() || s.peek(Token![;]) {
         None
     } else {
-        Some(expr(s)?)
+        Some(expr(s, 0)?)
     };
     if !s.peek(Token![;]) {
         return Err(s.error("expected `;` or an operator"));
@@ -86,73 +88,121 @@ fn decl(s: ParseStream) -> syn::Result<Decl> {
     })
 }
 
-fn binary(op: BinOp, lhs: Expr, rhs: Expr) -> Expr {
+/// The deepest expression accepted: the height of its syntax tree, one level for every
+/// operator, parenthesis, norm, inner product, call, index and sum. Parsing and every later
+/// stage recurse along that height; built unoptimised, the macro overflows the compiler's stack
+/// somewhere between 600 and 1500 levels, so this leaves a wide margin, and densities people
+/// write stay far below it.
+pub const MAX_DEPTH: u16 = 128;
+
+fn too_deep(at: Span) -> syn::Error {
+    syn::Error::new(
+        at,
+        format!(
+            "expression nested too deeply: at most {MAX_DEPTH} levels, one for every operator, parenthesis, norm, call, index and sum"
+        ),
+    )
+}
+
+/// The nesting level inside one more recursive descent from the next token: the recursion
+/// stops at the limit before it can exhaust the stack.
+fn enter(s: ParseStream, level: u16) -> syn::Result<u16> {
+    if level >= MAX_DEPTH {
+        return Err(too_deep(s.span()));
+    }
+    Ok(level + 1)
+}
+
+/// `e`, or the depth error at `at` (the token that made it too deep): chains of operators
+/// grow the tree without recursing.
+fn bounded(e: Expr, at: Span) -> syn::Result<Expr> {
+    if e.depth > MAX_DEPTH {
+        return Err(too_deep(at));
+    }
+    Ok(e)
+}
+
+fn binary(op: BinOp, lhs: Expr, rhs: Expr, at: Span) -> syn::Result<Expr> {
     let sp = lhs.sp.to(rhs.sp);
-    Expr {
-        kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
-        sp,
-    }
+    bounded(
+        Expr::new(ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)), sp),
+        at,
+    )
 }
 
-pub(crate) fn expr(s: ParseStream) -> syn::Result<Expr> {
-    let mut lhs = product(s)?;
+pub(crate) fn expr(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let mut lhs = product(s, level)?;
     loop {
-        let op = if s.peek(Token![+]) {
-            s.parse::<Token![+]>()?;
-            BinOp::Add
+        let (op, at) = if s.peek(Token![+]) {
+            (BinOp::Add, s.parse::<Token![+]>()?.span)
         } else if s.peek(Token![-]) && !s.peek(Token![->]) {
-            s.parse::<Token![-]>()?;
-            BinOp::Sub
+            (BinOp::Sub, s.parse::<Token![-]>()?.span)
         } else {
             return Ok(lhs);
         };
-        let rhs = product(s)?;
-        lhs = binary(op, lhs, rhs);
+        let rhs = product(s, level)?;
+        lhs = binary(op, lhs, rhs, at)?;
     }
 }
 
-fn product(s: ParseStream) -> syn::Result<Expr> {
-    let mut lhs = unary(s)?;
-    loop {
-        let op = if s.peek(Token![*]) {
-            s.parse::<Token![*]>()?;
-            BinOp::Mul
-        } else if s.peek(Token![/]) {
-            s.parse::<Token![/]>()?;
-            BinOp::Div
-        } else {
-            return Ok(lhs);
-        };
-        let rhs = unary(s)?;
-        lhs = binary(op, lhs, rhs);
-    }
-}
-
-fn negation(s: ParseStream, operand: fn(ParseStream) -> syn::Result<Expr>) -> syn::Result<Expr> {
-    let minus = s.parse::<Token![-]>()?;
-    let e = operand(s)?;
-    let sp = Sp::single(minus.span).to(e.sp);
-    Ok(Expr {
-        kind: ExprKind::Neg(Box::new(e)),
-        sp,
+/// The span of a `**` at the cursor: a power in Rust's `pow` or Python's syntax, a mistake here.
+fn double_star(s: ParseStream) -> Option<Sp> {
+    let (first, next) = s.cursor().punct()?;
+    let (second, _) = next.punct()?;
+    let joint = first.as_char() == '*' && first.spacing() == Spacing::Joint;
+    (joint && second.as_char() == '*').then(|| Sp {
+        lo: first.span(),
+        hi: second.span(),
     })
 }
 
-fn unary(s: ParseStream) -> syn::Result<Expr> {
+fn product(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let mut lhs = unary(s, level)?;
+    loop {
+        let (op, at) = if s.peek(Token![*]) {
+            if let Some(stars) = double_star(s) {
+                return Err(
+                    stars.error("`**` is not an operator: write `^` for powers, as in `x^2`")
+                );
+            }
+            (BinOp::Mul, s.parse::<Token![*]>()?.span)
+        } else if s.peek(Token![/]) {
+            (BinOp::Div, s.parse::<Token![/]>()?.span)
+        } else {
+            return Ok(lhs);
+        };
+        let rhs = unary(s, level)?;
+        lhs = binary(op, lhs, rhs, at)?;
+    }
+}
+
+fn negation(
+    s: ParseStream,
+    level: u16,
+    operand: fn(ParseStream, u16) -> syn::Result<Expr>,
+) -> syn::Result<Expr> {
+    let minus = s.parse::<Token![-]>()?;
+    let e = operand(s, level)?;
+    let sp = Sp::single(minus.span).to(e.sp);
+    bounded(Expr::new(ExprKind::Neg(Box::new(e)), sp), minus.span)
+}
+
+fn unary(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let level = enter(s, level)?;
     if s.peek(Token![-]) {
-        return negation(s, unary);
+        return negation(s, level, unary);
     }
     if s.peek(syn::Ident) && s.peek2(token::Paren) {
         let fork = s.fork();
         let name: syn::Ident = fork.parse()?;
         if name == "sum" {
-            return sum(s);
+            return sum(s, level);
         }
     }
-    power(s)
+    power(s, level)
 }
 
-fn sum(s: ParseStream) -> syn::Result<Expr> {
+fn sum(s: ParseStream, level: u16) -> syn::Result<Expr> {
     let kw: syn::Ident = s.parse()?;
     let content;
     syn::parenthesized!(content in s);
@@ -179,12 +229,12 @@ fn sum(s: ParseStream) -> syn::Result<Expr> {
         }
         content.parse::<Token![,]>()?;
     }
-    let body = product(s)?;
+    let body = product(s, level)?;
     let sp = Sp::single(kw.span()).to(body.sp);
-    Ok(Expr {
-        kind: ExprKind::Sum(binders, Box::new(body)),
-        sp,
-    })
+    bounded(
+        Expr::new(ExprKind::Sum(binders, Box::new(body)), sp),
+        kw.span(),
+    )
 }
 
 fn relation(s: ParseStream) -> syn::Result<Rel> {
@@ -209,25 +259,26 @@ fn relation(s: ParseStream) -> syn::Result<Rel> {
     Ok(rel)
 }
 
-fn power(s: ParseStream) -> syn::Result<Expr> {
-    let base = postfix(s)?;
+fn power(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let base = postfix(s, level)?;
     if s.peek(Token![^]) {
-        s.parse::<Token![^]>()?;
-        let exponent = exponent(s)?;
-        return Ok(binary(BinOp::Pow, base, exponent));
+        let caret = s.parse::<Token![^]>()?;
+        let exponent = exponent(s, level)?;
+        return binary(BinOp::Pow, base, exponent, caret.span);
     }
     Ok(base)
 }
 
-fn exponent(s: ParseStream) -> syn::Result<Expr> {
+fn exponent(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let level = enter(s, level)?;
     if s.peek(Token![-]) {
-        return negation(s, exponent);
+        return negation(s, level, exponent);
     }
-    power(s)
+    power(s, level)
 }
 
-fn postfix(s: ParseStream) -> syn::Result<Expr> {
-    let mut e = primary(s)?;
+fn postfix(s: ParseStream, level: u16) -> syn::Result<Expr> {
+    let mut e = primary(s, level)?;
     while s.peek(token::Bracket) {
         let content;
         let bracket = syn::bracketed!(content in s);
@@ -236,10 +287,10 @@ fn postfix(s: ParseStream) -> syn::Result<Expr> {
             return Err(content.error("expected `]`: an index is one sum index or integer literal"));
         }
         let sp = e.sp.to(Sp::single(bracket.span.close()));
-        e = Expr {
-            kind: ExprKind::Index(Box::new(e), index),
-            sp,
-        };
+        e = bounded(
+            Expr::new(ExprKind::Index(Box::new(e), index), sp),
+            bracket.span.open(),
+        )?;
     }
     Ok(e)
 }
@@ -267,7 +318,7 @@ fn axis(s: ParseStream) -> syn::Result<AxisArg> {
     Err(s.error("expected a sum index or an integer literal"))
 }
 
-fn primary(s: ParseStream) -> syn::Result<Expr> {
+fn primary(s: ParseStream, level: u16) -> syn::Result<Expr> {
     if s.peek(syn::Lit) {
         return number(s);
     }
@@ -277,60 +328,60 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
         if content.is_empty() {
             return Err(syn::Error::new(paren.span.join(), "expected an expression"));
         }
-        let e = expr(&content)?;
+        let e = expr(&content, level)?;
         if !content.is_empty() {
             return Err(content.error("expected `)` or an operator"));
         }
-        return Ok(Expr {
-            kind: ExprKind::Paren(Box::new(e)),
-            sp: Sp {
-                lo: paren.span.open(),
-                hi: paren.span.close(),
-            },
-        });
+        let sp = Sp {
+            lo: paren.span.open(),
+            hi: paren.span.close(),
+        };
+        return bounded(
+            Expr::new(ExprKind::Paren(Box::new(e)), sp),
+            paren.span.open(),
+        );
     }
     if s.peek(Token![|]) {
         let open = s.parse::<Token![|]>()?;
-        let e = expr(s)?;
+        let e = expr(s, level)?;
         if !s.peek(Token![|]) {
             return Err(s.error("expected `|` to close the norm"));
         }
         let close = s.parse::<Token![|]>()?;
-        return Ok(Expr {
-            kind: ExprKind::Norm(Box::new(e)),
-            sp: Sp {
-                lo: open.span,
-                hi: close.span,
-            },
-        });
+        let sp = Sp {
+            lo: open.span,
+            hi: close.span,
+        };
+        return bounded(Expr::new(ExprKind::Norm(Box::new(e)), sp), open.span);
     }
     if s.peek(Token![<]) {
         let open = s.parse::<Token![<]>()?;
-        let a = expr(s)?;
+        let a = expr(s, level)?;
         if !s.peek(Token![,]) {
             return Err(s.error("expected `,` in the inner product `<a, b>`"));
         }
         s.parse::<Token![,]>()?;
-        let b = expr(s)?;
+        let b = expr(s, level)?;
         if !s.peek(Token![>]) {
             return Err(s.error("expected `>` to close the inner product `<a, b>`"));
         }
         let close = s.parse::<Token![>]>()?;
-        return Ok(Expr {
-            kind: ExprKind::Inner(Box::new(a), Box::new(b)),
-            sp: Sp {
-                lo: open.span,
-                hi: close.span,
-            },
-        });
+        let sp = Sp {
+            lo: open.span,
+            hi: close.span,
+        };
+        return bounded(
+            Expr::new(ExprKind::Inner(Box::new(a), Box::new(b)), sp),
+            open.span,
+        );
     }
     if s.peek(syn::Ident) {
         let name: syn::Ident = s.parse()?;
         if !s.peek(token::Paren) {
-            return Ok(Expr {
-                sp: Sp::single(name.span()),
-                kind: ExprKind::Name(name),
-            });
+            return Ok(Expr::new(
+                ExprKind::Name(name.clone()),
+                Sp::single(name.span()),
+            ));
         }
         let content;
         let paren = syn::parenthesized!(content in s);
@@ -345,7 +396,7 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
                     "expected `r` or `s` and axes, e.g. `d(r, j)`",
                 ));
             }
-            let of = expr(&content)?;
+            let of = expr(&content, level)?;
             let mut axes = Vec::new();
             while !content.is_empty() {
                 if !content.peek(Token![,]) {
@@ -359,14 +410,11 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
                 }
                 axes.push(axis(&content)?);
             }
-            return Ok(Expr {
-                kind: ExprKind::D(Box::new(of), axes),
-                sp,
-            });
+            return bounded(Expr::new(ExprKind::D(Box::new(of), axes), sp), name.span());
         }
         let mut args = Vec::new();
         while !content.is_empty() {
-            args.push(expr(&content)?);
+            args.push(expr(&content, level)?);
             if content.is_empty() {
                 break;
             }
@@ -375,10 +423,10 @@ fn primary(s: ParseStream) -> syn::Result<Expr> {
             }
             content.parse::<Token![,]>()?;
         }
-        return Ok(Expr {
-            kind: ExprKind::Call(name, args),
-            sp,
-        });
+        return bounded(
+            Expr::new(ExprKind::Call(name.clone(), args), sp),
+            name.span(),
+        );
     }
     Err(s.error("expected an expression"))
 }
@@ -388,7 +436,21 @@ fn number(s: ParseStream) -> syn::Result<Expr> {
     let span = lit.span();
     let (value, text) = match &lit {
         syn::Lit::Int(i) if i.suffix().is_empty() => {
-            (i.base10_parse::<f64>()?, i.base10_digits().to_string())
+            let digits = i.base10_digits();
+            let value = i.base10_parse::<f64>()?;
+            // Beyond 2^53 an integer may round: `^99999999999999999999` would be `^1e20`.
+            let exact = digits
+                .parse::<u128>()
+                .is_ok_and(|n| value < 1e38 && value as u128 == n);
+            if !exact {
+                return Err(syn::Error::new(
+                    span,
+                    format!(
+                        "integer literal `{digits}` is not exact in floating point: write it as a float, as in `{value:e}`"
+                    ),
+                ));
+            }
+            (value, digits.to_string())
         }
         syn::Lit::Float(f) if f.suffix().is_empty() => {
             (f.base10_parse::<f64>()?, f.base10_digits().to_string())
@@ -402,12 +464,20 @@ fn number(s: ParseStream) -> syn::Result<Expr> {
         _ => return Err(syn::Error::new(span, "expected a number")),
     };
     if !value.is_finite() {
-        return Err(syn::Error::new(span, "numeric literal out of range"));
+        return Err(syn::Error::new(
+            span,
+            format!("numeric literal `{text}` is out of range: the largest finite value is about 1.8e308"),
+        ));
     }
-    Ok(Expr {
-        kind: ExprKind::Num(value, text),
-        sp: Sp::single(span),
-    })
+    // A nonzero mantissa that rounds to zero (`1e-400`) would silently drop a term.
+    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+    if value == 0.0 && mantissa.bytes().any(|b| (b'1'..=b'9').contains(&b)) {
+        return Err(syn::Error::new(
+            span,
+            format!("numeric literal `{text}` is out of range: it rounds to 0"),
+        ));
+    }
+    Ok(Expr::new(ExprKind::Num(value, text), Sp::single(span)))
 }
 
 #[cfg(test)]
@@ -578,5 +648,108 @@ mod tests {
             parse_error("struct P {} density = sum(j k) |r|;"),
             "expected `,`, `)` or a relation `!=`, `<`, `<=`, `>`, `>=`"
         );
+        assert_eq!(
+            parse_error("struct P {} density = (r[0] - 1)**2;"),
+            "`**` is not an operator: write `^` for powers, as in `x^2`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = * * |r|;"),
+            "expected an expression"
+        );
+    }
+
+    #[test]
+    fn literals_are_exact_and_finite() {
+        assert_eq!(
+            parse_error("struct P {} density = |r|^99999999999999999999;"),
+            "integer literal `99999999999999999999` is not exact in floating point: write it as a float, as in `1e20`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| * 9007199254740993;"),
+            "integer literal `9007199254740993` is not exact in floating point: write it as a float, as in `9.007199254740992e15`"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| * 1e400;"),
+            "numeric literal `1e400` is out of range: the largest finite value is about 1.8e308"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r| * 0.1e-399;"),
+            "numeric literal `0.1e-399` is out of range: it rounds to 0"
+        );
+        assert_eq!(
+            parse_error("struct P {} density = |r[18446744073709551616]|;"),
+            "an axis or component must be below 256"
+        );
+        // Exact integers, zeros and floats that round are fine.
+        for ok in ["9007199254740992", "0", "0.0e-400", "1e20", "0.1", "1e-300"] {
+            let ExprKind::Num(value, text) = density(ok).kind else {
+                panic!("{ok}")
+            };
+            assert_eq!(value, ok.parse::<f64>().unwrap());
+            assert_eq!(text, ok);
+        }
+    }
+
+    /// A tree `MAX_DEPTH` high parses; one level more is an error at the token that crosses
+    /// the limit, however deep the input goes and whichever construct nests.
+    #[test]
+    fn nesting_is_bounded() {
+        // syn's token buffer recurses into groups, as the compiler's parser does: 5000
+        // nested parentheses need the stack the compiler runs macros with.
+        std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn(nesting_is_bounded_on_a_compiler_stack)
+            .expect("a thread")
+            .join()
+            .expect("no panic");
+    }
+
+    fn nesting_is_bounded_on_a_compiler_stack() {
+        let max = MAX_DEPTH as usize;
+        // (opening, leaf, closing, levels per repetition, height of the leaf)
+        let forms = [
+            ("(", "t", ")", 1, 1),
+            ("sin(", "t", ")", 1, 1),
+            ("|", "r", "|", 1, 1),
+            ("<r, ", "r", ">", 1, 1),
+            ("-", "t", "", 1, 1),
+            ("t^", "t", "", 1, 1),
+            ("t * ", "t", "", 1, 1),
+            ("t + ", "t", "", 1, 1),
+            ("sum(j) ", "t", "", 1, 1),
+            ("|r * ", "|r|", "|", 2, 2),
+        ];
+        for (open, leaf, close, per, leaf_height) in forms {
+            let nest = |n: usize| format!("{}{leaf}{}", open.repeat(n), close.repeat(n));
+            let fits = (max - leaf_height) / per;
+            let e = density(&nest(fits));
+            assert!(usize::from(e.depth) <= max, "{open}: {}", e.depth);
+            for n in [fits + 1, 5000] {
+                let src = format!("struct P {{}} density = {};", nest(n));
+                assert_eq!(
+                    parse_error(&src),
+                    format!("expression nested too deeply: at most {max} levels, one for every operator, parenthesis, norm, call, index and sum"),
+                    "{open} x {n}"
+                );
+            }
+        }
+        // Chains are left-deep: the operator that makes the tree too high is underlined.
+        let src = format!("struct P {{}} density = {};", vec!["t"; 300].join(" + "));
+        let Err(e) = parse(src.parse().unwrap()) else {
+            panic!()
+        };
+        let col = e.span().start().column;
+        assert_eq!(&src[col..col + 1], "+");
+        assert_eq!(src[..col].matches('+').count(), max - 1);
+        // Nested parentheses: the first one past the limit.
+        let src = format!(
+            "struct P {{}} density = {}t{};",
+            "(".repeat(300),
+            ")".repeat(300)
+        );
+        let Err(e) = parse(src.parse().unwrap()) else {
+            panic!()
+        };
+        assert_eq!(e.span().start().column, 22 + max);
     }
 }
