@@ -306,7 +306,34 @@ enum Pass {
 /// second difference whose positive rows start one place before and one after its centre.
 /// Such a group is read through one pointer at fixed offsets, as the neighbours along a
 /// row's last axis are: fewer registers for the same loads, the same sums.
-pub(crate) type RunShape = (usize, usize, usize, bool, u8);
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RunShape {
+    /// Positive and negative rows of each group.
+    pub(crate) pos: usize,
+    pub(crate) neg: usize,
+    /// How many groups.
+    pub(crate) groups: usize,
+    /// Whether every group's negative rows are one row twice.
+    pub(crate) doubled: bool,
+    /// Bit `g`: group `g` reads consecutive places of one row.
+    pub(crate) in_row: u8,
+}
+
+impl RunShape {
+    /// A shape as the lists of [`with_run_shapes`] write it: `(pos, neg, groups, doubled,
+    /// in_row)`.
+    pub(crate) const fn of(
+        (pos, neg, groups, doubled, in_row): (usize, usize, usize, bool, u8),
+    ) -> Self {
+        Self {
+            pos,
+            neg,
+            groups,
+            doubled,
+            in_row,
+        }
+    }
+}
 
 /// Calls `$m!` with the run shapes that have a monomorphised pass: the pairs of runs that
 /// share one, then the runs alone. The one list both the planner ([`RUN_PAIRS`],
@@ -345,7 +372,13 @@ macro_rules! with_run_shapes {
 /// The rows one pass of a run reads, per component: a doubled centre is one row, and so is
 /// a group of consecutive places.
 const fn run_reads(shape: RunShape) -> usize {
-    let (pos, neg, groups, doubled, in_row) = shape;
+    let RunShape {
+        pos,
+        neg,
+        groups,
+        doubled,
+        in_row,
+    } = shape;
     let mut reads = 0;
     let mut g = 0;
     while g < groups {
@@ -386,9 +419,9 @@ macro_rules! shape_lists {
         alone: $($one:tt),*
     ) => {
         /// The pairs of runs that share a monomorphised pass ([`with_run_shapes`]).
-        const RUN_PAIRS: &[(RunShape, RunShape)] = &[$(($a, $b)),*];
+        const RUN_PAIRS: &[(RunShape, RunShape)] = &[$((RunShape::of($a), RunShape::of($b))),*];
         /// The runs that have a monomorphised pass alone ([`with_run_shapes`]).
-        const RUN_SHAPES: &[RunShape] = &[$($one),*];
+        const RUN_SHAPES: &[RunShape] = &[$(RunShape::of($one)),*];
     };
 }
 
@@ -429,10 +462,16 @@ fn next_pass<T: Real, E>(
             }
         }
         let in_row = if doubled { bends } else { edges };
-        Some((gs[0].pos, gs[0].neg, run, doubled, in_row))
+        Some(RunShape {
+            pos: gs[0].pos,
+            neg: gs[0].neg,
+            groups: run,
+            doubled,
+            in_row,
+        })
     };
     // A shape as it is, then with its consecutive places read as separate rows.
-    let forms = |s: RunShape| [s, (s.0, s.1, s.2, s.3, 0)];
+    let forms = |s: RunShape| [s, RunShape { in_row: 0, ..s }];
     let run = run_len(&groups[g..]);
     if let Some(first) = shape(g, at, run) {
         let (next_g, next_at) = (g + run, at + run * width(g));
@@ -503,7 +542,7 @@ fn run_pass<'a, T: Real, E, const STEP: usize>(
             // The planner chooses only shapes of [`with_run_shapes`], which all have a pass
             // (a unit test checks); group by group otherwise, which gives the same sums.
             if !ran {
-                let groups = first.2 + second.map_or(0, |s| s.0 .2);
+                let groups = first.groups + second.map_or(0, |s| s.0.groups);
                 let mut at = at;
                 for h in g..g + groups {
                     let sources = Sources { all, at };
@@ -667,9 +706,12 @@ fn runs_pass<'a, T: Real, E, const STEP: usize>(
             alone: $(($p:literal, $q:literal, $g:literal, $d:literal, $r:literal)),*
         ) => {
             match key {
-                $((($p1, $q1, $g1, $d1, $r1), Some(($p2, $q2, $g2, $d2, $r2))) => {
-                    const READS: usize = run_reads(($p1, $q1, $g1, $d1, $r1))
-                        + run_reads(($p2, $q2, $g2, $d2, $r2));
+                $((
+                    RunShape { pos: $p1, neg: $q1, groups: $g1, doubled: $d1, in_row: $r1 },
+                    Some(RunShape { pos: $p2, neg: $q2, groups: $g2, doubled: $d2, in_row: $r2 }),
+                ) => {
+                    const READS: usize = run_reads(RunShape::of(($p1, $q1, $g1, $d1, $r1)))
+                        + run_reads(RunShape::of(($p2, $q2, $g2, $d2, $r2)));
                     const { assert!(READS <= MAX_PASS_ROWS) };
                     let Some((_, second)) = second else { return false };
                     let run1 = run_rows::<T, E, $p1, $q1, $g1, $r1>(first.1, row, n);
@@ -679,7 +721,7 @@ fn runs_pass<'a, T: Real, E, const STEP: usize>(
                     );
                     true
                 })*
-                $((($p, $q, $g, $d, $r), None) => {
+                $((RunShape { pos: $p, neg: $q, groups: $g, doubled: $d, in_row: $r }, None) => {
                     let run = run_rows::<T, E, $p, $q, $g, $r>(first.1, row, n);
                     two_runs_of::<T, $p, $q, $g, $d, $r, 0, 0, 0, false, 0, STEP>(
                         run, no_run(), out, rows, overwrite,
@@ -1575,7 +1617,13 @@ mod tests {
         // groups of consecutive places are one row, a second difference's positive places
         // listed after the centre first.
         let run = |shape: RunShape, first: usize| -> SignedSum<f64, (usize, usize)> {
-            let (pos, neg, groups, doubled, in_row) = shape;
+            let RunShape {
+                pos,
+                neg,
+                groups,
+                doubled,
+                in_row,
+            } = shape;
             let mut sum = SignedSum {
                 groups: Vec::new(),
                 sources: Vec::new(),
@@ -1627,7 +1675,7 @@ mod tests {
                     at: 0,
                 },
             );
-            let second_at = a.2 * (a.0 + a.1);
+            let second_at = a.groups * (a.pos + a.neg);
             let second = b.map(|b| {
                 (
                     b,

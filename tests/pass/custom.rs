@@ -27,6 +27,22 @@ frechet::potential! {
         k: scalar,
     }
     density = k * |r|^2;
+
+    /// Named like the generated block kernel's type parameters (`S`, `W`, `F`).
+    struct S {
+        w: scalar,
+    }
+    density = w * sum(j) |d(r, j)|^2;
+
+    struct W {
+        f: per_axis,
+    }
+    density = sum(j) f[j] * (|d(r, j)| - |d(s, j)|)^2;
+
+    struct F {
+        k: scalar,
+    }
+    density = k * sum(j) |d(r, j, j)|^2;
 }
 
 fn jet<T: Real, const M: usize, const N: usize>(phase: f64) -> Jet<T, M, N> {
@@ -75,6 +91,9 @@ fn custom<T: Real, const M: usize, const N: usize>() {
     assert_eq!(Potential::<T, M, N>::name(&p), "Everything");
     assert_eq!(Potential::<T, M, N>::terms(&p).len(), 7);
     exercise::<T, M, N>(&Quiet::<T, M>::new(T::from_f64(3.0)));
+    exercise::<T, M, N>(&S::<T, M>::new(T::ONE));
+    exercise::<T, M, N>(&W::<T, M>::new([T::ONE; M]));
+    exercise::<T, M, N>(&F::<T, M>::new(T::ONE));
 }
 
 fn main() {

@@ -190,6 +190,15 @@ impl<T: Real> Fused<T> {
         };
         let buffers = ChunkBuffers { nodes, acc };
         let reach = (self.node_lo, self.node_hi);
-        walk_chunk(lay, reach, x, &own, buffers, force, true, &mut all);
+        walk_chunk(
+            lay,
+            reach,
+            x,
+            &own,
+            buffers,
+            force,
+            ForceWrite::Overwrite,
+            &mut all,
+        );
     }
 }

@@ -39,6 +39,64 @@ pub(super) const PAGE: usize = 4096;
 pub(super) const BAND_SITES: usize = 2048;
 
 impl Layout {
+    /// The layout of `grid`'s rows for scalars `T`: rows of constant first coordinate (the
+    /// whole grid where `M = 1`), lines along the last axis, each in-row axis padded by one
+    /// node either side, bands of about [`BAND_SITES`] places. How far sites reach beyond
+    /// their row is set later ([`Layout::reach`]).
+    pub(super) fn new<T: Real, const M: usize>(grid: &Grid<T, M>) -> Self {
+        let counts = grid.counts();
+        let in_row: Range<usize> = if M >= 2 { 1..M } else { 0..M };
+        let rows = if M >= 2 { counts[0] } else { 1 };
+        let row_len = grid.len() / rows;
+        let line_len = counts.last().copied().unwrap_or(1);
+        let lines_per_row = row_len / line_len;
+        let mut pad_strides = [0usize; M];
+        let mut padded_row = 1usize;
+        for a in in_row.clone().rev() {
+            pad_strides[a] = padded_row;
+            padded_row *= counts[a] + 2;
+        }
+        let line_pad_base: Vec<usize> = (0..lines_per_row)
+            .map(|l| {
+                let p = grid.multi_index(l * line_len);
+                in_row
+                    .clone()
+                    .map(|a| (p[a] + 1) * pad_strides[a])
+                    .sum::<usize>()
+            })
+            .collect();
+        let band = (BAND_SITES / padded_row).clamp(1, rows.max(1));
+        let mut layout = Layout {
+            rows,
+            row_len,
+            line_len,
+            lines_per_row,
+            padded_row,
+            line_pad_base,
+            node_lo: 0,
+            node_hi: 0,
+            band,
+            windows: if band == 1 { 3 } else { 2 },
+            scalar_bytes: std::mem::size_of::<T>(),
+            band_places: 0,
+            cache_len: 0,
+        };
+        layout.band_places = layout.skewed(band * padded_row);
+        layout.cache_len = layout.skewed(rows * padded_row);
+        layout
+    }
+
+    /// How many node rows below and above their own the sites of kinds whose stencils span
+    /// rows `lo..=hi` (relative to the site's) read.
+    pub(super) fn reach(&mut self, kinds: impl Iterator<Item = (isize, isize)>) {
+        let (mut lo, mut hi) = (0, 0);
+        for (row_lo, row_hi) in kinds {
+            lo = lo.max((-row_lo).max(0) as usize);
+            hi = hi.max(row_hi.max(0) as usize);
+        }
+        (self.node_lo, self.node_hi) = (lo, hi);
+    }
+
     /// Rows of the window of transposed node rows for sites reaching `lo` rows below and
     /// `hi` above their own: a band and its reach, plus room for a few more bands before the
     /// window's last `lo + hi` rows are moved to its front.

@@ -27,8 +27,10 @@
 //! transposed once, every potential's site rows are computed, and all their fluxes are
 //! gathered into one row before the force row is written, once.
 //!
-//! The kernel is called through the concrete potential type inside the hot loops; dynamic
-//! dispatch happens once per potential per band.
+//! A potential reaches the assembly type-erased ([`Kernels`]): one dynamic call per block of
+//! sites (up to [`BATCH`] sites for block kernels, [`BLOCK`] site by site), so the executors
+//! are compiled once per scalar and dimensions, whatever the potentials. Plans are read-only;
+//! everything an evaluation writes lies in a [`Workspace`].
 //!
 //! # Performance design
 //!
@@ -224,7 +226,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         t: T,
         force: &mut [[T; N]],
     ) -> Result<T> {
-        self.force_either(ws, x, t, force, true)
+        self.force_either(ws, x, t, force, ForceWrite::Overwrite)
     }
 
     /// [`Assembly::add_force`] with the caller's workspace.
@@ -235,7 +237,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         t: T,
         force: &mut [[T; N]],
     ) -> Result<T> {
-        self.force_either(ws, x, t, force, false)
+        self.force_either(ws, x, t, force, ForceWrite::Add)
     }
 
     fn force_either(
@@ -244,13 +246,13 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        overwrite: bool,
+        write: ForceWrite,
     ) -> Result<T> {
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
-        Ok(self.force_of(x, t, force, overwrite, &mut parts, 0))
+        Ok(self.force_of(x, t, force, write, &mut parts, 0))
     }
 
     /// The grid this potential is planned on.
@@ -279,7 +281,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        overwrite: bool,
+        write: ForceWrite,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
     ) -> T {
@@ -300,7 +302,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
                 };
                 workers.with(|worker| {
                     let scratch = &mut worker.scratch[k];
-                    plan.chunk_force(kernels, x, t, own, f, overwrite, scratch, energy)
+                    plan.chunk_force(kernels, x, t, own, f, write, scratch, energy)
                 });
             });
         ws.energy(k, plan.volume)

@@ -128,339 +128,437 @@ pub(super) struct Plan<T, const M: usize, const N: usize> {
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
+    /// The plan of a potential on `grid`, step by step: the potential's own checks, the
+    /// memory layout of the grid's rows, the evaluations grouped by where they sit, each
+    /// group planned as a site kind, then how far kinds reach and what a worker holds.
     pub(super) fn new(grid: &Grid<T, M>, kernels: &dyn ErasedKernels<T, M, N>) -> Result<Self> {
         let potential = kernels.potential();
-        for info in potential.terms() {
-            if let Some(axis) = info.max_fixed_axis() {
-                if axis >= M {
-                    return Err(Error::FixedAxis {
-                        potential: potential.name(),
-                        term: info.source,
-                        axis,
-                        m: M,
-                    });
-                }
-            }
-        }
-        potential.check_dimensions()?;
-        potential.check_coefficients()?;
-
-        let counts = grid.counts();
-        let strides = grid.strides();
-        let spacing = grid.spacing();
-        let in_row: Range<usize> = if M >= 2 { 1..M } else { 0..M };
-        let rows = if M >= 2 { counts[0] } else { 1 };
-        let row_len = grid.len() / rows;
-        let line_len = counts.last().copied().unwrap_or(1);
-        let lines_per_row = row_len / line_len;
-        let mut pad_strides = [0usize; M];
-        let mut padded_row = 1usize;
-        for a in in_row.clone().rev() {
-            pad_strides[a] = padded_row;
-            padded_row *= counts[a] + 2;
-        }
-        let line_pad_base: Vec<usize> = (0..lines_per_row)
-            .map(|l| {
-                let p = grid.multi_index(l * line_len);
-                in_row
-                    .clone()
-                    .map(|a| (p[a] + 1) * pad_strides[a])
-                    .sum::<usize>()
-            })
-            .collect();
-        let band = (BAND_SITES / padded_row).clamp(1, rows.max(1));
-        let mut layout = Layout {
-            rows,
-            row_len,
-            line_len,
-            lines_per_row,
-            padded_row,
-            line_pad_base,
-            node_lo: 0,
-            node_hi: 0,
-            band,
-            windows: if band == 1 { 3 } else { 2 },
-            scalar_bytes: std::mem::size_of::<T>(),
-            band_places: 0,
-            cache_len: 0,
-        };
-        layout.band_places = layout.skewed(band * padded_row);
-        layout.cache_len = layout.skewed(rows * padded_row);
-
-        // Group (term, assignment) pairs by staggered axes and stencil points.
-        type Key<const M: usize> = ([bool; M], Vec<[isize; M]>);
-        let mut keys: Vec<Key<M>> = Vec::new();
-        struct Proto {
-            body: Vec<SlotAt>,
-            rest: Vec<SlotAt>,
-            evals: Vec<(usize, Vec<usize>)>,
-            uses_q: bool,
-        }
-        let mut protos: Vec<Proto> = Vec::new();
-        for (term, info) in potential.terms().iter().enumerate() {
-            for index in info.assignments(M) {
-                let pl = place::<M>(info, &index);
-                let mut points: Vec<[isize; M]> = pl
-                    .body
-                    .iter()
-                    .chain(pl.rest.iter())
-                    .flat_map(|&s| slot_stencil(s, &pl.staggered, &spacing))
-                    .map(|p| p.offset)
-                    .collect();
-                if points.is_empty() {
-                    points.push([0; M]);
-                }
-                points.sort();
-                points.dedup();
-                let key = (pl.staggered, points);
-                let k = match keys.iter().position(|k| *k == key) {
-                    Some(k) => k,
-                    None => {
-                        keys.push(key);
-                        protos.push(Proto {
-                            body: Vec::new(),
-                            rest: Vec::new(),
-                            evals: Vec::new(),
-                            uses_q: false,
-                        });
-                        protos.len() - 1
-                    }
-                };
-                let p = &mut protos[k];
-                p.body.extend(pl.body);
-                p.rest.extend(pl.rest);
-                p.evals.push((term, index));
-                p.uses_q |= info.uses_q;
-            }
-        }
-
-        let linear = |o: &[isize; M]| -> isize { (0..M).map(|a| o[a] * strides[a] as isize).sum() };
-        let row_of = |o: &[isize; M]| -> isize {
-            if M >= 2 {
-                o[0]
-            } else {
-                0
-            }
-        };
-        let pad_of = |o: &[isize; M]| -> isize {
-            in_row.clone().map(|a| o[a] * pad_strides[a] as isize).sum()
-        };
-        let volume = grid.cell_volume();
-
-        let mut kinds = Vec::new();
+        check_potential(potential)?;
+        let mut layout = Layout::new(grid);
+        let offsets = Offsets::new(grid, &layout);
         let mut gather = SignedSum {
             groups: Vec::new(),
             sources: Vec::new(),
         };
-        let mut ring_slots = 0;
-        for ((staggered, points), mut proto) in keys.into_iter().zip(protos) {
-            proto.body.sort();
-            proto.body.dedup();
-            proto.rest.sort();
-            proto.rest.dedup();
-            let plan_slots = |slots: &[SlotAt]| -> Vec<SlotPlan<T>> {
-                slots
-                    .iter()
-                    .map(|&key| {
-                        let stencil: Vec<_> = slot_stencil(key, &staggered, &spacing)
-                            .iter()
-                            .map(|p| (p.offset, p.weight))
-                            .collect();
-                        let sum = SignedSum::factorise(&stencil);
-                        SlotPlan {
-                            key,
-                            points: sum.map(linear),
-                            taps: sum.map(|o| Tap {
-                                offset: row_of(o) * padded_row as isize + pad_of(o),
-                            }),
-                        }
-                    })
-                    .collect()
+        let mut kinds: Vec<Kind<T, M, N>> = Vec::new();
+        for group in group_evaluations(potential, &grid.spacing()) {
+            let first_slot = kinds.iter().map(|k| k.body.len()).sum();
+            let at = KindAt {
+                grid,
+                layout: &layout,
+                offsets: &offsets,
+                first_slot,
             };
-            let body = plan_slots(&proto.body);
-            let rest = plan_slots(&proto.rest);
-            let batch = batch_evals(kernels, &proto.body, &proto.rest, &proto.evals);
-            let mut in_kernel = in_kernel(&body, &batch);
-            let mut flux_scale = Vec::with_capacity(proto.body.len());
-            let mut transposed_slots = Vec::with_capacity(proto.body.len());
-            for (s, &key) in proto.body.iter().enumerate() {
-                // `∂E_h/∂x_n = V Σ_sites w_p flux(n - p)`: the slot's stencil, transposed and
-                // scaled by `-V`.
-                let stencil: Vec<_> = slot_stencil(key, &staggered, &spacing)
-                    .iter()
-                    .map(|p| (p.offset, p.weight))
-                    .collect();
-                let mut transposed = SignedSum::factorise(&stencil)
-                    .map(|o| GatherSource {
-                        ring_slot: ring_slots + s,
-                        row_delta: row_of(o),
-                        pad_offset: pad_of(o),
-                    })
-                    .scaled(-volume);
-                // A one-group stencil's scale moves into the slot's fluxes, which the kernels
-                // multiply at no extra cost a site, so the gather only adds and subtracts.
-                flux_scale.push(match &mut transposed.groups[..] {
-                    [one] => std::mem::replace(&mut one.scale, T::ONE),
-                    _ => T::ONE,
-                });
-                transposed_slots.push(transposed);
-            }
-            // A face's two slots are stored as their sum and difference where the kernels can
-            // ([`paired_gather`]); a face whose evaluations do not all read both slots in one
-            // order forms its slots in rows first instead.
-            let paired = (in_kernel == Some(InKernel::Corners))
-                .then(|| paired_gather(&transposed_slots, &batch))
-                .flatten();
-            if in_kernel == Some(InKernel::Corners) && paired.is_none() {
-                in_kernel = None;
-            }
-            let first_source = gather.sources.len();
-            match paired {
-                Some(pair) => gather.extend(pair),
-                None => transposed_slots.into_iter().for_each(|t| gather.extend(t)),
-            }
-            // A node at padded in-row place `p` reads this kind's flux rows at `p - offset`.
-            let read_offsets: Vec<isize> = gather.sources[first_source..]
-                .iter()
-                .map(|e| e.pad_offset)
-                .collect();
-            let mut indices = Vec::new();
-            let cleared = cleared_slots(body.len(), &batch);
-            let evals = proto
-                .evals
-                .into_iter()
-                .map(|(term, index)| {
-                    let start = indices.len();
-                    indices.extend(index);
-                    (term, start..indices.len())
-                })
-                .collect();
-
-            // The sites: base nodes whose every stencil point is a node in Q.
-            let exists = |g: usize| -> bool {
-                let p = grid.multi_index(g);
-                points.iter().all(|o| {
-                    (0..M).all(|a| {
-                        let c = p[a] as isize + o[a];
-                        c >= 0 && (c as usize) < counts[a]
-                    }) && grid.inside()[g.wrapping_add_signed(linear(o))]
-                })
-            };
-            let mut runs = Vec::new();
-            let mut line_runs = vec![0];
-            let mut sites = 0;
-            for line in 0..rows * lines_per_row {
-                let first = line * line_len;
-                let mut c = 0;
-                while c < line_len {
-                    if exists(first + c) {
-                        let start = c;
-                        while c < line_len && exists(first + c) {
-                            c += 1;
-                        }
-                        runs.push(Run {
-                            start: first + start,
-                            len: c - start,
-                            rest_at: sites,
-                        });
-                        sites += c - start;
-                    } else {
-                        c += 1;
-                    }
-                }
-                line_runs.push(runs.len());
-            }
-            let in_line = |l: usize| {
-                runs[line_runs[l]..line_runs[l + 1]]
-                    .iter()
-                    .map(move |run| (run.start - l * line_len, run.len))
-            };
-            // The rows with sites, and whether all their lines have the same runs (the rows of
-            // edges and faces along the first axis stop one short of the grid's).
-            let lines = line_runs.len() - 1;
-            let has_runs = |l: usize| line_runs[l + 1] > line_runs[l];
-            let first_line = (0..lines).find(|&l| has_runs(l)).unwrap_or(0);
-            let last_line = (0..lines).rev().find(|&l| has_runs(l)).unwrap_or(0);
-            let site_rows = first_line / lines_per_row..last_line / lines_per_row + 1;
-            let same_lines = (site_rows.start * lines_per_row..site_rows.end * lines_per_row)
-                .all(|l| in_line(l).eq(in_line(first_line)));
-            let mut row_runs = Vec::new();
-            let mut gaps = Vec::new();
-            if same_lines {
-                let mut covered = 0;
-                for &base in &layout.line_pad_base {
-                    for (c0, len) in in_line(first_line) {
-                        gaps.extend(covered..base + c0);
-                        row_runs.push((base + c0, len));
-                        covered = base + c0 + len;
-                    }
-                }
-                gaps.extend(covered..padded_row);
-                // Only the places some node's gather reads need zeros; the gather's values at
-                // other places (the pads) are never stored.
-                let is_node_place = |p: isize| {
-                    layout.line_pad_base.iter().any(|&b| {
-                        let b = b as isize;
-                        (b..b + line_len as isize).contains(&p)
-                    })
-                };
-                gaps.retain(|&g| read_offsets.iter().any(|&o| is_node_place(g as isize + o)));
-            }
-            let row_lo = points.iter().map(row_of).min().unwrap_or(0);
-            let row_hi = points.iter().map(row_of).max().unwrap_or(0);
-            let n_body = body.len();
-            kinds.push(Kind {
-                shift: site_shift(&staggered, &spacing),
-                row_lo,
-                row_hi,
-                body,
-                rest,
-                evals,
-                indices,
-                batch,
-                in_kernel,
-                cleared,
-                uses_q: proto.uses_q,
-                runs,
-                line_runs,
-                same_lines,
-                site_rows,
-                row_runs,
-                gaps,
-                flux_scale,
-                rest_data: Vec::new(),
-                cache_data: Vec::new(),
-                first_slot: ring_slots,
-                sites,
-            });
-            ring_slots += n_body;
+            kinds.push(Kind::plan(group, kernels, &at, &mut gather));
         }
-
-        layout.node_lo = kinds
-            .iter()
-            .map(|k| (-k.row_lo).max(0) as usize)
-            .max()
-            .unwrap_or(0);
-        layout.node_hi = kinds
-            .iter()
-            .map(|k| k.row_hi.max(0) as usize)
-            .max()
-            .unwrap_or(0);
-        let band_places = layout.band_places;
-        let scratch_len = ScratchLen {
-            nodes: layout.node_comp_stride(layout.node_lo, layout.node_hi) * N,
-            ring: ring_slots * layout.windows * N * band_places,
-            values: kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * N * BATCH,
-            densities: kinds.iter().map(|k| k.evals.len()).max().unwrap_or(0) * band_places,
-            acc: N * band_places,
-        };
+        layout.reach(kinds.iter().map(|k| (k.row_lo, k.row_hi)));
+        let scratch_len = ScratchLen::of(&layout, &kinds);
         Ok(Self {
             grid: grid.clone(),
             layout,
             kinds,
             gather: PlannedSum::new(gather, GatherSource::offset_to),
             scratch_len,
-            volume,
+            volume: grid.cell_volume(),
         })
+    }
+}
+
+/// The potential's checks that need no grid: its fixed axes exist in `M`, its literals in
+/// `M` and `N`, its coefficients are usable.
+fn check_potential<T: Real, const M: usize, const N: usize>(
+    potential: &dyn Potential<T, M, N>,
+) -> Result<()> {
+    for info in potential.terms() {
+        if let Some(axis) = info.max_fixed_axis() {
+            if axis >= M {
+                return Err(Error::FixedAxis {
+                    potential: potential.name(),
+                    term: info.source,
+                    axis,
+                    m: M,
+                });
+            }
+        }
+    }
+    potential.check_dimensions()?;
+    potential.check_coefficients()?;
+    Ok(())
+}
+
+/// The (term, assignment) evaluations that share sites: one staggering and one set of
+/// stencil points, so one jet a site serves them all.
+struct EvalGroup<const M: usize> {
+    staggered: [bool; M],
+    /// Every stencil point of every slot, sorted, each once.
+    points: Vec<[isize; M]>,
+    /// The body and rest slots read, sorted, each once.
+    body: Vec<SlotAt>,
+    rest: Vec<SlotAt>,
+    evals: Vec<(usize, Vec<usize>)>,
+    uses_q: bool,
+}
+
+/// Every evaluation of the potential's terms, grouped by staggered axes and stencil points,
+/// in order of first appearance.
+fn group_evaluations<T: Real, const M: usize, const N: usize>(
+    potential: &dyn Potential<T, M, N>,
+    spacing: &[T; M],
+) -> Vec<EvalGroup<M>> {
+    let mut groups: Vec<EvalGroup<M>> = Vec::new();
+    for (term, info) in potential.terms().iter().enumerate() {
+        for index in info.assignments(M) {
+            let pl = place::<M>(info, &index);
+            let mut points: Vec<[isize; M]> = pl
+                .body
+                .iter()
+                .chain(pl.rest.iter())
+                .flat_map(|&s| slot_stencil(s, &pl.staggered, spacing))
+                .map(|p| p.offset)
+                .collect();
+            if points.is_empty() {
+                points.push([0; M]);
+            }
+            points.sort();
+            points.dedup();
+            let same = |g: &EvalGroup<M>| g.staggered == pl.staggered && g.points == points;
+            let k = match groups.iter().position(same) {
+                Some(k) => k,
+                None => {
+                    groups.push(EvalGroup {
+                        staggered: pl.staggered,
+                        points,
+                        body: Vec::new(),
+                        rest: Vec::new(),
+                        evals: Vec::new(),
+                        uses_q: false,
+                    });
+                    groups.len() - 1
+                }
+            };
+            let g = &mut groups[k];
+            g.body.extend(pl.body);
+            g.rest.extend(pl.rest);
+            g.evals.push((term, index));
+            g.uses_q |= info.uses_q;
+        }
+    }
+    for g in &mut groups {
+        g.body.sort();
+        g.body.dedup();
+        g.rest.sort();
+        g.rest.dedup();
+    }
+    groups
+}
+
+/// A stencil offset in node units as the buffers see it: linear in node arrays, its row
+/// and padded in-row place in the windows and rings.
+struct Offsets<const M: usize> {
+    strides: [usize; M],
+    pad_strides: [usize; M],
+    /// The axes within a row: all but the first, or the only one of a curve.
+    in_row: Range<usize>,
+    padded_row: usize,
+}
+
+impl<const M: usize> Offsets<M> {
+    fn new<T: Real>(grid: &Grid<T, M>, layout: &Layout) -> Self {
+        let counts = grid.counts();
+        let in_row: Range<usize> = if M >= 2 { 1..M } else { 0..M };
+        let mut pad_strides = [0usize; M];
+        let mut padded = 1usize;
+        for a in in_row.clone().rev() {
+            pad_strides[a] = padded;
+            padded *= counts[a] + 2;
+        }
+        debug_assert_eq!(padded, layout.padded_row);
+        Self {
+            strides: grid.strides(),
+            pad_strides,
+            in_row,
+            padded_row: layout.padded_row,
+        }
+    }
+
+    fn linear(&self, o: &[isize; M]) -> isize {
+        (0..M).map(|a| o[a] * self.strides[a] as isize).sum()
+    }
+
+    fn row(&self, o: &[isize; M]) -> isize {
+        if M >= 2 {
+            o[0]
+        } else {
+            0
+        }
+    }
+
+    fn pad(&self, o: &[isize; M]) -> isize {
+        self.in_row
+            .clone()
+            .map(|a| o[a] * self.pad_strides[a] as isize)
+            .sum()
+    }
+
+    fn tap(&self, o: &[isize; M]) -> Tap {
+        Tap {
+            offset: self.row(o) * self.padded_row as isize + self.pad(o),
+        }
+    }
+}
+
+/// What planning one kind reads besides its group: the grid, the layout, the offsets, and
+/// the kind's first slot in the site ring.
+struct KindAt<'p, T, const M: usize> {
+    grid: &'p Grid<T, M>,
+    layout: &'p Layout,
+    offsets: &'p Offsets<M>,
+    first_slot: usize,
+}
+
+/// A kind's sites: runs along the last axis, line by line.
+struct Sites {
+    runs: Vec<Run>,
+    line_runs: Vec<usize>,
+    count: usize,
+}
+
+/// Where every line of a kind has the same runs: the rows with sites, each row's runs and
+/// the places between them a gather reads ([`Kind::row_runs`], [`Kind::gaps`]).
+struct LineShape {
+    same_lines: bool,
+    site_rows: Range<usize>,
+    row_runs: Vec<(usize, usize)>,
+    gaps: Vec<usize>,
+}
+
+impl<T: Real, const M: usize, const N: usize> Kind<T, M, N> {
+    /// One group of evaluations planned as a site kind: its slots' stencils, its block
+    /// kernels, its transposed stencils (added to `gather`), its sites.
+    fn plan(
+        group: EvalGroup<M>,
+        kernels: &dyn ErasedKernels<T, M, N>,
+        at: &KindAt<'_, T, M>,
+        gather: &mut SignedSum<T, GatherSource>,
+    ) -> Self {
+        let spacing = at.grid.spacing();
+        let body = slot_plans(&group.body, &group.staggered, &spacing, at.offsets);
+        let rest = slot_plans(&group.rest, &group.staggered, &spacing, at.offsets);
+        let batch = batch_evals(kernels, &group.body, &group.rest, &group.evals);
+        let mut in_kernel = in_kernel(&body, &batch);
+        let (flux_scale, transposed) = transposed_stencils(&group, at);
+        // A face's two slots are stored as their sum and difference where the kernels can
+        // ([`paired_gather`]); a face whose evaluations do not all read both slots in one
+        // order forms its slots in rows first instead.
+        let paired = (in_kernel == Some(InKernel::Corners))
+            .then(|| paired_gather(&transposed, &batch))
+            .flatten();
+        if in_kernel == Some(InKernel::Corners) && paired.is_none() {
+            in_kernel = None;
+        }
+        let first_source = gather.sources.len();
+        match paired {
+            Some(pair) => gather.extend(pair),
+            None => transposed.into_iter().for_each(|t| gather.extend(t)),
+        }
+        // A node at padded in-row place `p` reads this kind's flux rows at `p - offset`.
+        let read_offsets: Vec<isize> = gather.sources[first_source..]
+            .iter()
+            .map(|e| e.pad_offset)
+            .collect();
+        let cleared = cleared_slots(body.len(), &batch);
+        let mut indices = Vec::new();
+        let evals = group
+            .evals
+            .into_iter()
+            .map(|(term, index)| {
+                let start = indices.len();
+                indices.extend(index);
+                (term, start..indices.len())
+            })
+            .collect();
+        let sites = find_sites(at.grid, at.layout, &group.points, at.offsets);
+        let lines = line_shape(&sites, at.layout, &read_offsets);
+        let rows = group.points.iter().map(|o| at.offsets.row(o));
+        Kind {
+            shift: site_shift(&group.staggered, &spacing),
+            row_lo: rows.clone().min().unwrap_or(0),
+            row_hi: rows.max().unwrap_or(0),
+            body,
+            rest,
+            evals,
+            indices,
+            batch,
+            in_kernel,
+            cleared,
+            uses_q: group.uses_q,
+            runs: sites.runs,
+            line_runs: sites.line_runs,
+            same_lines: lines.same_lines,
+            site_rows: lines.site_rows,
+            row_runs: lines.row_runs,
+            gaps: lines.gaps,
+            flux_scale,
+            rest_data: Vec::new(),
+            cache_data: Vec::new(),
+            first_slot: at.first_slot,
+            sites: sites.count,
+        }
+    }
+}
+
+/// Each slot's stencil as a signed sum over node offsets and over window taps.
+fn slot_plans<T: Real, const M: usize>(
+    slots: &[SlotAt],
+    staggered: &[bool; M],
+    spacing: &[T; M],
+    offsets: &Offsets<M>,
+) -> Vec<SlotPlan<T>> {
+    slots
+        .iter()
+        .map(|&key| {
+            let stencil: Vec<_> = slot_stencil(key, staggered, spacing)
+                .iter()
+                .map(|p| (p.offset, p.weight))
+                .collect();
+            let sum = SignedSum::factorise(&stencil);
+            SlotPlan {
+                key,
+                points: sum.map(|o| offsets.linear(o)),
+                taps: sum.map(|o| offsets.tap(o)),
+            }
+        })
+        .collect()
+}
+
+/// Each body slot's transposed stencil as gather sources in the site ring, and the scale its
+/// fluxes take on their way there ([`Kind::flux_scale`]).
+fn transposed_stencils<T: Real, const M: usize>(
+    group: &EvalGroup<M>,
+    at: &KindAt<'_, T, M>,
+) -> (Vec<T>, Vec<SignedSum<T, GatherSource>>) {
+    let spacing = at.grid.spacing();
+    let volume = at.grid.cell_volume();
+    let mut flux_scale = Vec::with_capacity(group.body.len());
+    let mut transposed = Vec::with_capacity(group.body.len());
+    for (s, &key) in group.body.iter().enumerate() {
+        // `∂E_h/∂x_n = V Σ_sites w_p flux(n - p)`: the slot's stencil, transposed and scaled
+        // by `-V`.
+        let stencil: Vec<_> = slot_stencil(key, &group.staggered, &spacing)
+            .iter()
+            .map(|p| (p.offset, p.weight))
+            .collect();
+        let mut sum = SignedSum::factorise(&stencil)
+            .map(|o| GatherSource {
+                ring_slot: at.first_slot + s,
+                row_delta: at.offsets.row(o),
+                pad_offset: at.offsets.pad(o),
+            })
+            .scaled(-volume);
+        // A one-group stencil's scale moves into the slot's fluxes, which the kernels
+        // multiply at no extra cost a site, so the gather only adds and subtracts.
+        flux_scale.push(match &mut sum.groups[..] {
+            [one] => std::mem::replace(&mut one.scale, T::ONE),
+            _ => T::ONE,
+        });
+        transposed.push(sum);
+    }
+    (flux_scale, transposed)
+}
+
+/// The sites: base nodes whose every stencil point is a node in Q, as runs along each line.
+fn find_sites<T: Real, const M: usize>(
+    grid: &Grid<T, M>,
+    layout: &Layout,
+    points: &[[isize; M]],
+    offsets: &Offsets<M>,
+) -> Sites {
+    let counts = grid.counts();
+    let exists = |g: usize| -> bool {
+        let p = grid.multi_index(g);
+        points.iter().all(|o| {
+            (0..M).all(|a| {
+                let c = p[a] as isize + o[a];
+                c >= 0 && (c as usize) < counts[a]
+            }) && grid.inside()[g.wrapping_add_signed(offsets.linear(o))]
+        })
+    };
+    let line_len = layout.line_len;
+    let mut runs = Vec::new();
+    let mut line_runs = vec![0];
+    let mut count = 0;
+    for line in 0..layout.rows * layout.lines_per_row {
+        let first = line * line_len;
+        let mut c = 0;
+        while c < line_len {
+            if exists(first + c) {
+                let start = c;
+                while c < line_len && exists(first + c) {
+                    c += 1;
+                }
+                runs.push(Run {
+                    start: first + start,
+                    len: c - start,
+                    rest_at: count,
+                });
+                count += c - start;
+            } else {
+                c += 1;
+            }
+        }
+        line_runs.push(runs.len());
+    }
+    Sites {
+        runs,
+        line_runs,
+        count,
+    }
+}
+
+/// The rows with sites, and whether all their lines have the same runs (the rows of edges
+/// and faces along the first axis stop one short of the grid's); if so, a row's runs and the
+/// places between them that a node's gather reads at `read_offsets`.
+fn line_shape(sites: &Sites, layout: &Layout, read_offsets: &[isize]) -> LineShape {
+    let (runs, line_runs) = (&sites.runs, &sites.line_runs);
+    let (line_len, lines_per_row) = (layout.line_len, layout.lines_per_row);
+    let in_line = |l: usize| {
+        runs[line_runs[l]..line_runs[l + 1]]
+            .iter()
+            .map(move |run| (run.start - l * line_len, run.len))
+    };
+    let lines = line_runs.len() - 1;
+    let has_runs = |l: usize| line_runs[l + 1] > line_runs[l];
+    let first_line = (0..lines).find(|&l| has_runs(l)).unwrap_or(0);
+    let last_line = (0..lines).rev().find(|&l| has_runs(l)).unwrap_or(0);
+    let site_rows = first_line / lines_per_row..last_line / lines_per_row + 1;
+    let same_lines = (site_rows.start * lines_per_row..site_rows.end * lines_per_row)
+        .all(|l| in_line(l).eq(in_line(first_line)));
+    let mut row_runs = Vec::new();
+    let mut gaps = Vec::new();
+    if same_lines {
+        let mut covered = 0;
+        for &base in &layout.line_pad_base {
+            for (c0, len) in in_line(first_line) {
+                gaps.extend(covered..base + c0);
+                row_runs.push((base + c0, len));
+                covered = base + c0 + len;
+            }
+        }
+        gaps.extend(covered..layout.padded_row);
+        // Only the places some node's gather reads need zeros; the gather's values at other
+        // places (the pads) are never stored.
+        let is_node_place = |p: isize| {
+            layout.line_pad_base.iter().any(|&b| {
+                let b = b as isize;
+                (b..b + line_len as isize).contains(&p)
+            })
+        };
+        gaps.retain(|&g| read_offsets.iter().any(|&o| is_node_place(g as isize + o)));
+    }
+    LineShape {
+        same_lines,
+        site_rows,
+        row_runs,
+        gaps,
     }
 }

@@ -66,7 +66,12 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         }
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
-            e += a.force_of(x, t, force, k == 0, &mut parts, k);
+            let write = if k == 0 {
+                ForceWrite::Overwrite
+            } else {
+                ForceWrite::Add
+            };
+            e += a.force_of(x, t, force, write, &mut parts, k);
         }
         e
     }

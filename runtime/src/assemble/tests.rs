@@ -1,5 +1,6 @@
 use super::*;
 use crate::potential::{Axis, CoefficientError, TermInfo};
+use crate::signed_sum::RunShape;
 
 /// A face's slot over corners at node offsets `r00, r10, r01, r11` (one step along the
 /// last axis is one place): `∂_0` or `∂_1` with spacing 1.
@@ -94,7 +95,8 @@ fn a_sheets_gather_reads_its_last_axis_at_consecutive_places() {
         .collect();
     // Both axes' edges, then both axes' second differences: the last axis's of each at
     // consecutive places (bit 1).
-    let want = [Some(((1, 1, 2, false, 0b10), Some((2, 2, 2, true, 0b10))))];
+    let (edges, bends) = ((1, 1, 2, false, 0b10), (2, 2, 2, true, 0b10));
+    let want = [Some((RunShape::of(edges), Some(RunShape::of(bends))))];
     let kernels = Pointwise(SheetReads(&EDGES_AND_BENDS));
     let plan = Plan::<f64, 2, 3>::new(&grid, &kernels).unwrap();
     assert_eq!(plan.gather.run_shapes(), want);

@@ -1,5 +1,13 @@
 use super::*;
 
+/// How a pass stores the force: over what the buffer holds, or added to it (a potential
+/// after the first, evaluated on its own).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum ForceWrite {
+    Overwrite,
+    Add,
+}
+
 /// What a chunk's walk does at each row, for one potential or for all of a model's.
 pub(super) trait RowWork<T: Real> {
     /// Computes site rows `b..e` into window `w` of the site rings (and records the energies
@@ -44,12 +52,13 @@ pub(super) fn walk_chunk<T: Real, const N: usize>(
     own: &Range<usize>,
     buffers: ChunkBuffers<'_, T>,
     force: &mut [[T; N]],
-    overwrite: bool,
+    write: ForceWrite,
     work: &mut impl RowWork<T>,
 ) {
     let ChunkBuffers { nodes, acc } = buffers;
     let (pr, row_len, line_len) = (lay.padded_row, lay.row_len, lay.line_len);
     let (lo, hi) = (reach.0 as isize, reach.1 as isize);
+    let overwrite = write == ForceWrite::Overwrite;
     let capacity = lay.node_window_rows(reach.0, reach.1);
     let comp_stride = lay.node_comp_stride(reach.0, reach.1);
     let sites = SiteWindows {
@@ -195,7 +204,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         t: T,
         own: Range<usize>,
         force: &mut [[T; N]],
-        overwrite: bool,
+        write: ForceWrite,
         scratch: &mut Scratch<T, M, N>,
         energy: RowEnergy<'_, T>,
     ) {
@@ -221,7 +230,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             &own,
             buffers,
             force,
-            overwrite,
+            write,
             &mut one,
         );
         scratch.nodes = nodes;

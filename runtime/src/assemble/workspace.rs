@@ -188,6 +188,25 @@ pub(super) struct ScratchLen {
     pub(super) acc: usize,
 }
 
+impl ScratchLen {
+    /// What a worker holds for `kinds` laid out by `layout`: the node window, the site ring
+    /// of every body slot, a block of slot values, every evaluation's densities, a gather row.
+    pub(super) fn of<const N: usize, T, const M: usize>(
+        layout: &Layout,
+        kinds: &[Kind<T, M, N>],
+    ) -> Self {
+        let band_places = layout.band_places;
+        let ring_slots: usize = kinds.iter().map(|k| k.body.len()).sum();
+        ScratchLen {
+            nodes: layout.node_comp_stride(layout.node_lo, layout.node_hi) * N,
+            ring: ring_slots * layout.windows * N * band_places,
+            values: kinds.iter().map(|k| k.body.len()).max().unwrap_or(0).max(1) * N * BATCH,
+            densities: kinds.iter().map(|k| k.evals.len()).max().unwrap_or(0) * band_places,
+            acc: N * band_places,
+        }
+    }
+}
+
 impl<T: Real, const M: usize, const N: usize> Scratch<T, M, N> {
     pub(super) fn empty() -> Self {
         Self {
