@@ -71,7 +71,7 @@ impl<T: Real> Body<T> {
         let t = T::from_f64;
         let lo = [T::ZERO; 2];
         let hi = [t(size[0]), t(size[1])];
-        let grid = Grid::<T, 2>::from_box(lo, hi, [counts[0] - 1, counts[1] - 1]).unwrap();
+        let grid = Grid::<T, 2>::from_box_nodes(lo, hi, counts).unwrap();
         let h = grid.spacing();
         let rest: Vec<[T; 3]> = (0..grid.len())
             .map(|i| {

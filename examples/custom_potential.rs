@@ -73,7 +73,7 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     }
 
     let cells = NODES - 1;
-    let grid = Grid::<f64, 2>::from_box([0.0; 2], [1.0; 2], [cells, cells])?;
+    let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [1.0; 2], [cells, cells])?;
     let h = grid.spacing();
     let model = Model::builder(grid)
         .rest_shape(|q: &[f64; 2]| [q[0] - 0.5, 0.0, q[1] - 0.5])
@@ -102,7 +102,8 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let state = model.rest_state();
     let integrator = VelocityVerlet::new(&model);
     let nodes = model.grid().inside_count();
-    let mut scene = Scene::new(model, state, integrator, dt).write_frames(dir, frame_every)?;
+    let mut scene = Scene::new(model, state, integrator, dt);
+    scene.write_frames(dir, frame_every)?;
     let summary = scene.run(steps)?;
     println!("custom_potential ({NODES}×{NODES} nodes, dt = {dt:.3e} s): {summary}");
 

@@ -70,7 +70,7 @@ enum Side {
 
 fn run<T: Real>(sides: &[Side], n: usize, evaluations: usize) {
     let t = T::from_f64;
-    let grid = Grid::<T, 2>::from_box([T::ZERO; 2], [T::ONE; 2], [n - 1, n - 1])
+    let grid = Grid::<T, 2>::from_box_nodes([T::ZERO; 2], [T::ONE; 2], [n, n])
         .expect("a box grid of at least 3 × 3 nodes");
     // A curved rest shape, and a state displaced from it by a fixed pattern.
     let rest: Vec<[T; 3]> = (0..grid.len())

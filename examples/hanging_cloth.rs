@@ -43,7 +43,7 @@ fn main() -> ExitCode {
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let cells = NODES - 1;
-    let grid = Grid::<f64, 2>::from_box([0.0; 2], [SIDE; 2], [cells, cells])?;
+    let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [SIDE; 2], [cells, cells])?;
     let h = grid.spacing();
 
     // The sheet lies flat in the horizontal plane y = 0; q_0 runs along x, q_1 along z.
@@ -67,7 +67,8 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let state = model.rest_state();
     let integrator = VelocityVerlet::new(&model);
     let nodes = model.grid().inside_count();
-    let mut scene = Scene::new(model, state, integrator, dt).write_frames(dir, frame_every)?;
+    let mut scene = Scene::new(model, state, integrator, dt);
+    scene.write_frames(dir, frame_every)?;
     let summary = scene.run(steps)?;
     println!("hanging_cloth ({NODES}×{NODES} nodes, dt = {dt:.3e} s): {summary}");
 

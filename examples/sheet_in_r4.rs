@@ -56,7 +56,7 @@ fn flat(q: &[f64; 2]) -> [f64; 4] {
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let cells = NODES - 1;
-    let grid = Grid::<f64, 2>::from_box([0.0; 2], [SPAN; 2], [cells, cells])?;
+    let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [SPAN; 2], [cells, cells])?;
     let h = grid.spacing();
     let model = Model::builder(grid)
         .rest_shape(torus)
@@ -81,7 +81,8 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     common::clear_frames(dir)?;
     let integrator = VelocityVerlet::new(&model);
     let nodes = model.grid().inside_count();
-    let mut scene = Scene::new(model, state, integrator, dt).write_frames(dir, frame_every)?;
+    let mut scene = Scene::new(model, state, integrator, dt);
+    scene.write_frames(dir, frame_every)?;
     let summary = scene.run(steps)?;
     println!("sheet_in_r4 ({NODES}×{NODES} nodes in R^4, dt = {dt:.3e}): {summary}");
 

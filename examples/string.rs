@@ -48,7 +48,7 @@ fn helix(q: f64) -> [f64; 3] {
 }
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    let grid = Grid::<f64, 1>::from_box([0.0], [LENGTH], [CELLS])?;
+    let grid = Grid::<f64, 1>::from_box_cells([0.0], [LENGTH], [CELLS])?;
     let h = grid.spacing()[0];
     let tol = 0.25 * h;
     let model = Model::builder(grid)
@@ -72,7 +72,8 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let state = model.rest_state();
     let integrator = VelocityVerlet::new(&model);
     let nodes = model.grid().inside_count();
-    let mut scene = Scene::new(model, state, integrator, dt).write_frames(dir, frame_every)?;
+    let mut scene = Scene::new(model, state, integrator, dt);
+    scene.write_frames(dir, frame_every)?;
     let summary = scene.run(steps)?;
     println!("string ({nodes} nodes, dt = {dt:.3e} s): {summary}");
 

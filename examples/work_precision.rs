@@ -46,7 +46,7 @@ impl ModelFactory<2, 3> for Cloth {
     fn builder<T: Real>(&self) -> frechet::Result<ModelBuilder<T, 2, 3>> {
         let cells = NODES - 1;
         let side = T::from_f64(SIDE);
-        let grid = Grid::<T, 2>::from_box([T::ZERO; 2], [side; 2], [cells, cells])?;
+        let grid = Grid::<T, 2>::from_box_cells([T::ZERO; 2], [side; 2], [cells, cells])?;
         let tol = T::from_f64(0.25) * grid.spacing()[0];
         let c = T::from_f64;
         Ok(Model::builder(grid)

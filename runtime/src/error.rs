@@ -1,5 +1,7 @@
 //! Every way set-up or a simulation step can refuse its input, each naming what and where.
 
+use std::path::PathBuf;
+
 use crate::potential::{CoefficientError, DimensionError};
 
 /// Which part of a [`crate::model::State`] a value belongs to.
@@ -11,6 +13,8 @@ pub enum StatePart {
     Velocity,
     /// A force buffer.
     Force,
+    /// An acceleration buffer.
+    Acceleration,
 }
 
 impl core::fmt::Display for StatePart {
@@ -19,6 +23,7 @@ impl core::fmt::Display for StatePart {
             StatePart::Position => "position",
             StatePart::Velocity => "velocity",
             StatePart::Force => "force",
+            StatePart::Acceleration => "acceleration",
         })
     }
 }
@@ -26,9 +31,21 @@ impl core::fmt::Display for StatePart {
 /// An error of the runtime.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A grid axis has no nodes (or no cells, for a box and a resolution).
-    #[error("grid axis {axis} has zero resolution")]
+    /// A grid axis has no nodes (or no cells, for a box: fewer than two nodes).
+    #[error("grid axis {axis} has zero resolution (no nodes, or no cells of a box)")]
     ZeroResolution { axis: usize },
+    /// A box's corners along an axis are not finite, not increasing, or so far apart or so
+    /// close that the spacing is not a finite positive number.
+    #[error(
+        "box along axis {axis} is [{lo}, {hi}] with {cells} cells, but needs finite lo < hi \
+         and a finite positive spacing"
+    )]
+    BadBox {
+        axis: usize,
+        lo: f64,
+        hi: f64,
+        cells: usize,
+    },
     /// A grid spacing is not finite or not positive.
     #[error("grid spacing along axis {axis} is {value}, but must be finite and positive")]
     BadSpacing { axis: usize, value: f64 },
@@ -38,6 +55,9 @@ pub enum Error {
     /// The node count overflows `usize`.
     #[error("grid has too many nodes")]
     TooManyNodes,
+    /// The grid's node mask cannot be allocated.
+    #[error("a grid of {nodes} nodes does not fit in memory")]
+    GridTooLarge { nodes: usize },
     /// An explicit mask has the wrong number of entries.
     #[error("mask has {got} entries, but the grid has {expected} nodes")]
     MaskLength { expected: usize, got: usize },
@@ -54,7 +74,7 @@ pub enum Error {
     #[error("rest shape at node {node} has non-finite component {component}")]
     NonFiniteRestShape { node: usize, component: usize },
     /// A state has the wrong number of nodes.
-    #[error("state {part}s have {got} nodes, but the grid has {expected}")]
+    #[error("state {part} array has {got} nodes, but the grid has {expected}")]
     StateLength {
         part: StatePart,
         expected: usize,
@@ -64,6 +84,58 @@ pub enum Error {
     #[error("state {part} at node {node} has non-finite component {component}")]
     NonFiniteState {
         part: StatePart,
+        node: usize,
+        component: usize,
+    },
+    /// A time (a state's, or a time argument) is not finite.
+    #[error("time t = {t}, but must be finite")]
+    NonFiniteTime { t: f64 },
+    /// An energy is not finite (positions or velocities so large that it overflows, or a
+    /// potential that is singular there).
+    #[error("{what} at t = {t} is {value}, but must be finite")]
+    NonFiniteEnergy {
+        /// "internal energy", "potential energy" or "kinetic energy".
+        what: &'static str,
+        t: f64,
+        value: f64,
+    },
+    /// A computed force or acceleration is not finite.
+    #[error("{part} at node {node}, component {component}, is not finite at t = {t}")]
+    NonFiniteForce {
+        part: StatePart,
+        t: f64,
+        node: usize,
+        component: usize,
+    },
+    /// A time step would have produced a non-finite state (or a non-finite acceleration in
+    /// one of its stages); the state is left as it was before the step.
+    #[error(
+        "the step from t = {t} by dt = {dt} gives a non-finite {part} at node {node}, \
+         component {component} (state left as it was; is dt above the stability limit?)"
+    )]
+    NonFiniteStep {
+        t: f64,
+        dt: f64,
+        part: StatePart,
+        node: usize,
+        component: usize,
+    },
+    /// A task of rayon's thread pool called a model that another call is evaluating (calls
+    /// on one model run one at a time; other threads wait, a pool task cannot).
+    #[error("the model is busy with another call (evaluate one model per parallel task)")]
+    Busy,
+    /// A time step reached positions whose internal energy is not finite (they grow without
+    /// bound: the energy overflows well before the positions do); the state is left as it
+    /// was before the step. `node` and `component` locate the largest position.
+    #[error(
+        "the step from t = {t} by dt = {dt} gives a non-finite internal energy ({value}); the \
+         largest position is at node {node}, component {component} (state left as it was; is \
+         dt above the stability limit?)"
+    )]
+    StepEnergy {
+        t: f64,
+        dt: f64,
+        value: f64,
         node: usize,
         component: usize,
     },
@@ -87,6 +159,13 @@ pub enum Error {
     /// A free node in Q has no mass (no masked-in cell around it, or zero density there).
     #[error("node {node} (q = {q:?}) has zero mass")]
     ZeroMass { node: usize, q: Vec<f64> },
+    /// A free node's lumped mass is positive but has no finite inverse (a subnormal density
+    /// or cell volume), or is itself infinite.
+    #[error(
+        "node {node} (q = {q:?}) has mass {mass}, but needs a finite mass with a finite \
+         inverse (is the mass density or the cell volume subnormal, or huge?)"
+    )]
+    BadMass { node: usize, q: Vec<f64>, mass: f64 },
     /// A pinned node index is outside the grid or outside Q.
     #[error("pinned node {node} is not a node of Q (grid has {len} nodes)")]
     PinIndex { node: usize, len: usize },
@@ -100,9 +179,26 @@ pub enum Error {
     /// A time step is not finite or not positive.
     #[error("time step is {dt}, but must be finite and positive")]
     BadTimeStep { dt: f64 },
-    /// Writing output failed.
-    #[error("i/o error: {0}")]
-    Io(#[from] std::io::Error),
+    /// A time step so small next to the time that `t + dt == t`: a step would not advance.
+    #[error("time step {dt} does not advance t = {t} (t + dt rounds to t)")]
+    TimeStepTooSmall { dt: f64, t: f64 },
+    /// A file or folder operation failed.
+    #[error("cannot {op} `{path}`: {source}", path = path.display())]
+    Io {
+        /// What was being done, e.g. "create the frame folder".
+        op: &'static str,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Writing to a caller's writer failed.
+    #[error("cannot write {what}: {source}")]
+    Write {
+        /// What was being written, e.g. "an OBJ frame".
+        what: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// The runtime's result type.

@@ -43,6 +43,12 @@ impl<T: Real, const M: usize> Grid<T, M> {
             }
             len = len.checked_mul(counts[a]).ok_or(Error::TooManyNodes)?;
         }
+        // An impossible size is an error, not an abort inside the allocator.
+        let mut inside = Vec::new();
+        inside
+            .try_reserve_exact(len)
+            .map_err(|_| Error::GridTooLarge { nodes: len })?;
+        inside.resize(len, true);
         let mut strides = [1usize; M];
         for a in (0..M.saturating_sub(1)).rev() {
             strides[a] = strides[a + 1] * counts[a + 1];
@@ -52,30 +58,63 @@ impl<T: Real, const M: usize> Grid<T, M> {
             strides,
             origin,
             spacing,
-            inside: vec![true; len],
+            inside,
             inside_count: len,
         })
     }
 
-    /// The box `[lo, hi]` cut into `resolution[a]` cells along axis `a` (so
-    /// `resolution[a] + 1` nodes, the outer ones on the box's faces).
-    pub fn from_box(lo: [T; M], hi: [T; M], resolution: [usize; M]) -> Result<Self> {
+    /// The box `[lo, hi]` cut into `cells[a]` cells along axis `a`, so `cells[a] + 1` nodes,
+    /// the outer ones on the box's faces: `from_box_cells([0.0], [1.0], [4])` has 5 nodes,
+    /// spacing 0.25.
+    ///
+    /// Fails on zero cells (`ZeroResolution`), a box that is not finite with `lo < hi` or
+    /// whose spacing is not a finite positive number (`BadBox`), or too many nodes.
+    pub fn from_box_cells(lo: [T; M], hi: [T; M], cells: [usize; M]) -> Result<Self> {
         let mut counts = [0usize; M];
         let mut spacing = [T::ZERO; M];
         for a in 0..M {
-            if resolution[a] == 0 {
+            if cells[a] == 0 {
                 return Err(Error::ZeroResolution { axis: a });
             }
-            if !hi[a].is_finite() {
-                return Err(Error::BadOrigin {
+            let h = (hi[a] - lo[a]) / T::from_usize(cells[a]);
+            if !(lo[a].is_finite() && hi[a].is_finite() && lo[a] < hi[a])
+                || !(h.is_finite() && h > T::ZERO)
+            {
+                return Err(Error::BadBox {
                     axis: a,
-                    value: hi[a].to_f64(),
+                    lo: lo[a].to_f64(),
+                    hi: hi[a].to_f64(),
+                    cells: cells[a],
                 });
             }
-            counts[a] = resolution[a].checked_add(1).ok_or(Error::TooManyNodes)?;
-            spacing[a] = (hi[a] - lo[a]) / T::from_usize(resolution[a]);
+            counts[a] = cells[a].checked_add(1).ok_or(Error::TooManyNodes)?;
+            spacing[a] = h;
         }
         Self::new(counts, lo, spacing)
+    }
+
+    /// The box `[lo, hi]` with `nodes[a]` nodes along axis `a` (at least 2), the outer ones on
+    /// the box's faces: `from_box_nodes([0.0], [1.0], [5])` is
+    /// `from_box_cells([0.0], [1.0], [4])`.
+    pub fn from_box_nodes(lo: [T; M], hi: [T; M], nodes: [usize; M]) -> Result<Self> {
+        let mut cells = [0usize; M];
+        for a in 0..M {
+            if nodes[a] < 2 {
+                return Err(Error::ZeroResolution { axis: a });
+            }
+            cells[a] = nodes[a] - 1;
+        }
+        Self::from_box_cells(lo, hi, cells)
+    }
+
+    /// The box `[lo, hi]` cut into `cells[a]` cells along axis `a` (not nodes).
+    // Deprecated for users only: the crate's own unit tests still call it.
+    #[cfg_attr(
+        not(test),
+        deprecated(note = "takes cells, not nodes: use `from_box_cells` or `from_box_nodes`")
+    )]
+    pub fn from_box(lo: [T; M], hi: [T; M], cells: [usize; M]) -> Result<Self> {
+        Self::from_box_cells(lo, hi, cells)
     }
 
     /// Keeps in Q only the nodes whose position satisfies `inside`.
@@ -278,7 +317,7 @@ mod tests {
 
     #[test]
     fn box_and_mask() {
-        let g = Grid::<f64, 2>::from_box([-1.0; 2], [1.0; 2], [4, 4]).unwrap();
+        let g = Grid::<f64, 2>::from_box_cells([-1.0; 2], [1.0; 2], [4, 4]).unwrap();
         assert_eq!(g.counts(), [5, 5]);
         assert_eq!(g.spacing(), [0.5, 0.5]);
         assert_eq!(g.far_corner(), [1.0, 1.0]);
@@ -318,12 +357,12 @@ mod tests {
             Err(Error::BadSpacing { axis: 0, .. })
         ));
         assert!(matches!(
-            Grid::<f64, 1>::from_box([0.0], [1.0], [0]),
+            Grid::<f64, 1>::from_box_cells([0.0], [1.0], [0]),
             Err(Error::ZeroResolution { axis: 0 })
         ));
         assert!(matches!(
-            Grid::<f64, 1>::from_box([1.0], [0.0], [2]),
-            Err(Error::BadSpacing { axis: 0, .. })
+            Grid::<f64, 1>::from_box_cells([1.0], [0.0], [2]),
+            Err(Error::BadBox { axis: 0, .. })
         ));
         let g = Grid::<f64, 1>::new([3], [0.0], [1.0]).unwrap();
         assert!(matches!(

@@ -17,10 +17,10 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::io::{self, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::error::Result;
+use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::real::Real;
 
@@ -30,16 +30,24 @@ pub fn write_obj<T: Real, const M: usize, const N: usize>(
     grid: &Grid<T, M>,
     x: &[[T; N]],
     t: T,
-) -> io::Result<()> {
-    out.write_all(obj_string(grid, x, t).as_bytes())
+) -> Result<()> {
+    out.write_all(obj_string(grid, x, t)?.as_bytes())
+        .map_err(|source| Error::Write {
+            what: "an OBJ frame",
+            source,
+        })
 }
 
 /// One frame as OBJ text; see the module documentation for the layout.
+///
+/// Fails unless `x` has one entry per node, finite in Q, and `t` is finite: a frame never
+/// holds a non-finite vertex.
 pub fn obj_string<T: Real, const M: usize, const N: usize>(
     grid: &Grid<T, M>,
     x: &[[T; N]],
     t: T,
-) -> String {
+) -> Result<String> {
+    check_frame(grid, x, t)?;
     let mut s = String::new();
     let _ = writeln!(s, "# frechet frame: M = {M}, N = {N}, t = {t}");
     if N > 3 {
@@ -55,7 +63,7 @@ pub fn obj_string<T: Real, const M: usize, const N: usize>(
     for i in grid.nodes() {
         count += 1;
         vertex[i] = count;
-        let p = x.get(i).copied().unwrap_or([T::ZERO; N]);
+        let p = x[i];
         let c = |d: usize| if d < N { p[d].to_f64() } else { 0.0 };
         let _ = writeln!(s, "v {} {} {}", c(0), c(1), c(2));
         if N > 3 {
@@ -138,7 +146,34 @@ pub fn obj_string<T: Real, const M: usize, const N: usize>(
         }
         _ => {}
     }
-    s
+    Ok(s)
+}
+
+fn check_frame<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    x: &[[T; N]],
+    t: T,
+) -> Result<()> {
+    if x.len() != grid.len() {
+        return Err(Error::StateLength {
+            part: StatePart::Position,
+            expected: grid.len(),
+            got: x.len(),
+        });
+    }
+    if !t.is_finite() {
+        return Err(Error::NonFiniteTime { t: t.to_f64() });
+    }
+    for node in grid.nodes() {
+        if let Some(component) = x[node].iter().position(|c| !c.is_finite()) {
+            return Err(Error::NonFiniteState {
+                part: StatePart::Position,
+                node,
+                component,
+            });
+        }
+    }
+    Ok(())
 }
 
 fn face(s: &mut String, quad: [usize; 4]) {
@@ -159,9 +194,14 @@ pub struct FrameWriter {
 impl FrameWriter {
     /// Creates the folder if needed; numbering starts at 0.
     pub fn new(dir: impl AsRef<Path>) -> Result<Self> {
-        fs::create_dir_all(dir.as_ref())?;
+        let dir = dir.as_ref();
+        fs::create_dir_all(dir).map_err(|source| Error::Io {
+            op: "create the frame folder",
+            path: dir.to_path_buf(),
+            source,
+        })?;
         Ok(Self {
-            dir: dir.as_ref().to_path_buf(),
+            dir: dir.to_path_buf(),
             next: 0,
         })
     }
@@ -176,17 +216,23 @@ impl FrameWriter {
         self.next
     }
 
-    /// Writes the next frame and returns its path.
+    /// Writes the next frame and returns its path. Fails, writing nothing, on a bad frame
+    /// (see [`obj_string`]); an I/O error names the file.
     pub fn write<T: Real, const M: usize, const N: usize>(
         &mut self,
         grid: &Grid<T, M>,
         x: &[[T; N]],
         t: T,
     ) -> Result<PathBuf> {
+        let text = obj_string(grid, x, t)?;
         let path = self.dir.join(format!("frame_{:05}.obj", self.next));
-        let mut file = io::BufWriter::new(fs::File::create(&path)?);
-        write_obj(&mut file, grid, x, t)?;
-        file.flush()?;
+        if let Err(source) = fs::write(&path, text) {
+            return Err(Error::Io {
+                op: "write the frame",
+                path,
+                source,
+            });
+        }
         self.next += 1;
         Ok(path)
     }

@@ -199,7 +199,7 @@ impl Sweep {
         let energy_scale = reference
             .energy_start
             .abs()
-            .max(model.kinetic_energy(&at_end));
+            .max(model.kinetic_energy(&at_end)?);
         let reference = Reference {
             model,
             x: at_end.x,
@@ -310,9 +310,9 @@ impl<const N: usize> Trajectory<N> {
         for _ in 0..steps {
             match integrator.step(model, &mut state, h) {
                 Ok(()) => {}
-                // The previous step left a non-finite state: the run is unstable at this dt,
-                // which is a result, not a failure of the sweep.
-                Err(e @ Error::NonFiniteState { .. }) => {
+                // The step blew up: the run is unstable at this dt, which is a result, not a
+                // failure of the sweep.
+                Err(e @ Error::NonFiniteStep { .. }) => {
                     failure = Some(e);
                     break;
                 }
@@ -328,14 +328,19 @@ impl<const N: usize> Trajectory<N> {
                 .map(|p| core::array::from_fn(|d| p[d].to_f64()))
                 .collect()
         };
+        let energy_end = match model.total_energy(&state) {
+            Ok(e) => e.to_f64(),
+            // Finite but so large that the energy overflows: blown up as well.
+            Err(e @ Error::NonFiniteEnergy { .. }) => {
+                failure.get_or_insert(e);
+                f64::INFINITY
+            }
+            Err(e) => return Err(e),
+        };
         let (x, v, energy_end) = if failure.is_some() {
             (Vec::new(), Vec::new(), f64::INFINITY)
         } else {
-            (
-                widen(&state.x),
-                widen(&state.v),
-                model.total_energy(&state)?.to_f64(),
-            )
+            (widen(&state.x), widen(&state.v), energy_end)
         };
         Ok(Self {
             failure,
@@ -504,6 +509,13 @@ impl WorkPrecision {
 
     /// Writes one line per run, after a header, as comma-separated values.
     pub fn write_csv(&self, mut w: impl Write) -> Result<()> {
+        self.csv_lines(&mut w).map_err(|source| Error::Write {
+            what: "the work-precision table",
+            source,
+        })
+    }
+
+    fn csv_lines(&self, w: &mut impl Write) -> std::io::Result<()> {
         writeln!(
             w,
             "integrator,precision,dt,steps,force_evaluations,wall_s,max_error,rms_error,energy_drift"

@@ -1,7 +1,7 @@
 //! A body: a grid, the potentials acting on it with a rest shape, lumped masses and external
 //! loads and pins; and its state.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
 use crate::assemble::{check_positions, Assembly, Fused};
 use crate::error::{Error, Result, StatePart};
@@ -225,6 +225,15 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                     value: c.to_f64(),
                 });
             }
+            // A positive density whose cell share has no finite inverse (subnormal) would
+            // give a node an infinite inverse mass; name the node it lands on.
+            if c > T::ZERO && !(T::ONE / (c * share)).is_finite() {
+                return Err(Error::BadMass {
+                    node: i,
+                    q: q.iter().map(|v| v.to_f64()).collect(),
+                    mass: (c * share).to_f64(),
+                });
+            }
             for corner in 0..1usize << M {
                 let j = i
                     + (0..M)
@@ -245,7 +254,15 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                     q: grid.q(i).iter().map(|v| v.to_f64()).collect(),
                 });
             }
-            inv_mass[i] = T::ONE / mass[i];
+            let inv = T::ONE / mass[i];
+            if !(mass[i].is_finite() && inv.is_finite()) {
+                return Err(Error::BadMass {
+                    node: i,
+                    q: grid.q(i).iter().map(|v| v.to_f64()).collect(),
+                    mass: mass[i].to_f64(),
+                });
+            }
+            inv_mass[i] = inv;
         }
 
         let fused = Fused::new(&potentials);
@@ -260,6 +277,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             pinned,
             path_pins,
             paths,
+            busy: Mutex::new(()),
         })
     }
 }
@@ -279,6 +297,8 @@ pub struct Model<T: Real, const M: usize, const N: usize> {
     /// (node, index into `paths`) for nodes following a path.
     path_pins: Vec<(usize, usize)>,
     paths: Vec<PinPath<T, M, N>>,
+    /// Held while the potentials are evaluated; see [`Model::exclusive`].
+    busy: Mutex<()>,
 }
 
 impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
@@ -352,31 +372,51 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         state
     }
 
-    /// Checks lengths and that every position and velocity in Q is finite.
+    /// Checks lengths, that the time is finite and that every position and velocity in Q is
+    /// finite.
     pub fn check_state(&self, state: &State<T, N>) -> Result<()> {
-        let n = self.grid.len();
-        for (part, a) in [
-            (StatePart::Position, &state.x),
-            (StatePart::Velocity, &state.v),
-        ] {
-            if a.len() != n {
-                return Err(Error::StateLength {
-                    part,
-                    expected: n,
-                    got: a.len(),
-                });
-            }
-            for node in self.grid.nodes() {
-                if let Some(component) = a[node].iter().position(|c| !c.is_finite()) {
-                    return Err(Error::NonFiniteState {
-                        part,
-                        node,
-                        component,
-                    });
+        check_time(state.t)?;
+        self.check_positions(&state.x, StatePart::Position)?;
+        self.check_positions(&state.v, StatePart::Velocity)
+    }
+
+    /// Checks the length of a per-node array and that it is finite at every node of Q.
+    fn check_positions(&self, a: &[[T; N]], part: StatePart) -> Result<()> {
+        self.check_len(a.len(), part)?;
+        match self.first_non_finite(a) {
+            Some((node, component)) => Err(Error::NonFiniteState {
+                part,
+                node,
+                component,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// The first node of Q (and its component) where `a` is not finite.
+    pub(crate) fn first_non_finite(&self, a: &[[T; N]]) -> Option<(usize, usize)> {
+        // One branch-free pass over every node first (it vectorises); the mask is read only
+        // when something is not finite, since nodes outside Q may hold anything.
+        if all_finite(a) {
+            return None;
+        }
+        self.grid.nodes().find_map(|node| {
+            let component = a.get(node)?.iter().position(|c| !c.is_finite())?;
+            Some((node, component))
+        })
+    }
+
+    /// The node of Q and component where `|a|` is largest (where a blow-up shows first).
+    pub(crate) fn largest_component(&self, a: &[[T; N]]) -> (usize, usize) {
+        let mut best = (T::ZERO, 0, 0);
+        for node in self.grid.nodes() {
+            for (component, c) in a.get(node).into_iter().flatten().enumerate() {
+                if c.abs() > best.0 {
+                    best = (c.abs(), node, component);
                 }
             }
         }
-        Ok(())
+        (best.1, best.2)
     }
 
     fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
@@ -392,14 +432,19 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         }
     }
 
-    /// The sum of the potentials' discrete energies at positions `x`, time `t`.
+    /// The sum of the potentials' discrete energies at positions `x`, time `t`. Fails unless
+    /// `x` (in Q) and `t` are finite and so is the energy.
     pub fn internal_energy(&self, x: &[[T; N]], t: T) -> Result<T> {
-        self.check_len(x.len(), StatePart::Position)?;
-        Ok(self
+        check_time(t)?;
+        self.check_positions(x, StatePart::Position)?;
+        let one_at_a_time = self.exclusive()?;
+        let e = self
             .potentials
             .iter()
             .map(|p| p.energy_unchecked(x, t))
-            .fold(T::ZERO, |a, b| a + b))
+            .fold(T::ZERO, |a, b| a + b);
+        drop(one_at_a_time);
+        finite_energy("internal energy", e, t)
     }
 
     /// Internal energy plus the potential energy of gravity.
@@ -408,32 +453,70 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         for i in self.grid.nodes() {
             e += self.loads.gravity_energy(self.mass[i], &state.x[i]);
         }
-        Ok(e)
+        finite_energy("potential energy", e, state.t)
     }
 
-    /// `½ Σ m |v|²` over the nodes of Q.
-    pub fn kinetic_energy(&self, state: &State<T, N>) -> T {
+    /// `½ Σ m |v|²` over the nodes of Q. Fails unless the velocities (in Q) and the energy are
+    /// finite.
+    pub fn kinetic_energy(&self, state: &State<T, N>) -> Result<T> {
+        self.check_positions(&state.v, StatePart::Velocity)?;
         let mut e = T::ZERO;
         for i in self.grid.nodes() {
             let v = &state.v[i];
             e += T::HALF * self.mass[i] * v.iter().fold(T::ZERO, |s, &c| s + c * c);
         }
-        e
+        finite_energy("kinetic energy", e, state.t)
     }
 
     /// Kinetic plus potential energy.
     pub fn total_energy(&self, state: &State<T, N>) -> Result<T> {
-        Ok(self.kinetic_energy(state) + self.potential_energy(state)?)
+        let e = self.kinetic_energy(state)? + self.potential_energy(state)?;
+        finite_energy("total energy", e, state.t)
     }
 
     /// The internal force `-∇E_h(x)` at every node; returns the internal energy.
+    ///
+    /// Fails unless `t` and the energy are finite: a non-finite position that a potential
+    /// reads, or positions so large that the energy overflows (|x| ~ 1e154 in f64), make the
+    /// energy non-finite, and the error then names the first non-finite position if there is
+    /// one. Neither `x` nor the force is scanned: a pass over either costs 3% (in cache) to 8%
+    /// (not) of an evaluation. So positions no potential reads are not checked, and a potential
+    /// whose fluxes are unbounded where its density is finite (`sqrt(|d(r, j)|)` at an edge of
+    /// zero length) can give a non-finite force with `Ok`; the built-ins cannot. Integrators
+    /// check every acceleration ([`Model::accelerations`], fused with a pass they make anyway).
     pub fn internal_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        check_time(t)?;
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
-        Ok(self.internal_force_unchecked(x, t, force))
+        let e = self.internal_force_unchecked(x, t, force)?;
+        if e.is_finite() {
+            return Ok(e);
+        }
+        self.check_positions(x, StatePart::Position)?;
+        finite_energy("internal energy", e, t)
     }
 
-    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
+    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+        let _one_at_a_time = self.exclusive()?;
+        Ok(self.force_of_potentials(x, t, force))
+    }
+
+    /// Makes evaluations of this model one at a time: the assembly keeps its per-row energies
+    /// in the model, so two overlapping calls would sum each other's rows. Another thread
+    /// waits; a task of rayon's pool that finds the model busy fails with `Busy` instead,
+    /// since the call it waits for may be suspended beneath it on its own thread.
+    fn exclusive(&self) -> Result<MutexGuard<'_, ()>> {
+        match self.busy.try_lock() {
+            Ok(guard) => Ok(guard),
+            Err(TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+            Err(TryLockError::WouldBlock) if rayon::current_thread_index().is_none() => {
+                Ok(self.busy.lock().unwrap_or_else(|p| p.into_inner()))
+            }
+            Err(TryLockError::WouldBlock) => Err(Error::Busy),
+        }
+    }
+
+    fn force_of_potentials(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
         if self.potentials.is_empty() {
             force.fill([T::ZERO; N]);
             return T::ZERO;
@@ -451,32 +534,69 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Accelerations at positions `x`, velocities `v`, time `t`: internal force over mass plus
     /// gravity and damping at free nodes, zero at pinned nodes and outside Q. Returns the
     /// internal energy.
+    ///
+    /// Fails unless `t`, every acceleration and the energy are finite; a non-finite result is
+    /// reported as the first non-finite position or velocity in Q if there is one. The
+    /// energy costs nothing to check and overflows (near |x| ~ 1e154 in f64) long before
+    /// positions do, so a step that blows up is stopped early.
     pub fn accelerations(&self, x: &[[T; N]], v: &[[T; N]], t: T, acc: &mut [[T; N]]) -> Result<T> {
+        check_time(t)?;
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(v.len(), StatePart::Velocity)?;
-        self.check_len(acc.len(), StatePart::Force)?;
-        let e = self.internal_force_unchecked(x, t, acc);
+        self.check_len(acc.len(), StatePart::Acceleration)?;
+        let e = self.internal_force_unchecked(x, t, acc)?;
         let loads = self.loads;
+        // The finiteness check rides along this pass over the accelerations.
+        let mut finite = true;
         for ((a, &w), v) in acc.iter_mut().zip(&self.inv_mass).zip(v) {
             if w > T::ZERO {
                 let g = loads.acceleration(v);
                 for d in 0..N {
                     a[d] = a[d] * w + g[d];
+                    finite &= a[d].is_finite();
                 }
             } else {
                 *a = [T::ZERO; N];
             }
         }
-        Ok(e)
+        if finite && e.is_finite() {
+            return Ok(e);
+        }
+        self.check_positions(x, StatePart::Position)?;
+        self.check_positions(v, StatePart::Velocity)?;
+        match self.first_non_finite(acc) {
+            Some((node, component)) => Err(Error::NonFiniteForce {
+                part: StatePart::Acceleration,
+                t: t.to_f64(),
+                node,
+                component,
+            }),
+            None => finite_energy("internal energy", e, t),
+        }
+    }
+
+    /// Zeroes the velocity of every node held in place, so that it keeps its position over a
+    /// step (its acceleration is zero) whatever velocity the state gave it.
+    pub(crate) fn hold_pinned(&self, v: &mut [[T; N]]) {
+        for &i in &self.pinned {
+            v[i] = [T::ZERO; N];
+        }
     }
 
     /// Imposes the pins on a state that has just advanced by `dt` to `state.t`: nodes held in
     /// place get zero velocity; nodes on a path are put on it, with the path's mean velocity
     /// over the step.
-    pub fn constrain(&self, state: &mut State<T, N>, dt: T) {
-        for &i in &self.pinned {
-            state.v[i] = [T::ZERO; N];
+    ///
+    /// Fails (changing nothing) on wrong lengths, a non-finite time or a time step that is not
+    /// finite and positive.
+    pub fn constrain(&self, state: &mut State<T, N>, dt: T) -> Result<()> {
+        check_time(state.t)?;
+        if !(dt.is_finite() && dt > T::ZERO) {
+            return Err(Error::BadTimeStep { dt: dt.to_f64() });
         }
+        self.check_len(state.x.len(), StatePart::Position)?;
+        self.check_len(state.v.len(), StatePart::Velocity)?;
+        self.hold_pinned(&mut state.v);
         for &(i, p) in &self.path_pins {
             let q = self.grid.q(i);
             let now = (self.paths[p])(&q, state.t);
@@ -484,5 +604,41 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             state.x[i] = now;
             state.v[i] = core::array::from_fn(|d| (now[d] - before[d]) / dt);
         }
+        Ok(())
+    }
+}
+
+/// Whether every component of `a` is finite. `c - c` is 0 for a finite `c` and NaN
+/// otherwise; summed in eight independent lanes without an early exit, it vectorises, so the
+/// check reads `a` at about the speed of memory.
+fn all_finite<T: Real, const N: usize>(a: &[[T; N]]) -> bool {
+    let flat = a.as_flattened();
+    let mut lanes = [T::ZERO; 8];
+    let mut chunks = flat.chunks_exact(8);
+    for c in &mut chunks {
+        for k in 0..8 {
+            lanes[k] += c[k] - c[k];
+        }
+    }
+    lanes.iter().all(|l| l.is_finite()) && chunks.remainder().iter().all(|c| c.is_finite())
+}
+
+pub(crate) fn check_time<T: Real>(t: T) -> Result<()> {
+    if t.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NonFiniteTime { t: t.to_f64() })
+    }
+}
+
+fn finite_energy<T: Real>(what: &'static str, e: T, t: T) -> Result<T> {
+    if e.is_finite() {
+        Ok(e)
+    } else {
+        Err(Error::NonFiniteEnergy {
+            what,
+            t: t.to_f64(),
+            value: e.to_f64(),
+        })
     }
 }

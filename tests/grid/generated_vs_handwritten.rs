@@ -105,7 +105,7 @@ fn test_grids<const M: usize>() -> Vec<(&'static str, Grid<f64, M>)> {
         for (label, disc_label, rows, row) in long {
             let hi = core::array::from_fn(|a| if a == 0 { 0.1 } else { 1.0 });
             let cells = core::array::from_fn(|a| if a == 0 { rows - 1 } else { row - 1 });
-            let grid = Grid::from_box([0.0; M], hi, cells).unwrap();
+            let grid = Grid::from_box_cells([0.0; M], hi, cells).unwrap();
             out.push((disc_label, disc(&grid)));
             out.push((label, grid));
         }
@@ -170,7 +170,7 @@ fn generated_matches_handwritten_m3_n3() {
 #[test]
 fn replaced_rest_shape_renews_the_rest_caches() {
     let mut rng = Rng::new(77);
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0, 0.8], [23, 17]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0, 0.8], [23, 17]).unwrap();
     let (old, _) = rest_and_state::<2, 3>(&grid, &mut rng);
     let (new, x) = rest_and_state::<2, 3>(&grid, &mut rng);
     let new: Vec<[f64; 3]> = new.iter().map(|s| [s[0], 1.3 * s[1], s[2] - 0.2]).collect();

@@ -131,7 +131,7 @@ fn thread_independent<const M: usize, const N: usize>(model: &Model<f64, M, N>, 
 #[test]
 fn sheet_forces_are_thread_independent() {
     // Large enough to be cut into several chunks.
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [110, 90]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [110, 90]).unwrap();
     let grid = grid
         .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.2)
         .unwrap();
@@ -149,7 +149,7 @@ fn sheet_forces_are_thread_independent() {
 
 #[test]
 fn solid_forces_are_thread_independent() {
-    let grid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [20, 18, 16]).unwrap();
+    let grid: Grid<f64, 3> = Grid::from_box_cells([0.0; 3], [1.0; 3], [20, 18, 16]).unwrap();
     let mut rng = Rng::new(6);
     let model = Model::<f64, 3, 3>::builder(grid)
         .potential(Stretch::new(per_axis::<3>(&mut rng)))

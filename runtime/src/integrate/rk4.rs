@@ -1,7 +1,7 @@
 //! The classic fourth-order Runge–Kutta method on `(x, v)`: four force evaluations per
 //! step, fourth order in `dt`, not symplectic.
 
-use super::{axpy_in_place, axpy_into, check_step, Integrator};
+use super::{axpy_in_place, axpy_into, check_step, commit, in_step, size_state, Integrator};
 use crate::error::Result;
 use crate::model::{Model, State};
 use crate::real::Real;
@@ -14,6 +14,8 @@ pub struct Rk4<T, const N: usize> {
     /// Stage velocities and accelerations.
     kx: [Vec<[T; N]>; 4],
     kv: [Vec<[T; N]>; 4],
+    /// The step's result, made the state only when finite.
+    next: State<T, N>,
 }
 
 impl<T: Real, const N: usize> Rk4<T, N> {
@@ -26,6 +28,11 @@ impl<T: Real, const N: usize> Rk4<T, N> {
             v: z(),
             kx: [z(), z(), z(), z()],
             kv: [z(), z(), z(), z()],
+            next: State {
+                t: T::ZERO,
+                x: z(),
+                v: z(),
+            },
         }
     }
 }
@@ -45,26 +52,35 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for Rk4<T, N> 
         {
             b.resize(n, [T::ZERO; N]);
         }
+        size_state(&mut self.next, n);
         let half = T::HALF * dt;
         let t0 = state.t;
-        // Stage 1 at (x, v).
+        // Stage 1 at (x, v); held nodes do not drift in any stage.
         self.kx[0].clone_from(&state.v);
-        model.accelerations(&state.x, &state.v, t0, &mut self.kv[0])?;
+        model.hold_pinned(&mut self.kx[0]);
+        model
+            .accelerations(&state.x, &state.v, t0, &mut self.kv[0])
+            .map_err(|e| in_step(e, model, &state.x, t0, dt))?;
         // Stages 2..4 at (x + c dt kx, v + c dt kv).
         for (s, c) in [(1, half), (2, half), (3, dt)] {
             axpy_into(&mut self.x, &state.x, c, &self.kx[s - 1]);
             axpy_into(&mut self.v, &state.v, c, &self.kv[s - 1]);
+            model.hold_pinned(&mut self.v);
             self.kx[s].clone_from(&self.v);
-            model.accelerations(&self.x, &self.v, t0 + c, &mut self.kv[s])?;
+            model
+                .accelerations(&self.x, &self.v, t0 + c, &mut self.kv[s])
+                .map_err(|e| in_step(e, model, &self.x, t0, dt))?;
         }
         let sixth = dt / T::from_f64(6.0);
         let third = dt / T::from_f64(3.0);
+        let next = &mut self.next;
+        next.x.clone_from(&state.x);
+        next.v.clone_from(&state.v);
         for (s, w) in [(0, sixth), (1, third), (2, third), (3, sixth)] {
-            axpy_in_place(&mut state.x, w, &self.kx[s]);
-            axpy_in_place(&mut state.v, w, &self.kv[s]);
+            axpy_in_place(&mut next.x, w, &self.kx[s]);
+            axpy_in_place(&mut next.v, w, &self.kv[s]);
         }
-        state.t = t0 + dt;
-        model.constrain(state, dt);
-        Ok(())
+        next.t = t0 + dt;
+        commit(model, state, next, dt)
     }
 }

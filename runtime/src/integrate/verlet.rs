@@ -2,7 +2,7 @@
 //! conservative forces; one force evaluation per step, reusing the last one when the state
 //! has not changed since.
 
-use super::{axpy_in_place, check_step, Integrator};
+use super::{axpy_in_place, axpy_into, check_step, commit, in_step, size_state, Integrator};
 use crate::error::Result;
 use crate::model::{Model, State};
 use crate::real::Real;
@@ -11,6 +11,10 @@ use crate::real::Real;
 #[derive(Clone, Debug)]
 pub struct VelocityVerlet<T, const N: usize> {
     acc: Vec<[T; N]>,
+    /// The accelerations at the step's result, and the result itself, kept apart from `acc`
+    /// and the state until the result is known to be finite.
+    acc_next: Vec<[T; N]>,
+    next: State<T, N>,
     /// The state the accelerations in `acc` belong to (time and positions, and velocities for
     /// damping), if they are still valid.
     cached_t: Option<T>,
@@ -24,6 +28,12 @@ impl<T: Real, const N: usize> VelocityVerlet<T, N> {
         let n = model.grid().len();
         Self {
             acc: vec![[T::ZERO; N]; n],
+            acc_next: vec![[T::ZERO; N]; n],
+            next: State {
+                t: T::ZERO,
+                x: vec![[T::ZERO; N]; n],
+                v: vec![[T::ZERO; N]; n],
+            },
             cached_t: None,
             cached_x: vec![[T::ZERO; N]; n],
             cached_v: vec![[T::ZERO; N]; n],
@@ -50,17 +60,29 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for VelocityVe
 
     fn step(&mut self, model: &Model<T, M, N>, state: &mut State<T, N>, dt: T) -> Result<()> {
         check_step(model, state, dt)?;
+        let n = state.x.len();
         if !self.still_valid(state) {
-            self.acc.resize(state.x.len(), [T::ZERO; N]);
-            model.accelerations(&state.x, &state.v, state.t, &mut self.acc)?;
+            // `acc` is about to be overwritten: it belongs to no state until this succeeds.
+            self.cached_t = None;
+            self.acc.resize(n, [T::ZERO; N]);
+            model
+                .accelerations(&state.x, &state.v, state.t, &mut self.acc)
+                .map_err(|e| in_step(e, model, &state.x, state.t, dt))?;
         }
+        self.acc_next.resize(n, [T::ZERO; N]);
+        size_state(&mut self.next, n);
         let half = T::HALF * dt;
-        axpy_in_place(&mut state.v, half, &self.acc);
-        axpy_in_place(&mut state.x, dt, &state.v);
-        state.t += dt;
-        model.accelerations(&state.x, &state.v, state.t, &mut self.acc)?;
-        axpy_in_place(&mut state.v, half, &self.acc);
-        model.constrain(state, dt);
+        let next = &mut self.next;
+        axpy_into(&mut next.v, &state.v, half, &self.acc);
+        model.hold_pinned(&mut next.v);
+        axpy_into(&mut next.x, &state.x, dt, &next.v);
+        next.t = state.t + dt;
+        model
+            .accelerations(&next.x, &next.v, next.t, &mut self.acc_next)
+            .map_err(|e| in_step(e, model, &next.x, state.t, dt))?;
+        axpy_in_place(&mut next.v, half, &self.acc_next);
+        commit(model, state, next, dt)?;
+        core::mem::swap(&mut self.acc, &mut self.acc_next);
         if model.has_moving_pins() {
             // Moved pins invalidate the accelerations of their neighbours.
             self.cached_t = None;

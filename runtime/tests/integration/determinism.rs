@@ -23,7 +23,7 @@ fn sheet_forces_are_thread_independent() {
 }
 
 fn sheet_forces_are_thread_independent_on(cells: [usize; 2]) {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], cells).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], cells).unwrap();
     let grid = grid
         .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.2)
         .unwrap();
@@ -50,7 +50,7 @@ fn sheet_forces_are_thread_independent_on(cells: [usize; 2]) {
 
 #[test]
 fn solid_forces_are_thread_independent() {
-    let grid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [24, 20, 18]).unwrap();
+    let grid: Grid<f64, 3> = Grid::from_box_cells([0.0; 3], [1.0; 3], [24, 20, 18]).unwrap();
     let mut rng = Rng::new(6);
     let model = Model::<f64, 3, 3>::builder(grid)
         .potential(Stretch {
@@ -68,7 +68,7 @@ fn solid_forces_are_thread_independent() {
 
 #[test]
 fn f32_forces_are_thread_independent() {
-    let grid: Grid<f32, 2> = Grid::from_box([0.0; 2], [1.0; 2], [100, 90]).unwrap();
+    let grid: Grid<f32, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [100, 90]).unwrap();
     let model = Model::builder(grid)
         .potential(Stretch { c: [1.0f32; 2] })
         .potential(Bending { c: [0.1f32; 2] })
@@ -124,7 +124,7 @@ fn fused_pass_equals_potentials_one_by_one() {
     let mut rng = Rng::new(8);
     // Rows of 46 nodes gathered several at a time; rows of 141, one by one into the force.
     for cells in [[70, 45], [20, 140]] {
-        let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], cells).unwrap();
+        let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], cells).unwrap();
         let grid = grid.with_mask(|q| !(q[0] > 0.6 && q[1] > 0.5)).unwrap();
         let sheet = Model::<f64, 2, 4>::builder(grid)
             .potential(Stretch {
@@ -144,7 +144,7 @@ fn fused_pass_equals_potentials_one_by_one() {
             .unwrap();
         check_fused(&sheet, 3);
     }
-    let curve: Grid<f64, 1> = Grid::from_box([0.0], [1.0], [200]).unwrap();
+    let curve: Grid<f64, 1> = Grid::from_box_cells([0.0], [1.0], [200]).unwrap();
     let string = Model::<f64, 1, 3>::builder(curve)
         .potential(Bending { c: [0.2] })
         .potential(Stretch { c: [3.0] })
@@ -152,7 +152,7 @@ fn fused_pass_equals_potentials_one_by_one() {
         .build()
         .unwrap();
     check_fused(&string, 4);
-    let solid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [12, 10, 9]).unwrap();
+    let solid: Grid<f64, 3> = Grid::from_box_cells([0.0; 3], [1.0; 3], [12, 10, 9]).unwrap();
     let solid = Model::<f64, 3, 3>::builder(solid)
         .potential(Laplace { c: 0.5 })
         .potential(Shear {

@@ -11,7 +11,7 @@ use frechet_runtime::{
 /// A small free sheet in R^3 with every internal potential, started from a deformed,
 /// moving state.
 fn sheet() -> (Model<f64, 2, 3>, State<f64, 3>) {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [5, 5]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [5, 5]).unwrap();
     let model = Model::builder(grid)
         .potential(Stretch { c: [1.0, 1.2] })
         .potential(Shear {
@@ -123,7 +123,7 @@ fn rk4_converges_at_fourth_order() {
 
 #[test]
 fn masses_are_cell_shares() {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [2.0, 1.0], [8, 4]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [2.0, 1.0], [8, 4]).unwrap();
     let disc = grid
         .with_mask(|q| (q[0] - 1.0).hypot(q[1] - 0.5) < 0.6)
         .unwrap();
@@ -150,7 +150,7 @@ fn masses_are_cell_shares() {
 
 #[test]
 fn gravity_accelerates_free_nodes_and_pins_hold() {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [4, 4]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [4, 4]).unwrap();
     let g = [0.0, 0.0, -9.81];
     let model = Model::builder(grid.clone())
         .potential(Stretch { c: [1.0; 2] })

@@ -9,7 +9,7 @@ use frechet_runtime::{
 };
 
 fn grid() -> Grid<f64, 2> {
-    Grid::from_box([0.0; 2], [1.0; 2], [4, 4]).unwrap()
+    Grid::from_box_cells([0.0; 2], [1.0; 2], [4, 4]).unwrap()
 }
 
 fn flat(q: &[f64; 2]) -> [f64; 3] {
@@ -19,7 +19,7 @@ fn flat(q: &[f64; 2]) -> [f64; 3] {
 #[test]
 fn grid_errors() {
     assert!(matches!(
-        Grid::<f64, 2>::from_box([0.0; 2], [1.0; 2], [4, 0]),
+        Grid::<f64, 2>::from_box_cells([0.0; 2], [1.0; 2], [4, 0]),
         Err(Error::ZeroResolution { axis: 1 })
     ));
     assert!(matches!(
@@ -137,7 +137,7 @@ fn coefficient_and_axis_errors() {
             ..
         })
     ));
-    let g3: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [2, 2, 2]).unwrap();
+    let g3: Grid<f64, 3> = Grid::from_box_cells([0.0; 3], [1.0; 3], [2, 2, 2]).unwrap();
     let rest = vec![[0.0; 3]; g3.len()];
     assert!(Assembly::new(&g3, AxisTwo, &rest).is_ok());
 }

@@ -14,7 +14,7 @@ struct Chain;
 
 impl ModelFactory<1, 2> for Chain {
     fn builder<T: Real>(&self) -> Result<ModelBuilder<T, 1, 2>> {
-        let grid = Grid::from_box([T::ZERO], [T::ONE], [5])?;
+        let grid = Grid::from_box_cells([T::ZERO], [T::ONE], [5])?;
         Ok(Model::builder(grid)
             .rest_shape(|q: &[T; 1]| [q[0], T::ZERO])
             .potential(Stretch {

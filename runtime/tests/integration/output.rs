@@ -11,7 +11,7 @@ fn count(s: &str, prefix: &str) -> usize {
 
 #[test]
 fn sheet_obj_has_quads_over_masked_cells() {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [2.0, 1.0], [4, 2]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [2.0, 1.0], [4, 2]).unwrap();
     let l_shape = grid.with_mask(|q| !(q[0] > 1.0 && q[1] > 0.5)).unwrap();
     let x: Vec<[f64; 3]> = (0..l_shape.len())
         .map(|i| [l_shape.q(i)[0], l_shape.q(i)[1], 0.5])
@@ -67,7 +67,7 @@ fn string_obj_has_polylines_and_r4_extra_coordinates() {
 
 #[test]
 fn solid_obj_has_boundary_faces() {
-    let grid: Grid<f64, 3> = Grid::from_box([0.0; 3], [1.0; 3], [2, 3, 4]).unwrap();
+    let grid: Grid<f64, 3> = Grid::from_box_cells([0.0; 3], [1.0; 3], [2, 3, 4]).unwrap();
     let x: Vec<[f64; 3]> = (0..grid.len()).map(|i| grid.q(i)).collect();
     let obj = obj_string(&grid, &x, 0.0);
     assert_eq!(count(&obj, "f "), 2 * (2 * 3 + 3 * 4 + 2 * 4));
@@ -77,7 +77,7 @@ fn solid_obj_has_boundary_faces() {
 fn scene_writes_frames_and_summary() {
     let dir = std::env::temp_dir().join(format!("frechet-frames-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [4, 4]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [4, 4]).unwrap();
     let model = Model::builder(grid)
         .potential(Stretch { c: [1.0; 2] })
         .potential(Bending { c: [0.1; 2] })
@@ -88,9 +88,8 @@ fn scene_writes_frames_and_summary() {
         .unwrap();
     let state = model.rest_state();
     let verlet = VelocityVerlet::new(&model);
-    let mut scene = Scene::new(model, state, verlet, 1e-3)
-        .write_frames(&dir, 10)
-        .unwrap();
+    let mut scene = Scene::new(model, state, verlet, 1e-3);
+    scene.write_frames(&dir, 10).unwrap();
     let summary = scene.run(50).unwrap();
     println!("{summary}");
     assert_eq!(summary.steps, 50);

@@ -771,7 +771,7 @@ pub fn assert_same_bits<const N: usize>(
 /// The flat unit sheet in the plane `z = 0` on a `cells × cells` grid, the stage of the
 /// zig-zag tests.
 pub fn flat_sheet(cells: usize) -> (Grid<f64, 2>, Vec<[f64; 3]>) {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [cells, cells]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [cells, cells]).unwrap();
     let flat = (0..grid.len())
         .map(|i| [grid.q(i)[0], grid.q(i)[1], 0.0])
         .collect();

@@ -273,7 +273,7 @@ pub fn error<const N: usize, P: Potential<f64, 2, N> + 'static>(
     el: &dyn Fn([f64; 2]) -> [f64; N],
     phase: f64,
 ) -> f64 {
-    let grid = Grid::from_box([0.0; 2], [1.0; 2], [n, n]).unwrap();
+    let grid = Grid::from_box_cells([0.0; 2], [1.0; 2], [n, n]).unwrap();
     let s: Vec<[f64; N]> = (0..grid.len()).map(|i| rest(grid.q(i))).collect();
     let x: Vec<[f64; N]> = (0..grid.len()).map(|i| body(grid.q(i), phase)).collect();
     let asm = Assembly::new(&grid, potential, &s).unwrap();
