@@ -37,7 +37,7 @@ pub enum Error {
     /// A box's corners along an axis are not finite, not increasing, or so far apart or so
     /// close that the spacing is not a finite positive number.
     #[error(
-        "box along axis {axis} is [{lo}, {hi}] with {cells} cells, but needs finite lo < hi \
+        "box along axis {axis} is [{lo:?}, {hi:?}] with {cells} cells, but needs finite lo < hi \
          and a finite positive spacing"
     )]
     BadBox {
@@ -47,10 +47,10 @@ pub enum Error {
         cells: usize,
     },
     /// A grid spacing is not finite or not positive.
-    #[error("grid spacing along axis {axis} is {value}, but must be finite and positive")]
+    #[error("grid spacing along axis {axis} is {value:?}, but must be finite and positive")]
     BadSpacing { axis: usize, value: f64 },
     /// A grid origin or box corner is not finite.
-    #[error("grid origin along axis {axis} is {value}, but must be finite")]
+    #[error("grid origin along axis {axis} is {value:?}, but must be finite")]
     BadOrigin { axis: usize, value: f64 },
     /// The node count overflows `usize`.
     #[error("grid has too many nodes")]
@@ -88,11 +88,11 @@ pub enum Error {
         component: usize,
     },
     /// A time (a state's, or a time argument) is not finite.
-    #[error("time t = {t}, but must be finite")]
+    #[error("time is {t:?}, but must be finite")]
     NonFiniteTime { t: f64 },
     /// An energy is not finite (positions or velocities so large that it overflows, or a
     /// potential that is singular there).
-    #[error("{what} at t = {t} is {value}, but must be finite")]
+    #[error("{what} at t = {t:?} is {value:?}, but must be finite")]
     NonFiniteEnergy {
         /// "internal energy", "potential energy" or "kinetic energy".
         what: &'static str,
@@ -100,7 +100,7 @@ pub enum Error {
         value: f64,
     },
     /// A computed force or acceleration is not finite.
-    #[error("{part} at node {node}, component {component}, is not finite at t = {t}")]
+    #[error("{part} at node {node}, component {component}, is not finite at t = {t:?}")]
     NonFiniteForce {
         part: StatePart,
         t: f64,
@@ -110,7 +110,7 @@ pub enum Error {
     /// A time step would have produced a non-finite state (or a non-finite acceleration in
     /// one of its stages); the state is left as it was before the step.
     #[error(
-        "the step from t = {t} by dt = {dt} gives a non-finite {part} at node {node}, \
+        "the step from t = {t:?} by dt = {dt:?} gives a non-finite {part} at node {node}, \
          component {component} (state left as it was; is dt above the stability limit?)"
     )]
     NonFiniteStep {
@@ -128,7 +128,7 @@ pub enum Error {
     /// bound: the energy overflows well before the positions do); the state is left as it
     /// was before the step. `node` and `component` locate the largest position.
     #[error(
-        "the step from t = {t} by dt = {dt} gives a non-finite internal energy ({value}); the \
+        "the step from t = {t:?} by dt = {dt:?} gives a non-finite internal energy ({value:?}); the \
          largest position is at node {node}, component {component} (state left as it was; is \
          dt above the stability limit?)"
     )]
@@ -154,7 +154,7 @@ pub enum Error {
         m: usize,
     },
     /// The mass density is not finite, or negative, somewhere.
-    #[error("mass density at q = {q:?} is {value}, but must be finite and non-negative")]
+    #[error("mass density at q = {q:?} is {value:?}, but must be finite and non-negative")]
     BadMassDensity { q: Vec<f64>, value: f64 },
     /// A free node in Q has no mass (no masked-in cell around it, or zero density there).
     #[error("node {node} (q = {q:?}) has zero mass")]
@@ -162,7 +162,7 @@ pub enum Error {
     /// A free node's lumped mass is positive but has no finite inverse (a subnormal density
     /// or cell volume), or is itself infinite.
     #[error(
-        "node {node} (q = {q:?}) has mass {mass}, but needs a finite mass with a finite \
+        "node {node} (q = {q:?}) has mass {mass:?}, but needs a finite mass with a finite \
          inverse (is the mass density or the cell volume subnormal, or huge?)"
     )]
     BadMass { node: usize, q: Vec<f64>, mass: f64 },
@@ -170,17 +170,17 @@ pub enum Error {
     #[error("pinned node {node} is not a node of Q (grid has {len} nodes)")]
     PinIndex { node: usize, len: usize },
     /// A gravity or damping parameter is not finite (or damping is negative).
-    #[error("{what} is {value}, but must be finite{extra}")]
+    #[error("{what} is {value:?}, but must be finite{extra}")]
     BadParameter {
         what: &'static str,
         value: f64,
         extra: &'static str,
     },
     /// A time step is not finite or not positive.
-    #[error("time step is {dt}, but must be finite and positive")]
+    #[error("time step is {dt:?}, but must be finite and positive")]
     BadTimeStep { dt: f64 },
     /// A time step so small next to the time that `t + dt == t`: a step would not advance.
-    #[error("time step {dt} does not advance t = {t} (t + dt rounds to t)")]
+    #[error("time step {dt:?} does not advance t = {t:?} (t + dt rounds to t)")]
     TimeStepTooSmall { dt: f64, t: f64 },
     /// A file or folder operation failed.
     #[error("cannot {op} `{path}`: {source}", path = path.display())]

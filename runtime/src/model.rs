@@ -90,7 +90,8 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         self
     }
 
-    /// Pins these nodes where they are.
+    /// Pins these nodes (of Q) where the state a run starts from puts them, not at the rest
+    /// shape: their acceleration and velocity are zero.
     pub fn pin_nodes(mut self, nodes: impl IntoIterator<Item = usize>) -> Self {
         let nodes = nodes.into_iter().collect();
         self.pins.push(Pin {
@@ -100,7 +101,8 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         self
     }
 
-    /// Pins the nodes of Q whose `q` satisfies `predicate` where they are.
+    /// Pins the nodes of Q whose `q` satisfies `predicate` where the state a run starts from
+    /// puts them (see [`ModelBuilder::pin_nodes`]).
     pub fn pin_where(
         mut self,
         predicate: impl Fn(&[T; M]) -> bool + Send + Sync + 'static,

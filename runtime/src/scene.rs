@@ -52,7 +52,7 @@ impl fmt::Display for RunSummary {
 /// as it was), and every frame counted in `summary.frames` was written from a finite state.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "{error} (run stopped after {} steps, at t = {}, {} frames written)",
+    "{error} (run stopped after {} steps, at t = {:?}, {} frames written)",
     summary.steps,
     summary.t_end,
     summary.frames

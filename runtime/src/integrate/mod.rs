@@ -67,7 +67,10 @@ pub(crate) fn commit<T: Real, const M: usize, const N: usize>(
     dt: T,
 ) -> Result<()> {
     model.constrain(next, dt)?;
-    for (part, a) in [(StatePart::Position, &next.x), (StatePart::Velocity, &next.v)] {
+    for (part, a) in [
+        (StatePart::Position, &next.x),
+        (StatePart::Velocity, &next.v),
+    ] {
         if let Some((node, component)) = model.first_non_finite(a) {
             return Err(Error::NonFiniteStep {
                 t: state.t.to_f64(),

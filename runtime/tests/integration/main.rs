@@ -7,6 +7,7 @@
 mod common;
 mod reference;
 
+mod bad_inputs;
 mod continuum;
 mod determinism;
 mod dynamics;

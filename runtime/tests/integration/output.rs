@@ -16,7 +16,7 @@ fn sheet_obj_has_quads_over_masked_cells() {
     let x: Vec<[f64; 3]> = (0..l_shape.len())
         .map(|i| [l_shape.q(i)[0], l_shape.q(i)[1], 0.5])
         .collect();
-    let obj = obj_string(&l_shape, &x, 0.0);
+    let obj = obj_string(&l_shape, &x, 0.0).unwrap();
     assert_eq!(count(&obj, "v "), l_shape.inside_count());
     assert_eq!(count(&obj, "vt "), l_shape.inside_count());
     let cells = (0..l_shape.len())
@@ -52,7 +52,7 @@ fn string_obj_has_polylines_and_r4_extra_coordinates() {
     let x: Vec<[f64; 5]> = (0..7)
         .map(|i| [i as f64, 0.0, 0.0, 10.0 + i as f64, 20.0])
         .collect();
-    let obj = obj_string(&grid, &x, 0.5);
+    let obj = obj_string(&grid, &x, 0.5).unwrap();
     assert_eq!(count(&obj, "l "), 2);
     assert!(
         obj.contains("\nl 1 2 3\n") && obj.contains("\nl 4 5 6\n"),
@@ -69,7 +69,7 @@ fn string_obj_has_polylines_and_r4_extra_coordinates() {
 fn solid_obj_has_boundary_faces() {
     let grid: Grid<f64, 3> = Grid::from_box_cells([0.0; 3], [1.0; 3], [2, 3, 4]).unwrap();
     let x: Vec<[f64; 3]> = (0..grid.len()).map(|i| grid.q(i)).collect();
-    let obj = obj_string(&grid, &x, 0.0);
+    let obj = obj_string(&grid, &x, 0.0).unwrap();
     assert_eq!(count(&obj, "f "), 2 * (2 * 3 + 3 * 4 + 2 * 4));
 }
 
