@@ -77,9 +77,8 @@ impl<T: Real, const M: usize> Grid<T, M> {
                 return Err(Error::ZeroResolution { axis: a });
             }
             let h = (hi[a] - lo[a]) / T::from_usize(cells[a]);
-            if !(lo[a].is_finite() && hi[a].is_finite() && lo[a] < hi[a])
-                || !(h.is_finite() && h > T::ZERO)
-            {
+            let ordered = lo[a].is_finite() && hi[a].is_finite() && lo[a] < hi[a];
+            if !(ordered && h.is_finite() && h > T::ZERO) {
                 return Err(Error::BadBox {
                     axis: a,
                     lo: lo[a].to_f64(),

@@ -610,7 +610,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     }
 }
 
-/// Whether every component of `a` is finite. `c - c` is 0 for a finite `c` and NaN
+/// Whether every component of `a` is finite. `c · 0` is 0 for a finite `c` and NaN
 /// otherwise; summed in eight independent lanes without an early exit, it vectorises, so the
 /// check reads `a` at about the speed of memory.
 fn all_finite<T: Real, const N: usize>(a: &[[T; N]]) -> bool {
@@ -619,7 +619,7 @@ fn all_finite<T: Real, const N: usize>(a: &[[T; N]]) -> bool {
     let mut chunks = flat.chunks_exact(8);
     for c in &mut chunks {
         for k in 0..8 {
-            lanes[k] += c[k] - c[k];
+            lanes[k] += c[k] * T::ZERO;
         }
     }
     lanes.iter().all(|l| l.is_finite()) && chunks.remainder().iter().all(|c| c.is_finite())

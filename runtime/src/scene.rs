@@ -119,6 +119,9 @@ impl<T: Real, const M: usize, const N: usize> Scene<T, M, N> {
     /// Fails at the first error (a bad state or time step, a step that blows up, a frame that
     /// cannot be written), returning what was done until then in [`RunError::summary`]; the
     /// scene stays usable.
+    // The error carries the summary by value: it is returned once per run, so its size costs
+    // nothing, and boxing it would only make it harder to match.
+    #[allow(clippy::result_large_err)]
     pub fn run(&mut self, steps: usize) -> Result<RunSummary, RunError> {
         let start = Instant::now();
         let first = self.frames.as_ref().map_or(0, |(w, _)| w.written());
