@@ -312,7 +312,7 @@ impl<const N: usize> Trajectory<N> {
                 Ok(()) => {}
                 // The step blew up: the run is unstable at this dt, which is a result, not a
                 // failure of the sweep.
-                Err(e @ Error::NonFiniteStep { .. }) => {
+                Err(e @ (Error::NonFiniteStep { .. } | Error::StepEnergy { .. })) => {
                     failure = Some(e);
                     break;
                 }

@@ -208,6 +208,8 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
 
         // Lumped masses: each masked-in cell gives c_mass(centre) V / 2^M to each corner.
         let mut mass = vec![T::ZERO; grid.len()];
+        // Whether a positive density reached the node: a mass of zero is then an underflow.
+        let mut weighed = vec![false; grid.len()];
         let share = grid.cell_volume() / T::from_usize(1usize << M);
         let strides = grid.strides();
         let half: [T; M] = core::array::from_fn(|a| T::HALF * grid.spacing()[a]);
@@ -227,15 +229,6 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                     value: c.to_f64(),
                 });
             }
-            // A positive density whose cell share has no finite inverse (subnormal) would
-            // give a node an infinite inverse mass; name the node it lands on.
-            if c > T::ZERO && !(T::ONE / (c * share)).is_finite() {
-                return Err(Error::BadMass {
-                    node: i,
-                    q: q.iter().map(|v| v.to_f64()).collect(),
-                    mass: (c * share).to_f64(),
-                });
-            }
             for corner in 0..1usize << M {
                 let j = i
                     + (0..M)
@@ -243,6 +236,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                         .map(|a| strides[a])
                         .sum::<usize>();
                 mass[j] += c * share;
+                weighed[j] |= c > T::ZERO;
             }
         }
         let mut inv_mass = vec![T::ZERO; grid.len()];
@@ -250,12 +244,13 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             if pin_of[i] != usize::MAX {
                 continue;
             }
-            if mass[i] <= T::ZERO {
+            if mass[i] <= T::ZERO && !weighed[i] {
                 return Err(Error::ZeroMass {
                     node: i,
                     q: grid.q(i).iter().map(|v| v.to_f64()).collect(),
                 });
             }
+            // A subnormal density or cell volume gives a mass with no finite inverse.
             let inv = T::ONE / mass[i];
             if !(mass[i].is_finite() && inv.is_finite()) {
                 return Err(Error::BadMass {

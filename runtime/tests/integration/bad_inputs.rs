@@ -470,6 +470,17 @@ fn masses_with_no_finite_inverse_are_rejected_at_build() {
         }
         other => panic!("{:?}", other.err()),
     }
+    // A positive density whose share of a cell rounds to zero is not "no mass".
+    let r = Model::builder(grid())
+        .potential(Stretch { c: [1.0; 2] })
+        .rest_shape(flat)
+        .mass_density(5e-324)
+        .build();
+    assert!(
+        matches!(r, Err(Error::BadMass { mass, .. }) if mass == 0.0),
+        "{:?}",
+        r.err()
+    );
     // A subnormal cell volume does the same with a plain density.
     let tiny = Grid::<f64, 1>::from_box_cells([0.0], [1e-310], [10]).unwrap();
     let r = Model::<f64, 1, 3>::builder(tiny)
@@ -590,4 +601,33 @@ fn concurrent_calls_on_one_model_give_each_its_own_energy() {
             Err(e) => assert!(matches!(e, Error::Busy), "{e}"),
         }
     });
+}
+
+#[test]
+fn a_pin_path_that_leaves_the_reals_fails_the_step_naming_its_node() {
+    let grid = Grid::from_box_cells([0.0; 2], [1.0; 2], [4, 4]).unwrap();
+    let model = Model::builder(grid)
+        .potential(Stretch { c: [1.0; 2] })
+        .rest_shape(flat)
+        .pin_path(
+            |q| q[0] == 0.0 && q[1] == 0.5,
+            |q, t| [q[0], q[1], if t > 0.0 { f64::NAN } else { 0.0 }],
+        )
+        .build()
+        .unwrap();
+    let node = model.pinned()[0];
+    for kind in IntegratorKind::ALL {
+        let mut s = model.rest_state();
+        let before = s.clone();
+        let r = kind.build(&model).step(&model, &mut s, 1e-3);
+        assert!(
+            matches!(
+                r,
+                Err(Error::NonFiniteStep { part: StatePart::Position, node: n, component: 2, .. })
+                    if n == node
+            ),
+            "{kind}: {r:?}"
+        );
+        assert_eq!(s, before);
+    }
 }

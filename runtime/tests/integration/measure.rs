@@ -147,15 +147,17 @@ fn bad_sweeps_are_refused() {
 #[test]
 fn a_run_that_blows_up_is_a_result() {
     // Far past the stability limit (about 0.03 here), f32 overflows within the run.
+    // Each integrator, whichever way its step fails (a non-finite value or energy).
     let table = Sweep::new(5.0, [0.1])
-        .integrators([IntegratorKind::SymplecticEuler])
         .precisions([Precision::F32])
         .run(&Chain)
         .unwrap();
-    let run = &table.runs[0];
-    assert!(
-        run.max_error.is_infinite() && run.rms_error.is_infinite(),
-        "{run:?}"
-    );
-    assert!(!run.energy_drift.is_finite());
+    assert_eq!(table.runs.len(), IntegratorKind::ALL.len());
+    for run in &table.runs {
+        assert!(
+            run.max_error.is_infinite() && run.rms_error.is_infinite(),
+            "{run:?}"
+        );
+        assert!(!run.energy_drift.is_finite());
+    }
 }
