@@ -476,8 +476,8 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Fails unless `t` and the energy are finite: a non-finite position that a potential
     /// reads, or positions so large that the energy overflows (|x| ~ 1e154 in f64), make the
     /// energy non-finite, and the error then names the first non-finite position if there is
-    /// one. Neither `x` nor the force is scanned: a pass over either costs 3% (in cache) to 8%
-    /// (not) of an evaluation. So positions no potential reads are not checked, and a potential
+    /// one. Neither `x` nor the force is scanned: a pass over either costs about 3% of an
+    /// evaluation in cache, more out of it. So positions no potential reads are not checked, and a potential
     /// whose fluxes are unbounded where its density is finite (`sqrt(|d(r, j)|)` at an edge of
     /// zero length) can give a non-finite force with `Ok`; the built-ins cannot. Integrators
     /// check every acceleration ([`Model::accelerations`], fused with a pass they make anyway).
@@ -485,7 +485,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         check_time(t)?;
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
-        let e = self.internal_force_unchecked(x, t, force)?;
+        let e = self.evaluate_force(x, t, force)?;
         if e.is_finite() {
             return Ok(e);
         }
@@ -493,9 +493,10 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         finite_energy("internal energy", e, t)
     }
 
-    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
+    /// `internal_force_unchecked`, one call at a time.
+    fn evaluate_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
         let _one_at_a_time = self.exclusive()?;
-        Ok(self.force_of_potentials(x, t, force))
+        Ok(self.internal_force_unchecked(x, t, force))
     }
 
     /// Makes evaluations of this model one at a time: the assembly keeps its per-row energies
@@ -513,7 +514,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         }
     }
 
-    fn force_of_potentials(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
+    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
         if self.potentials.is_empty() {
             force.fill([T::ZERO; N]);
             return T::ZERO;
@@ -541,7 +542,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(v.len(), StatePart::Velocity)?;
         self.check_len(acc.len(), StatePart::Acceleration)?;
-        let e = self.internal_force_unchecked(x, t, acc)?;
+        let e = self.evaluate_force(x, t, acc)?;
         let loads = self.loads;
         // The finiteness check rides along this pass over the accelerations.
         let mut finite = true;
