@@ -476,11 +476,12 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Fails unless `t` and the energy are finite: a non-finite position that a potential
     /// reads, or positions so large that the energy overflows (|x| ~ 1e154 in f64), make the
     /// energy non-finite, and the error then names the first non-finite position if there is
-    /// one. Neither `x` nor the force is scanned: a pass over either costs about 3% of an
-    /// evaluation in cache, more out of it. So positions no potential reads are not checked, and a potential
-    /// whose fluxes are unbounded where its density is finite (`sqrt(|d(r, j)|)` at an edge of
-    /// zero length) can give a non-finite force with `Ok`; the built-ins cannot. Integrators
-    /// check every acceleration ([`Model::accelerations`], fused with a pass they make anyway).
+    /// one. Neither `x` nor the force is scanned: a pass over either costs 2.5–4% of an
+    /// evaluation (more the less of it is in cache). So positions no potential reads are not
+    /// checked, and a potential whose fluxes are unbounded where its density is finite
+    /// (`sqrt(|d(r, j)|)` at an edge of zero length) can give a non-finite force with `Ok`
+    /// (the built-ins' fluxes are finite wherever their energy is). Integrators check every
+    /// acceleration ([`Model::accelerations`], fused with a pass they make anyway).
     pub fn internal_force(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<T> {
         check_time(t)?;
         self.check_len(x.len(), StatePart::Position)?;
