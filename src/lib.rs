@@ -3,6 +3,8 @@
 //! for any compile-time `m` and `n`; the runtime assembles forces on a grid and integrates the
 //! motion.
 
+#![forbid(unsafe_code)]
+
 // Generated code names runtime items as `::frechet::...`; this makes those paths resolve
 // inside this crate too, where the built-in potentials are declared.
 extern crate self as frechet;

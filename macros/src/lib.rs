@@ -3,6 +3,8 @@
 //!
 //! Every stage works on `proc_macro2` only, so each is unit-tested on its own.
 
+#![forbid(unsafe_code)]
+
 extern crate proc_macro;
 
 mod ast;

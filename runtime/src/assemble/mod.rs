@@ -127,6 +127,7 @@ use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
 use crate::kernel::sums_in_lanes;
+use crate::model::{check_time, finite_energy};
 use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -213,9 +214,11 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
 
     /// [`Assembly::energy`] with the caller's workspace.
     pub fn energy_in(&self, ws: &mut Workspace<T, M, N>, x: &[[T; N]], t: T) -> Result<T> {
+        check_time(t)?;
         self.check_len(x.len(), StatePart::Position)?;
         let rows = self.plan.layout.rows;
-        Ok(self.energy_of(x, t, &mut ws.prepare(self.id, 1, rows), 0))
+        let e = self.energy_of(x, t, &mut ws.prepare(self.id, 1, rows), 0);
+        self.finite(e, x, t)
     }
 
     /// [`Assembly::force`] with the caller's workspace.
@@ -248,11 +251,32 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         force: &mut [[T; N]],
         write: ForceWrite,
     ) -> Result<T> {
+        check_time(t)?;
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
-        Ok(self.force_of(x, t, force, write, &mut parts, 0))
+        let e = self.force_of(x, t, force, write, &mut parts, 0);
+        self.finite(e, x, t)
+    }
+
+    /// `e` where it is finite; otherwise the first non-finite position of Q, or the energy.
+    /// The same contract as [`crate::Model::internal_force`]: neither `x` nor the force is
+    /// scanned unless the energy is not finite.
+    fn finite(&self, e: T, x: &[[T; N]], t: T) -> Result<T> {
+        if e.is_finite() {
+            return Ok(e);
+        }
+        for node in self.plan.grid.nodes() {
+            if let Some(component) = x[node].iter().position(|c| !c.is_finite()) {
+                return Err(Error::NonFiniteState {
+                    part: StatePart::Position,
+                    node,
+                    component,
+                });
+            }
+        }
+        finite_energy("internal energy", e, t)
     }
 
     /// The grid this potential is planned on.

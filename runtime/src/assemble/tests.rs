@@ -86,7 +86,7 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for SheetReads 
 /// face slots are paired in a block kernel, which these terms have not.
 #[test]
 fn a_sheets_gather_reads_its_last_axis_at_consecutive_places() {
-    let grid = Grid::<f64, 2>::from_box([0.0; 2], [1.0, 0.7], [11, 8]).unwrap();
+    let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [1.0, 0.7], [11, 8]).unwrap();
     let rest: Vec<[f64; 3]> = (0..grid.len())
         .map(|i| {
             let q = grid.q(i);

@@ -29,7 +29,7 @@ fn evaluate<const M: usize, const N: usize>(
 }
 
 fn sheet(potentials: usize) -> Model<f64, 2, 3> {
-    let grid: Grid<f64, 2> = Grid::from_box([0.0; 2], [1.0; 2], [40, 33]).unwrap();
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [40, 33]).unwrap();
     let grid = grid
         .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.15)
         .unwrap();
@@ -84,7 +84,7 @@ fn check_concurrent<const M: usize, const N: usize>(model: &Model<f64, M, N>) {
 fn concurrent_evaluations_of_one_model_agree_with_one_at_a_time() {
     check_concurrent(&sheet(4));
     check_concurrent(&sheet(1));
-    let curve: Grid<f64, 1> = Grid::from_box([0.0], [1.0], [300]).unwrap();
+    let curve: Grid<f64, 1> = Grid::from_box_cells([0.0], [1.0], [300]).unwrap();
     let string = Model::<f64, 1, 3>::builder(curve)
         .potential(Bending { c: [0.2] })
         .potential(Stretch { c: [3.0] })
