@@ -5,13 +5,13 @@
 //!
 //! Set-up groups the (term, outer assignment) pairs of a potential into *site kinds*: pairs
 //! with the same staggered axes and the same stencil points share sites and jets (see
-//! [`crate::stencil`]). For each kind it lists the sites that exist as runs along the last
+//! `crate::stencil`). For each kind it lists the sites that exist as runs along the last
 //! axis and stores the rest shape's slots at every site, so the rest shape costs nothing per
 //! evaluation.
 //!
 //! The grid is cut into chunks of *rows* (slabs of constant first coordinate; the whole grid
 //! is one row when `M = 1`). A chunk walks its rows in order, a *band* of rows at a time
-//! (about [`BAND_SITES`] places, so many short rows or one long one): it transposes the node
+//! (about `BAND_SITES` places, so many short rows or one long one): it transposes the node
 //! rows the band's sites read into a window of coordinate-major rows, computes the fluxes of
 //! the band's site rows (every kind) into a window of the site ring, then gathers every node
 //! row `i` whose site rows `i - 1 ..= i + 1` are computed, with the transposed stencils. The
@@ -23,12 +23,12 @@
 //! per row (evaluation by evaluation, run by run) and then over rows in order. So the cut may
 //! follow the thread pool: one chunk on one thread, about four per thread otherwise.
 //!
-//! A model with several potentials runs them in one such pass ([`Fused`]): each node row is
+//! A model with several potentials runs them in one such pass (`Fused`): each node row is
 //! transposed once, every potential's site rows are computed, and all their fluxes are
 //! gathered into one row before the force row is written, once.
 //!
 //! A potential reaches the assembly type-erased ([`Kernels`]): one dynamic call per block of
-//! sites (up to [`BATCH`] sites for block kernels, [`BLOCK`] site by site), so the executors
+//! sites (up to `BATCH` sites for block kernels, `BLOCK` site by site), so the executors
 //! are compiled once per scalar and dimensions, whatever the potentials. Plans are read-only;
 //! everything an evaluation writes lies in a [`Workspace`].
 //!
@@ -37,7 +37,7 @@
 //! Everything that depends only on the grid, the potential and the rest shape is decided at
 //! set-up: site kinds, runs of existing sites, stencils as taps on the node window and the
 //! transposed stencils as sources in the site rings, both as *signed sums* (one scale times
-//! `Σ x⁺ − Σ x⁻`, see [`crate::signed_sum`]), the rest slots at every site, and the *rest
+//! `Σ x⁺ − Σ x⁻`, see `crate::signed_sum`), the rest slots at every site, and the *rest
 //! caches* of the block kernels ([`crate::block::BlockKernels::term_rest_block`]: rest lengths, rest
 //! curvatures, rest inner products). An evaluation allocates nothing.
 //!
@@ -45,7 +45,7 @@
 //! so every stage is a straight loop over sites that the compiler vectorises:
 //!
 //! - Where the potential offers block kernels for every evaluation of a kind (decided at
-//!   set-up), a block of up to [`BATCH`] sites never builds a jet and each evaluation is one
+//!   set-up), a block of up to `BATCH` sites never builds a jet and each evaluation is one
 //!   kernel call over the block ([`crate::block::BlockKernels::term_flux_block`]). Where every line has
 //!   the same runs, one run of blocks covers a band's rows from its first site to its last:
 //!   rows are padded alike in the node window, the site ring and the rest caches, so every
@@ -56,19 +56,19 @@
 //!   slot values each. The flux rows are the block's rows of the site ring itself, written
 //!   by the first evaluation that reads a slot (`FRESH`) and added to by later ones; the
 //!   rest shape enters only through the cached rows.
-//! - Otherwise sites are processed in blocks of [`BLOCK`] along a run, stage by stage: slot
+//! - Otherwise sites are processed in blocks of `BLOCK` along a run, stage by stage: slot
 //!   values fill rows as above and are written into the block's jets; only the flux slots the
 //!   kind reads are cleared, and only they are copied into the ring. The kernel loop runs
 //!   evaluation by evaluation, so the term number and its index slice are invariant in it and
 //!   the inlined kernel's `match term` and index loads leave the loop.
 //! - Where a slot's transposed stencil is one signed group, its scale (`−V` times the
-//!   stencil's weight) is the slot's [`Kind::flux_scale`]: block kernels multiply it into
+//!   stencil's weight) is the slot's `Kind::flux_scale`: block kernels multiply it into
 //!   their fluxes at one multiplication a site (the per-site path as it copies fluxes into
 //!   the ring), so the gather adds `f += Σ s⁺ − Σ s⁻` without multiplying. A face's two
-//!   slots are stored paired, sum and difference ([`paired_gather`]), so each corner reads
+//!   slots are stored paired, sum and difference (`paired_gather`), so each corner reads
 //!   one row. The gather takes runs of groups of one shape per pass, each source a
 //!   contiguous run of ring rows. Where a row is one line (`M ≤ 2`) and a row alone pays
-//!   a pass's set-up (at least [`ROW_BY_ROW`] nodes), or a row is gathered alone anyway,
+//!   a pass's set-up (at least `ROW_BY_ROW` nodes), or a row is gathered alone anyway,
 //!   the pass stores the force itself, a node's components interleaved, as a hand-written
 //!   kernel does. Otherwise the node rows whose site rows all lie in one window of the site
 //!   ring (all of a band's but its first one or two) are one pass over all their padded
