@@ -253,6 +253,20 @@ impl<T: Real, const M: usize> Grid<T, M> {
             .map(|(i, _)| i)
     }
 
+    /// The first node of Q (and its component) where the per-node array `a` is not finite;
+    /// entries of nodes outside Q, and past `a`'s end, are not looked at.
+    pub(crate) fn first_non_finite<const N: usize>(&self, a: &[[T; N]]) -> Option<(usize, usize)> {
+        // One branch-free pass over every node first (it vectorises); the mask is read only
+        // when something is not finite, since nodes outside Q may hold anything.
+        if all_finite(a) {
+            return None;
+        }
+        self.nodes().find_map(|node| {
+            let component = a.get(node)?.iter().position(|c| !c.is_finite())?;
+            Some((node, component))
+        })
+    }
+
     /// Whether the cell whose lowest corner is node `i` exists and has every corner in Q.
     pub fn cell_inside(&self, i: usize) -> bool {
         let p = self.multi_index(i);
@@ -288,6 +302,21 @@ impl<T: Real, const M: usize> Grid<T, M> {
         }
         vol
     }
+}
+
+/// Whether every component of `a` is finite. `c · 0` is 0 for a finite `c` and NaN
+/// otherwise; summed in eight independent lanes without an early exit, it vectorises, so the
+/// check reads `a` at about the speed of memory.
+fn all_finite<T: Real, const N: usize>(a: &[[T; N]]) -> bool {
+    let flat = a.as_flattened();
+    let mut lanes = [T::ZERO; 8];
+    let mut chunks = flat.chunks_exact(8);
+    for c in &mut chunks {
+        for k in 0..8 {
+            lanes[k] += c[k] * T::ZERO;
+        }
+    }
+    lanes.iter().all(|l| l.is_finite()) && chunks.remainder().iter().all(|c| c.is_finite())
 }
 
 #[cfg(test)]

@@ -164,16 +164,14 @@ fn check_frame<T: Real, const M: usize, const N: usize>(
     if !t.is_finite() {
         return Err(Error::NonFiniteTime { t: t.to_f64() });
     }
-    for node in grid.nodes() {
-        if let Some(component) = x[node].iter().position(|c| !c.is_finite()) {
-            return Err(Error::NonFiniteState {
-                part: StatePart::Position,
-                node,
-                component,
-            });
-        }
+    match grid.first_non_finite(x) {
+        Some((node, component)) => Err(Error::NonFiniteState {
+            part: StatePart::Position,
+            node,
+            component,
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 fn face(s: &mut String, quad: [usize; 4]) {

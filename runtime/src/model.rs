@@ -374,7 +374,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Checks the length of a per-node array and that it is finite at every node of Q.
     fn check_positions(&self, a: &[[T; N]], part: StatePart) -> Result<()> {
         self.check_len(a.len(), part)?;
-        match self.first_non_finite(a) {
+        match self.grid.first_non_finite(a) {
             Some((node, component)) => Err(Error::NonFiniteState {
                 part,
                 node,
@@ -382,19 +382,6 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             }),
             None => Ok(()),
         }
-    }
-
-    /// The first node of Q (and its component) where `a` is not finite.
-    pub(crate) fn first_non_finite(&self, a: &[[T; N]]) -> Option<(usize, usize)> {
-        // One branch-free pass over every node first (it vectorises); the mask is read only
-        // when something is not finite, since nodes outside Q may hold anything.
-        if all_finite(a) {
-            return None;
-        }
-        self.grid.nodes().find_map(|node| {
-            let component = a.get(node)?.iter().position(|c| !c.is_finite())?;
-            Some((node, component))
-        })
     }
 
     /// The node of Q and component where `|a|` is largest (where a blow-up shows first).
@@ -496,11 +483,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         self.check_len(x.len(), StatePart::Position)?;
         self.check_len(force.len(), StatePart::Force)?;
         let e = self.potentials.force(ws, x, t, force);
-        if e.is_finite() {
-            return Ok(e);
-        }
-        self.check_positions(x, StatePart::Position)?;
-        finite_energy("internal energy", e, t)
+        finite_internal_energy(&self.grid, e, x, t)
     }
 
     fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
@@ -541,7 +524,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         }
         self.check_positions(x, StatePart::Position)?;
         self.check_positions(v, StatePart::Velocity)?;
-        match self.first_non_finite(acc) {
+        match self.grid.first_non_finite(acc) {
             Some((node, component)) => Err(Error::NonFiniteForce {
                 part: StatePart::Acceleration,
                 t: t.to_f64(),
@@ -585,27 +568,34 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     }
 }
 
-/// Whether every component of `a` is finite. `c · 0` is 0 for a finite `c` and NaN
-/// otherwise; summed in eight independent lanes without an early exit, it vectorises, so the
-/// check reads `a` at about the speed of memory.
-fn all_finite<T: Real, const N: usize>(a: &[[T; N]]) -> bool {
-    let flat = a.as_flattened();
-    let mut lanes = [T::ZERO; 8];
-    let mut chunks = flat.chunks_exact(8);
-    for c in &mut chunks {
-        for k in 0..8 {
-            lanes[k] += c[k] * T::ZERO;
-        }
-    }
-    lanes.iter().all(|l| l.is_finite()) && chunks.remainder().iter().all(|c| c.is_finite())
-}
-
 pub(crate) fn check_time<T: Real>(t: T) -> Result<()> {
     if t.is_finite() {
         Ok(())
     } else {
         Err(Error::NonFiniteTime { t: t.to_f64() })
     }
+}
+
+/// `e`, the internal energy at `x` and `t`, where it is finite; otherwise the first
+/// non-finite position of Q if there is one, or the energy. `x` is scanned only then, so that
+/// a finite evaluation costs no pass over it.
+pub(crate) fn finite_internal_energy<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    e: T,
+    x: &[[T; N]],
+    t: T,
+) -> Result<T> {
+    if e.is_finite() {
+        return Ok(e);
+    }
+    if let Some((node, component)) = grid.first_non_finite(x) {
+        return Err(Error::NonFiniteState {
+            part: StatePart::Position,
+            node,
+            component,
+        });
+    }
+    finite_energy("internal energy", e, t)
 }
 
 pub(crate) fn finite_energy<T: Real>(what: &'static str, e: T, t: T) -> Result<T> {

@@ -38,6 +38,31 @@ pub(super) const PAGE: usize = 4096;
 /// Sites a band of rows aims at (rows of at most this many padded places are banded).
 pub(super) const BAND_SITES: usize = 2048;
 
+/// A row's in-row axes (all but the first, or the only one of a curve), each padded by one
+/// node either side: the stride of each in the padded row, and the padded row's length.
+pub(super) struct PaddedRow<const M: usize> {
+    pub(super) in_row: Range<usize>,
+    pub(super) pad_strides: [usize; M],
+    pub(super) padded_row: usize,
+}
+
+impl<const M: usize> PaddedRow<M> {
+    pub(super) fn of(counts: &[usize; M]) -> Self {
+        let in_row: Range<usize> = if M >= 2 { 1..M } else { 0..M };
+        let mut pad_strides = [0usize; M];
+        let mut padded_row = 1usize;
+        for a in in_row.clone().rev() {
+            pad_strides[a] = padded_row;
+            padded_row *= counts[a] + 2;
+        }
+        Self {
+            in_row,
+            pad_strides,
+            padded_row,
+        }
+    }
+}
+
 impl Layout {
     /// The layout of `grid`'s rows for scalars `T`: rows of constant first coordinate (the
     /// whole grid where `M = 1`), lines along the last axis, each in-row axis padded by one
@@ -45,17 +70,15 @@ impl Layout {
     /// their row is set later ([`Layout::reach`]).
     pub(super) fn new<T: Real, const M: usize>(grid: &Grid<T, M>) -> Self {
         let counts = grid.counts();
-        let in_row: Range<usize> = if M >= 2 { 1..M } else { 0..M };
         let rows = if M >= 2 { counts[0] } else { 1 };
         let row_len = grid.len() / rows;
         let line_len = counts.last().copied().unwrap_or(1);
         let lines_per_row = row_len / line_len;
-        let mut pad_strides = [0usize; M];
-        let mut padded_row = 1usize;
-        for a in in_row.clone().rev() {
-            pad_strides[a] = padded_row;
-            padded_row *= counts[a] + 2;
-        }
+        let PaddedRow {
+            in_row,
+            pad_strides,
+            padded_row,
+        } = PaddedRow::of(&counts);
         let line_pad_base: Vec<usize> = (0..lines_per_row)
             .map(|l| {
                 let p = grid.multi_index(l * line_len);

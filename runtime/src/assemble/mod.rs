@@ -127,7 +127,7 @@ use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
 use crate::kernel::sums_in_lanes;
-use crate::model::{check_time, finite_energy};
+use crate::model::{check_time, finite_internal_energy};
 use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -218,7 +218,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         self.check_len(x.len(), StatePart::Position)?;
         let rows = self.plan.layout.rows;
         let e = self.energy_of(x, t, &mut ws.prepare(self.id, 1, rows), 0);
-        self.finite(e, x, t)
+        finite_internal_energy(&self.plan.grid, e, x, t)
     }
 
     /// [`Assembly::force`] with the caller's workspace.
@@ -257,26 +257,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
         let e = self.force_of(x, t, force, write, &mut parts, 0);
-        self.finite(e, x, t)
-    }
-
-    /// `e` where it is finite; otherwise the first non-finite position of Q, or the energy.
-    /// The same contract as [`crate::Model::internal_force`]: neither `x` nor the force is
-    /// scanned unless the energy is not finite.
-    fn finite(&self, e: T, x: &[[T; N]], t: T) -> Result<T> {
-        if e.is_finite() {
-            return Ok(e);
-        }
-        for node in self.plan.grid.nodes() {
-            if let Some(component) = x[node].iter().position(|c| !c.is_finite()) {
-                return Err(Error::NonFiniteState {
-                    part: StatePart::Position,
-                    node,
-                    component,
-                });
-            }
-        }
-        finite_energy("internal energy", e, t)
+        finite_internal_energy(&self.plan.grid, e, x, t)
     }
 
     /// The grid this potential is planned on.
@@ -357,10 +338,8 @@ pub(crate) fn check_positions<T: Real, const M: usize, const N: usize>(
             got: rest.len(),
         });
     }
-    for node in grid.nodes() {
-        if let Some(component) = rest[node].iter().position(|v| !v.is_finite()) {
-            return Err(Error::NonFiniteRestShape { node, component });
-        }
+    match grid.first_non_finite(rest) {
+        Some((node, component)) => Err(Error::NonFiniteRestShape { node, component }),
+        None => Ok(()),
     }
-    Ok(())
 }

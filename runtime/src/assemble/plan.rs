@@ -135,7 +135,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let potential = kernels.potential();
         check_potential(potential)?;
         let mut layout = Layout::new(grid);
-        let offsets = Offsets::new(grid, &layout);
+        let offsets = Offsets::new(grid);
         let mut gather = SignedSum {
             groups: Vec::new(),
             sources: Vec::new(),
@@ -263,21 +263,17 @@ struct Offsets<const M: usize> {
 }
 
 impl<const M: usize> Offsets<M> {
-    fn new<T: Real>(grid: &Grid<T, M>, layout: &Layout) -> Self {
-        let counts = grid.counts();
-        let in_row: Range<usize> = if M >= 2 { 1..M } else { 0..M };
-        let mut pad_strides = [0usize; M];
-        let mut padded = 1usize;
-        for a in in_row.clone().rev() {
-            pad_strides[a] = padded;
-            padded *= counts[a] + 2;
-        }
-        debug_assert_eq!(padded, layout.padded_row);
+    fn new<T: Real>(grid: &Grid<T, M>) -> Self {
+        let PaddedRow {
+            in_row,
+            pad_strides,
+            padded_row,
+        } = PaddedRow::of(&grid.counts());
         Self {
             strides: grid.strides(),
             pad_strides,
             in_row,
-            padded_row: layout.padded_row,
+            padded_row,
         }
     }
 

@@ -71,7 +71,7 @@ pub(crate) fn commit<T: Real, const M: usize, const N: usize>(
         (StatePart::Position, &next.x),
         (StatePart::Velocity, &next.v),
     ] {
-        if let Some((node, component)) = model.first_non_finite(a) {
+        if let Some((node, component)) = model.grid().first_non_finite(a) {
             return Err(Error::NonFiniteStep {
                 t: state.t.to_f64(),
                 dt: dt.to_f64(),
