@@ -24,6 +24,7 @@ pub mod io;
 pub mod jet;
 #[doc(hidden)]
 pub mod kernel;
+mod linearise;
 pub mod measure;
 pub mod model;
 pub mod potential;

@@ -267,6 +267,27 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         flux: &mut Flux<T, M, N>,
     ) -> T;
 
+    /// The second variation of one term in direction `dir`: adds
+    /// `δflux = (∂²ℓ/∂J²)·δJ` (the directional derivative of every flux
+    /// [`Potential::term_flux`] adds, along the direction jet `dir`) into `dflux`, and returns
+    /// the first variation `(∂ℓ/∂J)·δJ`. Only the body slots of `dir` are read.
+    ///
+    /// `potential!` generates this exactly (the flux DAG differentiated again, symbolically).
+    /// The provided method, for potentials written by hand, takes **central differences** of
+    /// `term_flux` at `jet ± h·dir` with `h = ε^{1/3} (1 + |J|_∞) / |δJ|_∞`: accurate to about
+    /// `ε^{2/3}` relative, not exact; override it where that matters.
+    fn term_flux_linear(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        dir: &Jet<T, M, N>,
+        dflux: &mut Flux<T, M, N>,
+    ) -> T {
+        crate::linearise::central_difference(self, term, index, jet, rest, dir, dflux)
+    }
+
     /// The Euler–Lagrange operator `δE/δr` derived from the density, as plain text.
     fn euler_lagrange(&self) -> &'static str;
 
@@ -303,6 +324,25 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         for (term, info) in self.terms().iter().enumerate() {
             for index in info.assignments(M) {
                 total += self.term_density(term, &index, jet, rest);
+            }
+        }
+        total
+    }
+
+    /// Adds the linearised fluxes of the whole density in direction `dir` into `dflux`
+    /// ([`Potential::term_flux_linear`], every term, every assignment of its sum indices) and
+    /// returns the first variation.
+    fn flux_linear(
+        &self,
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        dir: &Jet<T, M, N>,
+        dflux: &mut Flux<T, M, N>,
+    ) -> T {
+        let mut total = T::ZERO;
+        for (term, info) in self.terms().iter().enumerate() {
+            for index in info.assignments(M) {
+                total += self.term_flux_linear(term, &index, jet, rest, dir, dflux);
             }
         }
         total
