@@ -31,6 +31,11 @@ impl<T, const M: usize> Bending<T, M> {
     pub const EULER_LAGRANGE: &'static str = "δE/δr = Σ_j ∂_j∂_j { 2 c[j] (|∂_j∂_j r| − |∂_j∂_j s|) ∂_j∂_j r / |∂_j∂_j r| }";
     /// The Euler–Lagrange operator as LaTeX.
     pub const EULER_LAGRANGE_LATEX: &'static str = "\\frac{\\delta E}{\\delta r} = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ \\frac{2 c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right) \\partial_{j}\\partial_{j} r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} \\right\\}";
+    /// The linearised Euler–Lagrange operator (the Jacobi operator `δ²E`): the
+    /// derivative of `δE/δr` along a direction `δr`.
+    pub const LINEARISED_EULER_LAGRANGE: &'static str = "(δ²E/δr²) δr = Σ_j ∂_j∂_j { 2 c[j] (|∂_j∂_j r| − |∂_j∂_j s|) ∂_j∂_j δr / |∂_j∂_j r| + (2 c[j] <∂_j∂_j r, ∂_j∂_j δr> / |∂_j∂_j r| − 2 <∂_j∂_j r, ∂_j∂_j δr> c[j] (|∂_j∂_j r| − |∂_j∂_j s|) (1 / |∂_j∂_j r|)^2) ∂_j∂_j r / |∂_j∂_j r| }";
+    /// The linearised Euler–Lagrange operator as LaTeX.
+    pub const LINEARISED_EULER_LAGRANGE_LATEX: &'static str = "\\frac{\\delta^2 E}{\\delta r^2}\\,\\delta r = \\sum_{j} \\partial_{j}\\partial_{j} \\left\\{ \\frac{2 c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right) \\partial_{j}\\partial_{j} \\delta r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} + \\frac{\\left(\\frac{2 c_{j} \\langle \\partial_{j}\\partial_{j} r, \\partial_{j}\\partial_{j} \\delta r \\rangle}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} - 2 \\langle \\partial_{j}\\partial_{j} r, \\partial_{j}\\partial_{j} \\delta r \\rangle c_{j} \\left(\\lvert \\partial_{j}\\partial_{j} r \\rvert - \\lvert \\partial_{j}\\partial_{j} s \\rvert\\right) \\left(\\frac{1}{\\lvert \\partial_{j}\\partial_{j} r \\rvert}\\right)^{2}\\right) \\partial_{j}\\partial_{j} r}{\\lvert \\partial_{j}\\partial_{j} r \\rvert} \\right\\}";
     /// The terms of the density.
     pub const TERMS: &'static [::frechet::TermInfo] = &[
         ::frechet::TermInfo {
@@ -138,6 +143,55 @@ for Bending<T, M> {
                     x2,
                 );
                 x7
+            }
+            _ => {
+                ::core::panic!(
+                    "potential `{}` has {} terms, but term {} was asked for", "Bending",
+                    1usize, term
+                )
+            }
+        }
+    }
+    #[inline]
+    fn term_flux_linear(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &::frechet::Jet<T, M, N>,
+        rest: &::frechet::Jet<T, M, N>,
+        dir: &::frechet::Jet<T, M, N>,
+        flux: &mut ::frechet::Flux<T, M, N>,
+    ) -> T {
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                let x0: T = self.c[ix_j_0];
+                let x1: [T; N] = jet.d2[ix_j_0][ix_j_0];
+                let x2: T = ::frechet::kernel::norm(x1);
+                let x3: [T; N] = rest.d2[ix_j_0][ix_j_0];
+                let x4: T = ::frechet::kernel::norm(x3);
+                let x5: T = x2 - x4;
+                let x6: T = x0 * x5;
+                let x7: T = T::TWO * x6;
+                let x8: [T; N] = ::frechet::kernel::scaled_unit(x7, x1, x2);
+                let x9: [T; N] = dir.d2[ix_j_0][ix_j_0];
+                let x10: T = ::frechet::kernel::dot(x8, x9);
+                let x11: T = ::frechet::kernel::recip_or_zero(x2);
+                ::frechet::kernel::axpy(
+                    &mut flux.d2[ix_j_0][ix_j_0],
+                    (((T::TWO * x0) * x5) * x11),
+                    x9,
+                );
+                let x12: T = ::frechet::kernel::dot(x1, x9);
+                let x13: T = x11 * x12;
+                let x14: T = x0 * x13;
+                let x15: T = T::TWO * x14;
+                let x16: T = x11 * x11;
+                let x17: T = x7 * x16;
+                let x18: T = x12 * x17;
+                let x19: T = x15 - x18;
+                ::frechet::kernel::axpy_unit(&mut flux.d2[ix_j_0][ix_j_0], x19, x1, x2);
+                x10
             }
             _ => {
                 ::core::panic!(

@@ -196,12 +196,16 @@ impl<'a> Gen<'a> {
                     let row = block_row("s", k);
                     quote!(::core::array::from_fn(|c| #row[c][i]))
                 }
+                (Body::D, false) => quote!(::core::compile_error!(
+                    "frechet: a block kernel reads a direction slot"
+                )),
             };
         }
         let jet = match (body, flux) {
             (_, true) => quote!(flux),
             (Body::R, false) => quote!(jet),
             (Body::S, false) => quote!(rest),
+            (Body::D, false) => quote!(dir),
         };
         self.slot(jet, slot)
     }

@@ -46,7 +46,9 @@ impl Ctxt {
 const RESERVED: [&str; 6] = ["r", "s", "q", "t", "d", "sum"];
 
 /// Most sum indices one term may bind (they are tracked as bits).
-const MAX_INDICES: usize = 64;
+/// Below [`crate::linearise::SHIFT`], which the second variation numbers its renamed indices
+/// from.
+const MAX_INDICES: usize = crate::linearise::SHIFT as usize;
 
 /// The generated code's generic parameters: the scalar `T` and the dimensions `M`, `N`.
 const GENERIC_PARAMETERS: [&str; 3] = ["T", "M", "N"];
@@ -1044,15 +1046,15 @@ mod tests {
         );
     }
 
-    /// Past 64 indices in one term, however they are spread over nested sums, the first one
+    /// Past 32 indices in one term, however they are spread over nested sums, the first one
     /// too many is reported once (the numbering of indices is a `u8`, which 256 overflows).
     #[test]
     fn too_many_sum_indices() {
         let names = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
         let src = format!(
             "struct P {{}} density = sum({}) sum({}) sum({}) |d(r, a0, c299)|;",
-            names("a", 40).join(", "),
-            names("b", 40).join(", "),
+            names("a", 20).join(", "),
+            names("b", 20).join(", "),
             names("c", 300).join(", ")
         );
         let tokens: proc_macro2::TokenStream = src.parse().unwrap();
@@ -1064,15 +1066,15 @@ mod tests {
         assert_eq!(all.len(), 1);
         assert_eq!(
             all[0].to_string(),
-            "too many sum indices in one term: at most 64"
+            "too many sum indices in one term: at most 32"
         );
         let col = all[0].span().start().column;
-        assert_eq!(&src[col..col + 3], "b24");
-        // 64 are fine, inner ones included.
+        assert_eq!(&src[col..col + 3], "b12");
+        // 32 are fine, inner ones included.
         let src = format!(
-            "struct P {{}} density = sum({}) |sum({}) d(r, a0, b31)|;",
-            names("a", 32).join(", "),
-            names("b", 32).join(", ")
+            "struct P {{}} density = sum({}) |sum({}) d(r, a0, b15)|;",
+            names("a", 16).join(", "),
+            names("b", 16).join(", ")
         );
         assert!(errors(&src).is_empty());
     }

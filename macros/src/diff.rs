@@ -302,6 +302,7 @@ mod tests {
                             n,
                             jet,
                             rest: &rest,
+                            dir: None,
                             coefs: &coefs,
                             index: idx.clone(),
                         };
@@ -313,6 +314,7 @@ mod tests {
                         n,
                         jet: &jet,
                         rest: &rest,
+                        dir: None,
                         coefs: &coefs,
                         index: idx.clone(),
                     };
@@ -434,6 +436,7 @@ mod tests {
                     n: 3,
                     jet: &jet,
                     rest: &rest,
+                    dir: None,
                     coefs: &coefs,
                     index: idx,
                 };
@@ -470,6 +473,7 @@ mod tests {
                 n: 2,
                 jet: &jet,
                 rest: &rest,
+                dir: None,
                 coefs: &[],
                 index: vec![0; 64],
             };

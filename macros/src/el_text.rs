@@ -59,8 +59,27 @@ enum Factor {
 /// Names a sum index may take when its own is taken, in order of preference.
 const FRESH: [&str; 8] = ["k", "l", "i", "p", "a", "b", "u", "v"];
 
+/// Which operator the fluxes are of.
+#[derive(Clone, Copy, PartialEq)]
+pub enum Operator {
+    /// `δE/δr`, from the fluxes.
+    EulerLagrange,
+    /// Its derivative along `δr` (the Jacobi operator), from the linearised fluxes.
+    Linearised,
+}
+
 /// The whole operator.
 pub fn euler_lagrange(style: Style, coeffs: &[(String, CoefKind)], terms: &[TermFlux]) -> String {
+    operator(Operator::EulerLagrange, style, coeffs, terms)
+}
+
+/// The whole operator `which`.
+pub fn operator(
+    which: Operator,
+    style: Style,
+    coeffs: &[(String, CoefKind)],
+    terms: &[TermFlux],
+) -> String {
     let budget = Cell::new(MAX_WORK);
     let mut parts: Vec<(bool, String)> = Vec::new();
     // How many leading parts were printed before the budget ran out.
@@ -75,9 +94,11 @@ pub fn euler_lagrange(style: Style, coeffs: &[(String, CoefKind)], terms: &[Term
         }
         p.flatten(t.plan, &prefix, &mut parts, &mut complete);
     }
-    let head = match style {
-        Style::Text => "δE/δr = ",
-        Style::Latex => "\\frac{\\delta E}{\\delta r} = ",
+    let head = match (which, style) {
+        (Operator::EulerLagrange, Style::Text) => "δE/δr = ",
+        (Operator::EulerLagrange, Style::Latex) => "\\frac{\\delta E}{\\delta r} = ",
+        (Operator::Linearised, Style::Text) => "(δ²E/δr²) δr = ",
+        (Operator::Linearised, Style::Latex) => "\\frac{\\delta^2 E}{\\delta r^2}\\,\\delta r = ",
     };
     let mut out = head.to_string();
     if parts.is_empty() {
@@ -314,6 +335,10 @@ impl<'a> Printer<'a> {
         let b = match body {
             Body::R => "r",
             Body::S => "s",
+            Body::D => match self.style {
+                Style::Text => "δr",
+                Style::Latex => "\\delta r",
+            },
         };
         match (self.style, slot) {
             (_, SlotKey::Value) => b.to_string(),

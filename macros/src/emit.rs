@@ -19,6 +19,10 @@ pub struct CompiledTerm<'a> {
     pub dag: Dag,
     pub density: Id,
     pub plan: Vec<Accum>,
+    /// The first variation along a direction jet, and the plan of its fluxes: the linearised
+    /// fluxes ([`crate::linearise`]).
+    pub variation: Id,
+    pub linear: Vec<Accum>,
     /// The rest cache of the term's block kernels; `None` where it has none.
     pub cache: Option<RestCache>,
 }
@@ -28,6 +32,9 @@ pub struct Compiled<'a> {
     pub terms: Vec<CompiledTerm<'a>>,
     pub euler_lagrange: String,
     pub euler_lagrange_latex: String,
+    /// The linearised Euler–Lagrange operator (the Jacobi operator `δ²E`), text and LaTeX.
+    pub linearised: String,
+    pub linearised_latex: String,
 }
 
 /// Lints the generated code may trip in a user's crate; none matters for generated code.
@@ -229,15 +236,30 @@ fn term_match(c: &Compiled, arms: impl Iterator<Item = TokenStream>) -> TokenStr
     }
 }
 
-/// The `match term { ... }` of `term_density` (flux: `false`) or `term_flux` (`true`).
-fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], flux: bool) -> TokenStream {
+/// Which pointwise kernel a `match term { ... }` is of.
+#[derive(Clone, Copy, PartialEq)]
+enum Pointwise {
+    /// `term_density`.
+    Density,
+    /// `term_flux`.
+    Flux,
+    /// `term_flux_linear`.
+    Linear,
+}
+
+/// The `match term { ... }` of one pointwise kernel.
+fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: Pointwise) -> TokenStream {
     let arms = c.terms.iter().enumerate().map(|(i, ct)| {
         let t: &Term = &ct.term;
         let bind = bind_indices(t);
         let mut g = Gen::new(&ct.dag, coeffs, t);
-        let value = g.value(ct.density);
-        if flux {
-            g.accumulate(&ct.plan);
+        let (value, plan) = match kernel {
+            Pointwise::Density => (g.value(ct.density), None),
+            Pointwise::Flux => (g.value(ct.density), Some(&ct.plan)),
+            Pointwise::Linear => (g.value(ct.variation), Some(&ct.linear)),
+        };
+        if let Some(plan) = plan {
+            g.accumulate(plan);
         }
         let stmts = g.finish();
         let i = Literal::usize_unsuffixed(i);
@@ -543,8 +565,10 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let el_latex = &c.euler_lagrange_latex;
     let infos = c.terms.iter().map(|ct| term_info(p, ct));
     let name_str = name.to_string();
-    let density = kernel_match(c, &coeffs, false);
-    let flux = kernel_match(c, &coeffs, true);
+    let density = kernel_match(c, &coeffs, Pointwise::Density);
+    let flux = kernel_match(c, &coeffs, Pointwise::Flux);
+    let linear = kernel_match(c, &coeffs, Pointwise::Linear);
+    let (lin, lin_latex) = (&c.linearised, &c.linearised_latex);
     let rest_block = rest_match(c, &coeffs);
     let block = block_match(c, &coeffs);
     let check = check_coefficients(p);
@@ -573,6 +597,11 @@ pub fn potential(c: &Compiled) -> TokenStream {
             pub const EULER_LAGRANGE: &'static str = #el;
             /// The Euler–Lagrange operator as LaTeX.
             pub const EULER_LAGRANGE_LATEX: &'static str = #el_latex;
+            /// The linearised Euler–Lagrange operator (the Jacobi operator `δ²E`): the
+            /// derivative of `δE/δr` along a direction `δr`.
+            pub const LINEARISED_EULER_LAGRANGE: &'static str = #lin;
+            /// The linearised Euler–Lagrange operator as LaTeX.
+            pub const LINEARISED_EULER_LAGRANGE_LATEX: &'static str = #lin_latex;
             /// The terms of the density.
             pub const TERMS: &'static [::frechet::TermInfo] = &[#(#infos),*];
 
@@ -618,6 +647,19 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut ::frechet::Flux<T, M, N>,
             ) -> T {
                 #flux
+            }
+
+            #[inline]
+            fn term_flux_linear(
+                &self,
+                term: usize,
+                index: &[usize],
+                jet: &::frechet::Jet<T, M, N>,
+                rest: &::frechet::Jet<T, M, N>,
+                dir: &::frechet::Jet<T, M, N>,
+                flux: &mut ::frechet::Flux<T, M, N>,
+            ) -> T {
+                #linear
             }
 
             #[inline]
@@ -728,7 +770,8 @@ mod tests {
     #[test]
     fn inner_sums_are_loops_with_hoisting() {
         let out = expand("struct Lap { c: scalar } density = c * |sum(j) d(r, j, j)|^2;");
-        let flux = &out[out.find("fn term_flux").unwrap()..];
+        let flux =
+            &out[out.find("fn term_flux").unwrap()..out.find("fn term_flux_linear").unwrap()];
         let loops: Vec<usize> = flux
             .match_indices("for ix_j_0 in 0..M")
             .map(|m| m.0)

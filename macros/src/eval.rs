@@ -115,6 +115,8 @@ pub struct Env<'a> {
     pub n: usize,
     pub jet: &'a Jet,
     pub rest: &'a Jet,
+    /// The direction `δJ` of a linearised plan; `None` for densities and fluxes.
+    pub dir: Option<&'a Jet>,
     pub coefs: &'a [CoefValue],
     /// Value of every sum index, by number.
     pub index: Vec<usize>,
@@ -158,7 +160,11 @@ pub fn eval(dag: &Dag, id: Id, env: &mut Env) -> Val {
     match dag.op(id).clone() {
         Op::Const(bits) => S(f64::from_bits(bits)),
         Op::Jet(body, slot) => {
-            let jet = if body == Body::R { env.jet } else { env.rest };
+            let jet = match body {
+                Body::R => env.jet,
+                Body::S => env.rest,
+                Body::D => env.dir.expect("a direction jet for a linearised plan"),
+            };
             V(match env.resolve(slot) {
                 SlotAt::Value => jet.r.clone(),
                 SlotAt::D1(a) => jet.d1[a].clone(),

@@ -4,14 +4,14 @@
 
 use proc_macro2::TokenStream;
 
-use crate::el_text::{self, Style, TermFlux};
+use crate::el_text::{self, Operator, Style, TermFlux};
 use crate::emit::{self, Compiled, CompiledTerm};
 use std::borrow::Cow;
 
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
 use crate::typed::{CoefKind, Potential, Term};
-use crate::{check, diff, lower, parse, rest_cache, simplify, stub, symmetry};
+use crate::{check, diff, linearise, lower, parse, rest_cache, simplify, stub, symmetry};
 
 pub fn expand(input: TokenStream) -> TokenStream {
     match expand_checked(input.clone()) {
@@ -47,7 +47,8 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
                 Some(merged) => Cow::Owned(merged),
                 None => Cow::Borrowed(written),
             };
-            let (dag, density, plan) = differentiate(&term);
+            let (mut dag, density, plan) = differentiate(&term);
+            let (variation, linear) = linearise::linearise(&mut dag, &plan);
             // Block kernels only for straight-line terms over the jet; the rest cache says
             // what of the rest shape they pass through.
             let block = term.inner == 0 && !term.uses_q(&p.coeffs) && !term.uses_t();
@@ -65,19 +66,22 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
                 dag,
                 density,
                 plan,
+                variation,
+                linear,
                 cache,
             }
         })
         .collect();
     // The terms as written, differentiated again where they are evaluated otherwise.
-    let written: Vec<Option<(Dag, Vec<Accum>)>> = p
+    let written: Vec<Option<(Dag, Vec<Accum>, Vec<Accum>)>> = p
         .terms
         .iter()
         .zip(&terms)
         .map(|(t, ct)| {
             matches!(ct.term, Cow::Owned(_)).then(|| {
-                let (dag, _, plan) = differentiate(t);
-                (dag, plan)
+                let (mut dag, _, plan) = differentiate(t);
+                let (_, linear) = linearise::linearise(&mut dag, &plan);
+                (dag, plan, linear)
             })
         })
         .collect();
@@ -86,36 +90,48 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
         .iter()
         .map(|c| (c.name.to_string(), c.kind))
         .collect();
-    let fluxes: Vec<TermFlux> = p
-        .terms
-        .iter()
-        .zip(&terms)
-        .zip(&written)
-        .map(|((term, ct), written)| TermFlux {
-            dag: written.as_ref().map_or(&ct.dag, |w| &w.0),
-            plan: written.as_ref().map_or(&ct.plan, |w| &w.1),
-            index_names: &term.index_names,
-            outer: (0..term.outer)
-                .map(|v| {
-                    let cons = term
-                        .constraints
-                        .iter()
-                        .filter(|c| c.0 == v)
-                        .map(|c| (c.1, c.2))
-                        .collect();
-                    (v, cons)
-                })
-                .collect(),
-        })
-        .collect();
+    let operator = |linear: bool| -> Vec<TermFlux> {
+        p.terms
+            .iter()
+            .zip(&terms)
+            .zip(&written)
+            .map(|((term, ct), written)| TermFlux {
+                dag: written.as_ref().map_or(&ct.dag, |w| &w.0),
+                plan: match (written, linear) {
+                    (Some(w), false) => &w.1,
+                    (Some(w), true) => &w.2,
+                    (None, false) => &ct.plan,
+                    (None, true) => &ct.linear,
+                },
+                index_names: &term.index_names,
+                outer: (0..term.outer)
+                    .map(|v| {
+                        let cons = term
+                            .constraints
+                            .iter()
+                            .filter(|c| c.0 == v)
+                            .map(|c| (c.1, c.2))
+                            .collect();
+                        (v, cons)
+                    })
+                    .collect(),
+            })
+            .collect()
+    };
+    let (fluxes, linear) = (operator(false), operator(true));
     let euler_lagrange = el_text::euler_lagrange(Style::Text, &coeffs, &fluxes);
     let euler_lagrange_latex = el_text::euler_lagrange(Style::Latex, &coeffs, &fluxes);
+    let linearised = el_text::operator(Operator::Linearised, Style::Text, &coeffs, &linear);
+    let linearised_latex = el_text::operator(Operator::Linearised, Style::Latex, &coeffs, &linear);
+    drop(linear);
     drop(fluxes);
     Compiled {
         potential: p,
         terms,
         euler_lagrange,
         euler_lagrange_latex,
+        linearised,
+        linearised_latex,
     }
 }
 

@@ -16,6 +16,7 @@ mod emit;
 mod expand;
 mod flux_parts;
 mod ir;
+mod linearise;
 mod lower;
 mod parse;
 mod rest_cache;

@@ -41,11 +41,13 @@ pub enum Ax {
     Fixed(u8),
 }
 
-/// The body `r` or the rest shape `s`.
+/// The body `r`, the rest shape `s`, or the direction `δr` of a second variation (never
+/// written in a density: the linearised fluxes read it, see [`crate::linearise`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Body {
     R,
     S,
+    D,
 }
 
 /// Which entry of a jet.

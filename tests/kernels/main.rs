@@ -13,4 +13,5 @@ mod degenerate;
 mod dimensions;
 mod fd;
 mod invariance;
+mod second_variation;
 mod symmetric_pairs;

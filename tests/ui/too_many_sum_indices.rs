@@ -1,4 +1,4 @@
-// More sum indices in one term than the macro numbers (at most 64), across nested sums.
+// More sum indices in one term than the macro numbers (at most 32), across nested sums.
 frechet::potential! {
     pub struct Bad {
     }
