@@ -73,7 +73,7 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
         })
         .collect();
     // The terms as written, differentiated again where they are evaluated otherwise.
-    let written: Vec<Option<(Dag, Vec<Accum>, Vec<Accum>)>> = p
+    let written: Vec<Option<Written>> = p
         .terms
         .iter()
         .zip(&terms)
@@ -134,6 +134,9 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
         linearised_latex,
     }
 }
+
+/// A term as written, differentiated: its DAG, flux plan and linearised flux plan.
+type Written = (Dag, Vec<Accum>, Vec<Accum>);
 
 /// A term's DAG, its density node and its simplified flux plan.
 fn differentiate(term: &Term) -> (Dag, Id, Vec<Accum>) {
