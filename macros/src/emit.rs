@@ -9,6 +9,7 @@ use quote::{format_ident, quote};
 use crate::body::{block_row, index_ident, Gen};
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
+use crate::projection::NormPenalty;
 use crate::rest_cache::RestCache;
 use crate::typed::{Ax, Body, CoefKind, DimUse, Potential, Rel, SlotKey, Term};
 
@@ -23,6 +24,9 @@ pub struct CompiledTerm<'a> {
     /// fluxes ([`crate::linearise`]).
     pub variation: Id,
     pub linear: Vec<Accum>,
+    /// The term's structure where it is `c (|v| − S)²`, whose projected Hessian has a closed
+    /// form ([`crate::projection`]).
+    pub penalty: Option<NormPenalty>,
     /// The rest cache of the term's block kernels; `None` where it has none.
     pub cache: Option<RestCache>,
 }
@@ -272,6 +276,33 @@ fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: Pointwise) -
         }
     });
     term_match(c, arms)
+}
+
+/// The `match term { ... }` of `term_hessian_projected`: the closed form where a term has one,
+/// `None` elsewhere.
+fn projection_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
+    let arms = c.terms.iter().enumerate().filter_map(|(i, ct)| {
+        let p = ct.penalty?;
+        let t: &Term = &ct.term;
+        let bind = bind_indices(t);
+        let mut g = Gen::new(&ct.dag, coeffs, t);
+        let (scale, v, rest) = (g.value(p.scale), g.value(p.slot), g.value(p.rest));
+        let stmts = g.finish();
+        let i = Literal::usize_unsuffixed(i);
+        Some(quote! {
+            #i => {
+                #bind
+                #(#stmts)*
+                ::frechet::kernel::projected_norm_penalty_hessian(block, #scale, #v, #rest)
+            }
+        })
+    });
+    quote! {
+        match term {
+            #(#arms)*
+            _ => ::core::option::Option::None,
+        }
+    }
 }
 
 /// `if rows.len() != count { panic }`: a block kernel takes exactly the rows its term's
@@ -568,6 +599,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let density = kernel_match(c, &coeffs, Pointwise::Density);
     let flux = kernel_match(c, &coeffs, Pointwise::Flux);
     let linear = kernel_match(c, &coeffs, Pointwise::Linear);
+    let projected = projection_match(c, &coeffs);
     let (lin, lin_latex) = (&c.linearised, &c.linearised_latex);
     let rest_block = rest_match(c, &coeffs);
     let block = block_match(c, &coeffs);
@@ -660,6 +692,18 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut ::frechet::Flux<T, M, N>,
             ) -> T {
                 #linear
+            }
+
+            #[inline]
+            fn term_hessian_projected(
+                &self,
+                term: usize,
+                index: &[usize],
+                jet: &::frechet::Jet<T, M, N>,
+                rest: &::frechet::Jet<T, M, N>,
+                block: &mut [T],
+            ) -> ::core::option::Option<()> {
+                #projected
             }
 
             #[inline]

@@ -10,8 +10,11 @@ use std::borrow::Cow;
 
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
+use crate::projection::NormPenalty;
 use crate::typed::{CoefKind, Potential, Term};
-use crate::{check, diff, linearise, lower, parse, rest_cache, simplify, stub, symmetry};
+use crate::{
+    check, diff, linearise, lower, parse, projection, rest_cache, simplify, stub, symmetry,
+};
 
 pub fn expand(input: TokenStream) -> TokenStream {
     match expand_checked(input.clone()) {
@@ -47,7 +50,7 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
                 Some(merged) => Cow::Owned(merged),
                 None => Cow::Borrowed(written),
             };
-            let (mut dag, density, plan) = differentiate(&term);
+            let (mut dag, density, plan, penalty) = differentiate(&term);
             let (variation, linear) = linearise::linearise(&mut dag, &plan);
             // Block kernels only for straight-line terms over the jet; the rest cache says
             // what of the rest shape they pass through.
@@ -68,6 +71,7 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
                 plan,
                 variation,
                 linear,
+                penalty,
                 cache,
             }
         })
@@ -79,7 +83,7 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
         .zip(&terms)
         .map(|(t, ct)| {
             matches!(ct.term, Cow::Owned(_)).then(|| {
-                let (mut dag, _, plan) = differentiate(t);
+                let (mut dag, _, plan, _) = differentiate(t);
                 let (_, linear) = linearise::linearise(&mut dag, &plan);
                 (dag, plan, linear)
             })
@@ -138,13 +142,15 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
 /// A term as written, differentiated: its DAG, flux plan and linearised flux plan.
 type Written = (Dag, Vec<Accum>, Vec<Accum>);
 
-/// A term's DAG, its density node and its simplified flux plan.
-fn differentiate(term: &Term) -> (Dag, Id, Vec<Accum>) {
+/// A term's DAG, its density node, its simplified flux plan, and its structure if it is a
+/// norm penalty ([`projection`]).
+fn differentiate(term: &Term) -> (Dag, Id, Vec<Accum>, Option<NormPenalty>) {
     let mut dag = Dag::new();
     let root = lower::term(&mut dag, term);
+    let penalty = projection::norm_penalty(&mut dag, root);
     let plan = diff::flux(&mut dag, root);
     let (density, plan) = simplify::kernel(&mut dag, root, &plan);
-    (dag, density, plan)
+    (dag, density, plan, penalty)
 }
 
 #[cfg(test)]

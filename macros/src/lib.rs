@@ -19,6 +19,7 @@ mod ir;
 mod linearise;
 mod lower;
 mod parse;
+mod projection;
 mod rest_cache;
 mod simplify;
 mod stub;

@@ -80,6 +80,43 @@ pub fn unit<T: Real, const D: usize>(v: [T; D], norm_of_v: T) -> [T; D] {
     scale(inv_or_zero(T::ONE, norm_of_v), v)
 }
 
+/// The Hessian of `c (|v| − s)²` in `v`, `2c [(1 − s/|v|) I + (s/|v|) v̂ v̂ᵀ]`, projected onto
+/// positive semi-definite matrices: its eigenvalue across `v̂`, `2c (1 − s/|v|)`, clamped at
+/// zero (along `v̂` it is `2c`). Written row-major into `block` (`N × N`).
+///
+/// At `|v| = 0` the block is zero: the flux there is zero by convention and its derivative,
+/// the unprojected block (`term_flux_linear`), is zero too, which is already PSD. `None` (and
+/// `block` untouched) where `c` is negative or not finite, or `block` is not `N × N`: no closed
+/// form, the caller projects numerically.
+#[inline]
+pub fn projected_norm_penalty_hessian<T: Real, const N: usize>(
+    block: &mut [T],
+    c: T,
+    v: [T; N],
+    s: T,
+) -> Option<()> {
+    // `is_finite` first: a NaN `c` compares false with everything.
+    if block.len() != N * N || !c.is_finite() || c < T::ZERO {
+        return None;
+    }
+    let r = norm(v);
+    if r == T::ZERO {
+        block.iter_mut().for_each(|x| *x = T::ZERO);
+        return Some(());
+    }
+    let two_c = c + c;
+    let across = (T::ONE - s / r).max(T::ZERO);
+    let u = scale(T::ONE / r, v);
+    for i in 0..N {
+        for j in 0..N {
+            let along = u[i] * u[j];
+            let identity = if i == j { T::ONE } else { T::ZERO };
+            block[i * N + j] = two_c * (across * (identity - along) + along);
+        }
+    }
+    Some(())
+}
+
 /// The vector with `s` at component `i` and zero elsewhere.
 #[inline(always)]
 pub fn basis<T: Real, const D: usize>(i: usize, s: T) -> [T; D] {

@@ -288,6 +288,26 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         crate::linearise::central_difference(self, term, index, jet, rest, dir, dflux)
     }
 
+    /// The Hessian block of one term over its reads, projected onto positive semi-definite
+    /// matrices, in closed form where there is one; `None` where there is none (the provided
+    /// method), and a discretisation then projects the block numerically.
+    ///
+    /// `block` is row-major over the term's [`TermInfo::reads`] (resolved with `index`), `N`
+    /// rows a read: entry `(a N + i, b N + j)` is `∂²ℓ/∂(read a)_i ∂(read b)_j`, written, not
+    /// added. `potential!` gives the closed form of every term `c (|v| − S)²` with `c ≥ 0`
+    /// (see `kernel::projected_norm_penalty_hessian`).
+    fn term_hessian_projected(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        block: &mut [T],
+    ) -> Option<()> {
+        let _ = (term, index, jet, rest, block);
+        None
+    }
+
     /// The Euler–Lagrange operator `δE/δr` derived from the density, as plain text.
     fn euler_lagrange(&self) -> &'static str;
 

@@ -339,3 +339,124 @@ fn the_linearised_operators_are_emitted() {
     assert!(text.contains("∂_j δr"), "{text}");
     assert!(Stretch::<f64, 2>::LINEARISED_EULER_LAGRANGE_LATEX.contains("\\delta r"));
 }
+
+/// The closed-form projected block of term `0` at outer index `[j]` of a potential whose term
+/// reads one slot (`slot` picks it out of a jet or flux), against the eigenvalue clamp of the
+/// unprojected block built from the linearised fluxes: equal to 1e-12 of the block's size,
+/// positive semi-definite, and equal to the unprojected block where that is already PSD.
+fn projection_is_the_eigenvalue_clamp<P, const M: usize, const N: usize>(
+    p: &P,
+    j: usize,
+    jet: &Jet<f64, M, N>,
+    rest: &Jet<f64, M, N>,
+    slot: impl Fn(&mut Jet<f64, M, N>) -> &mut [f64; N],
+    flux_slot: impl Fn(&Flux<f64, M, N>) -> [f64; N],
+) -> Result<(), TestCaseError>
+where
+    P: Potential<f64, M, N>,
+{
+    use nalgebra::{DMatrix, SymmetricEigen};
+    let mut unprojected = DMatrix::<f64>::zeros(N, N);
+    for b in 0..N {
+        let mut dir = Jet::zero();
+        slot(&mut dir)[b] = 1.0;
+        let mut lin = Flux::zero();
+        p.term_flux_linear(0, &[j], jet, rest, &dir, &mut lin);
+        let col = flux_slot(&lin);
+        for a in 0..N {
+            unprojected[(a, b)] = col[a];
+        }
+    }
+    let sym = (&unprojected + unprojected.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(sym.clone());
+    let clamped = eig.eigenvalues.map(|l| l.max(0.0));
+    let want = &eig.eigenvectors * DMatrix::from_diagonal(&clamped) * eig.eigenvectors.transpose();
+    let mut block = vec![f64::NAN; N * N];
+    prop_assert!(p
+        .term_hessian_projected(0, &[j], jet, rest, &mut block)
+        .is_some());
+    let got = DMatrix::from_row_slice(N, N, &block);
+    let size = sym.norm().max(f64::MIN_POSITIVE);
+    prop_assert!(
+        (&got - &want).norm() <= 1e-12 * size * 10.0,
+        "{}: closed form {got} but the eigenvalue clamp is {want}",
+        p.name()
+    );
+    let smallest = SymmetricEigen::new(got.clone()).eigenvalues.min();
+    prop_assert!(smallest >= -1e-12 * size, "not PSD: {smallest:e}");
+    if eig.eigenvalues.min() >= 0.0 {
+        prop_assert!((&got - &sym).norm() <= 1e-12 * size * 10.0);
+    }
+    Ok(())
+}
+
+fn projections<const M: usize, const N: usize>(
+    shape: Shape,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let (jet, rest) = jet_pair::<M, N>(shape, seed);
+    let c = per_axis::<M>(&mut Rng::new(seed));
+    for j in 0..M {
+        projection_is_the_eigenvalue_clamp(
+            &Stretch::new(c),
+            j,
+            &jet,
+            &rest,
+            |d| &mut d.d1[j],
+            |f| f.d1[j],
+        )?;
+        projection_is_the_eigenvalue_clamp(
+            &Bending::new(c),
+            j,
+            &jet,
+            &rest,
+            |d| &mut d.d2[j][j],
+            |f| f.d2[j][j],
+        )?;
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(128))]
+
+    #[test]
+    fn closed_form_projections_m1_n2(shape in proptest::sample::select(SHAPES.to_vec()), s in any::<u64>()) {
+        projections::<1, 2>(shape, s)?;
+    }
+
+    #[test]
+    fn closed_form_projections_m2_n3(shape in proptest::sample::select(SHAPES.to_vec()), s in any::<u64>()) {
+        projections::<2, 3>(shape, s)?;
+    }
+
+    #[test]
+    fn closed_form_projections_m3_n4(shape in proptest::sample::select(SHAPES.to_vec()), s in any::<u64>()) {
+        projections::<3, 4>(shape, s)?;
+    }
+}
+
+/// Shear has no closed form: the numeric projection is the discretisation's.
+#[test]
+fn shear_has_no_closed_form() {
+    let jet = jet_pair::<2, 3>(Shape::Plain, 3).0;
+    let mut block = vec![0.0; 36];
+    let p = Shear::<f64, 2>::new([[1.0; 2]; 2]);
+    assert!(p
+        .term_hessian_projected(0, &[0, 1], &jet, &jet, &mut block)
+        .is_none());
+}
+
+/// At a zero slot the closed form is the zero block, as the unprojected block is there.
+#[test]
+fn the_projection_at_a_zero_slot_is_zero() {
+    let jet = Jet::<f64, 2, 3>::zero();
+    let mut rest = Jet::<f64, 2, 3>::zero();
+    rest.d1[0] = [1.0, 0.0, 0.0];
+    let mut block = vec![f64::NAN; 9];
+    let p = Stretch::<f64, 2>::new([1.0, 1.0]);
+    assert!(p
+        .term_hessian_projected(0, &[0], &jet, &rest, &mut block)
+        .is_some());
+    assert!(block.iter().all(|x| *x == 0.0));
+}
