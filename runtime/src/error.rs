@@ -135,6 +135,33 @@ pub enum Error {
         node: usize,
         component: usize,
     },
+    /// Newton's method reached its iteration cap short of the tolerance (an implicit step
+    /// from `t`, or statics at `t`); the state is left as it was.
+    #[error(
+        "Newton's method at t = {t} stopped after {iterations} iterations with residual          {residual:e} above the tolerance {tolerance:e} (state left as it was)"
+    )]
+    NewtonNotConverged {
+        t: f64,
+        iterations: usize,
+        residual: f64,
+        tolerance: f64,
+    },
+    /// No step along Newton's direction decreased the incremental potential.
+    #[error(
+        "the line search of Newton iteration {iterations} at t = {t} found no decrease          (residual {residual:e}; state left as it was)"
+    )]
+    LineSearchFailed {
+        t: f64,
+        iterations: usize,
+        residual: f64,
+    },
+    /// A Newton iteration's linear solve failed.
+    #[error("the linear solve of a Newton iteration at t = {t} failed: {source}")]
+    LinearSolve {
+        t: f64,
+        #[source]
+        source: crate::solve::LinearError,
+    },
     /// A potential's coefficient is unusable.
     #[error(transparent)]
     Coefficient(#[from] CoefficientError),

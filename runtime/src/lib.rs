@@ -27,9 +27,12 @@ pub mod kernel;
 mod linearise;
 pub mod measure;
 pub mod model;
+pub mod newton;
 pub mod potential;
 pub mod real;
 pub mod scene;
+pub mod solve;
+mod statics;
 mod signed_sum;
 mod stencil;
 
@@ -38,11 +41,13 @@ pub use error::{Error, Result, StatePart};
 pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;
 pub use grid::Grid;
-pub use integrate::{Integrator, Rk4, SymplecticEuler, VelocityVerlet};
+pub use integrate::{Implicit, Integrator, Rk4, SymplecticEuler, VelocityVerlet};
 pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
 pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPrecision};
 pub use model::{Model, ModelBuilder, State};
+pub use newton::{NewtonOptions, NewtonReport};
+pub use solve::LinearSolver;
 pub use potential::{
     Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,
     TermInfo,

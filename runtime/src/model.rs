@@ -397,6 +397,10 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         (best.1, best.2)
     }
 
+    pub(crate) fn check_position_len(&self, got: usize) -> Result<()> {
+        self.check_len(got, StatePart::Position)
+    }
+
     fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
         let expected = self.grid.len();
         if got == expected {

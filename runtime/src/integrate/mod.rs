@@ -7,10 +7,12 @@
 //! position (their velocity counts as zero over the step); nodes on a path are put on it
 //! after each step ([`Model::constrain`]).
 
+mod backward_euler;
 mod rk4;
 mod symplectic_euler;
 mod verlet;
 
+pub use backward_euler::Implicit;
 pub use rk4::Rk4;
 pub use symplectic_euler::SymplecticEuler;
 pub use verlet::VelocityVerlet;

@@ -1,0 +1,316 @@
+//! Newton's method on an *incremental potential*
+//!
+//! `Φ(x) = E_h(x) − Σ_i m_i ⟨g, x_i⟩ + ½ a Σ_i m_i |x_i − x̂_i|² + ½ b Σ_i m_i |x_i − x⁰_i|²`
+//!
+//! over the free nodes: backward Euler's step is its minimiser with `a = 1/h²`, `x̂ = x_n + h v_n`
+//! and `b = γ/h` (velocity damping `γ` with `v = (x − x_n)/h`); BDF2's with `h = 2 dt / 3`
+//! and its own `x̂`; statics' with `a = b = 0`. Each iteration solves
+//! `(H⁺ + (a + b + μ) M) Δ = −∇Φ` with `H⁺` the second variation projected site by site onto
+//! positive semi-definite matrices, so the direction descends, and backtracks along it until
+//! `Φ` decreases enough (Armijo). `μ ≥ 0` is a Levenberg–Marquardt shift for statics, where
+//! `a = b = 0` leaves `H⁺` singular along slack directions: it grows where a step fails and
+//! shrinks where one succeeds.
+//!
+//! Convergence is on the residual in force units: `max_i |∇Φ_i|_∞ ≤ atol + rtol · scale`, with
+//! `scale` the largest of the forces balanced in `∇Φ` (internal, gravity, inertia, damping).
+
+use crate::assemble::Projection;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::real::Real;
+use crate::solve::cg::ConjugateGradient;
+use crate::solve::cholesky::Cholesky;
+use crate::solve::{FreeSystem, LinearSolver};
+
+/// When Newton's method stops, and how it searches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonOptions {
+    /// Converged when the residual is at most `absolute + relative · scale` (force units).
+    pub relative: f64,
+    pub absolute: f64,
+    /// The most iterations.
+    pub max_iterations: usize,
+    /// The most halvings of a step in the line search.
+    pub max_halvings: usize,
+    /// The linear solver of each iteration.
+    pub solver: LinearSolver,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self {
+            relative: 1e-6,
+            absolute: 1e-12,
+            max_iterations: 50,
+            max_halvings: 30,
+            solver: LinearSolver::Auto,
+        }
+    }
+}
+
+impl NewtonOptions {
+    pub(crate) fn check(&self) -> Result<()> {
+        let ok = |x: f64| x.is_finite() && x >= 0.0;
+        if !ok(self.relative) || !ok(self.absolute) || self.relative + self.absolute == 0.0 {
+            return Err(Error::BadParameter {
+                what: "Newton tolerance",
+                value: if ok(self.relative) { self.absolute } else { self.relative },
+                extra: " and non-negative, relative and absolute not both zero",
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(Error::BadParameter {
+                what: "Newton iteration cap",
+                value: 0.0,
+                extra: " and positive",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What a Newton solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NewtonReport {
+    /// Newton iterations (linear solves).
+    pub iterations: usize,
+    /// The final residual and the force scale it is measured against.
+    pub residual: f64,
+    pub scale: f64,
+    /// Conjugate-gradient iterations over all solves (0 for direct solves).
+    pub linear_iterations: usize,
+    /// Step halvings over all line searches.
+    pub halvings: usize,
+}
+
+/// The coefficients of one incremental potential (see the module docs).
+pub(crate) struct Increment<'a, T, const N: usize> {
+    pub t: T,
+    pub a: T,
+    pub target: &'a [[T; N]],
+    pub b: T,
+    pub anchor: &'a [[T; N]],
+    /// A Levenberg–Marquardt shift, adapted as the iterations go (statics, where `a = b = 0`).
+    pub regularise: bool,
+    /// One full Newton step and no more, without a line search: the linearised implicit step
+    /// (Baraff–Witkin), whose cost is one solve whatever the residual.
+    pub single_step: bool,
+}
+
+/// Buffers of Newton's method, sized on first use.
+#[derive(Debug, Default)]
+pub(crate) struct Newton<T, const N: usize> {
+    force: Vec<[T; N]>,
+    gradient: Vec<[T; N]>,
+    trial: Vec<[T; N]>,
+    step: Vec<[T; N]>,
+    diagonal: Vec<T>,
+    rhs: Vec<f64>,
+    solution: Vec<f64>,
+    system: Option<FreeSystem>,
+    cg: ConjugateGradient,
+    cholesky: Cholesky,
+}
+
+/// `Φ` at `x`, and where `out` is given (force and gradient buffers) `∇Φ` into its second
+/// with the force scale.
+fn evaluate<T: Real, const M: usize, const N: usize>(
+    model: &Model<T, M, N>,
+    inc: &Increment<'_, T, N>,
+    x: &[[T; N]],
+    mut out: Option<(&mut [[T; N]], &mut [[T; N]])>,
+) -> Result<(f64, f64)> {
+    let energy = match &mut out {
+        Some((force, _)) => model.internal_force(x, inc.t, force)?,
+        None => model.internal_energy(x, inc.t)?,
+    };
+    let g = model.loads().gravity;
+    let masses = model.masses();
+    let mut phi = energy.to_f64();
+    let mut scale = 0.0f64;
+    for i in model.grid().nodes() {
+        if !model.is_free(i) {
+            if let Some((_, gradient)) = &mut out {
+                gradient[i] = [T::ZERO; N];
+            }
+            continue;
+        }
+        let m = masses[i];
+        for d in 0..N {
+            let inertia = inc.a * m * (x[i][d] - inc.target[i][d]);
+            let damping = inc.b * m * (x[i][d] - inc.anchor[i][d]);
+            let weight = m * g[d];
+            phi += (T::HALF * inertia * (x[i][d] - inc.target[i][d])
+                + T::HALF * damping * (x[i][d] - inc.anchor[i][d])
+                - weight * x[i][d])
+                .to_f64();
+            if let Some((force, gradient)) = &mut out {
+                let f = force[i][d];
+                gradient[i][d] = inertia + damping - weight - f;
+                scale = scale
+                    .max(f.to_f64().abs())
+                    .max(weight.to_f64().abs())
+                    .max(inertia.to_f64().abs())
+                    .max(damping.to_f64().abs());
+            }
+        }
+    }
+    Ok((phi, scale))
+}
+
+impl<T: Real, const N: usize> Newton<T, N> {
+    /// Minimises the incremental potential from `x` (whose pinned nodes are already where they
+    /// belong and stay there) in place. On failure `x` holds the last iterate and the error
+    /// says how far it got.
+    pub(crate) fn minimise<const M: usize>(
+        &mut self,
+        model: &Model<T, M, N>,
+        inc: &Increment<'_, T, N>,
+        x: &mut [[T; N]],
+        options: &NewtonOptions,
+    ) -> Result<NewtonReport> {
+        options.check()?;
+        let n = x.len();
+        for v in [&mut self.force, &mut self.gradient, &mut self.trial, &mut self.step] {
+            v.resize(n, [T::ZERO; N]);
+        }
+        self.diagonal.resize(n, T::ZERO);
+        let system = self
+            .system
+            .get_or_insert_with(|| FreeSystem::new(n, N, |i| model.is_free(i)));
+        let solver = options.solver.resolve(system.unknowns());
+        let mut report = NewtonReport::default();
+        let (mut phi, mut scale) =
+            evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
+        let mut mu = if inc.regularise { 1e-3 } else { 0.0 };
+        loop {
+            let residual = self.residual(model);
+            report.residual = residual;
+            report.scale = scale;
+            let converged = residual <= options.absolute + options.relative * scale;
+            if converged || (inc.single_step && report.iterations == 1) {
+                return Ok(report);
+            }
+            if report.iterations == options.max_iterations {
+                return Err(Error::NewtonNotConverged {
+                    t: inc.t.to_f64(),
+                    iterations: report.iterations,
+                    residual,
+                    tolerance: options.absolute + options.relative * scale,
+                });
+            }
+            report.iterations += 1;
+            let h = model.hessian(x, inc.t, Projection::PerSite)?;
+            let masses = model.masses();
+            let shift = inc.a + inc.b;
+            let lm = T::from_f64(mu * stiffness_per_mass(model, &h));
+            for i in 0..n {
+                self.diagonal[i] = (shift + lm) * masses[i];
+            }
+            let system = self.system.as_mut().expect("sized above");
+            system.assemble(&h, &self.diagonal);
+            system.gather(&self.gradient, &mut self.rhs);
+            self.rhs.iter_mut().for_each(|r| *r = -*r);
+            self.solution.resize(self.rhs.len(), 0.0);
+            let solved = match solver {
+                LinearSolver::ConjugateGradient {
+                    relative_tolerance,
+                    max_iterations,
+                } => self.cg.solve(
+                    system,
+                    &self.rhs,
+                    &mut self.solution,
+                    N,
+                    relative_tolerance,
+                    max_iterations,
+                ),
+                _ => self.cholesky.solve(system, &self.rhs, &mut self.solution),
+            };
+            let linear = match solved {
+                Ok(r) => r,
+                Err(e) if inc.regularise => {
+                    // A singular direction of statics: shift more and try again.
+                    let _ = e;
+                    mu = (mu * 10.0).max(1e-6);
+                    continue;
+                }
+                Err(e) => return Err(Error::LinearSolve { t: inc.t.to_f64(), source: e }),
+            };
+            report.linear_iterations += linear.iterations;
+            system.scatter(&self.solution, &mut self.step);
+            // Armijo backtracking on Φ along the step.
+            let slope: f64 = self
+                .gradient
+                .iter()
+                .zip(&self.step)
+                .flat_map(|(g, s)| g.iter().zip(s).map(|(g, s)| (*g * *s).to_f64()))
+                .sum();
+            let mut alpha = 1.0f64;
+            let mut accepted = false;
+            let halvings = if inc.single_step { 0 } else { options.max_halvings };
+            for _ in 0..=halvings {
+                let at = T::from_f64(alpha);
+                for i in 0..n {
+                    self.trial[i] = core::array::from_fn(|d| x[i][d] + at * self.step[i][d]);
+                }
+                let trial_phi = match evaluate(model, inc, &self.trial, None) {
+                    Ok((p, _)) => p,
+                    // A trial that overflows the energy is a step too long.
+                    Err(Error::NonFiniteEnergy { .. }) => f64::INFINITY,
+                    Err(e) => return Err(e),
+                };
+                if inc.single_step || trial_phi <= phi + 1e-4 * alpha * slope {
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+                report.halvings += 1;
+            }
+            if !accepted {
+                if inc.regularise {
+                    mu = (mu * 10.0).max(1e-6);
+                    continue;
+                }
+                return Err(Error::LineSearchFailed {
+                    t: inc.t.to_f64(),
+                    iterations: report.iterations,
+                    residual: self.residual(model),
+                });
+            }
+            x.copy_from_slice(&self.trial);
+            (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
+            if inc.regularise {
+                mu *= 0.1;
+            }
+        }
+    }
+
+    fn residual<const M: usize>(&self, model: &Model<T, M, N>) -> f64 {
+        model
+            .grid()
+            .nodes()
+            .flat_map(|i| self.gradient[i])
+            .fold(0.0f64, |m, g| m.max(g.to_f64().abs()))
+    }
+
+}
+
+/// The mean diagonal stiffness per unit mass of `h` over the free nodes: the scale of the
+/// Levenberg–Marquardt shift `μ · scale · m_i`, so that `μ` is dimensionless.
+fn stiffness_per_mass<T: Real, const M: usize, const N: usize>(
+    model: &Model<T, M, N>,
+    h: &crate::sparse::SparseHessian<T, N>,
+) -> f64 {
+    let (mut trace, mut mass) = (0.0, 0.0);
+    for i in model.grid().nodes().filter(|&i| model.is_free(i)) {
+        if let Some(b) = h.block(i, i) {
+            trace += (0..N).map(|d| b[d][d].to_f64()).sum::<f64>() / N as f64;
+        }
+        mass += model.masses()[i].to_f64();
+    }
+    if mass > 0.0 && trace > 0.0 {
+        trace / mass
+    } else {
+        1.0
+    }
+}

@@ -1,0 +1,87 @@
+//! Linear solves of the systems implicit steps and statics meet: `(D + H) Δ = b` on the free
+//! nodes, with `D` a non-negative diagonal (mass over step squared, and damping) and `H` the
+//! assembled, projected second variation of the internal energy.
+//!
+//! - [`system`]: the system over the free unknowns only (pinned nodes and nodes outside Q
+//!   eliminated), as a scalar sparse matrix;
+//! - [`cg`]: preconditioned conjugate gradients, block-Jacobi with `N × N` blocks;
+//! - [`cholesky`]: a sparse direct `L Lᵀ` factorisation (faer's, supernodal, with a
+//!   fill-reducing ordering), its symbolic analysis done once per pattern.
+//!
+//! Both solve in `f64` whatever the model's scalar: the systems are small next to the
+//! energies, and a step in `f32` then loses no accuracy to its solves.
+
+pub mod cg;
+pub mod cholesky;
+pub mod system;
+
+pub use system::FreeSystem;
+
+/// How a linear system is solved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LinearSolver {
+    /// [`LinearSolver::Cholesky`] up to [`AUTO_DIRECT_LIMIT`] unknowns, conjugate gradients
+    /// (with [`CG_DEFAULT`]'s settings) beyond.
+    Auto,
+    /// Preconditioned conjugate gradients to a relative residual, at most `max_iterations`.
+    ConjugateGradient {
+        relative_tolerance: f64,
+        max_iterations: usize,
+    },
+    /// Sparse direct Cholesky.
+    Cholesky,
+}
+
+/// Up to this many unknowns [`LinearSolver::Auto`] factorises: a direct solve of a grid's
+/// system is then a few factorisations' worth of the step's time and exact to rounding.
+pub const AUTO_DIRECT_LIMIT: usize = 100_000;
+
+/// Conjugate gradients as [`LinearSolver::Auto`] runs them.
+pub const CG_DEFAULT: LinearSolver = LinearSolver::ConjugateGradient {
+    relative_tolerance: 1e-8,
+    max_iterations: 2_000,
+};
+
+impl Default for LinearSolver {
+    fn default() -> Self {
+        LinearSolver::Auto
+    }
+}
+
+impl LinearSolver {
+    /// The solver [`LinearSolver::Auto`] stands for at `unknowns` unknowns; others as they are.
+    pub fn resolve(self, unknowns: usize) -> Self {
+        match self {
+            LinearSolver::Auto if unknowns <= AUTO_DIRECT_LIMIT => LinearSolver::Cholesky,
+            LinearSolver::Auto => CG_DEFAULT,
+            other => other,
+        }
+    }
+}
+
+/// What a linear solve reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearReport {
+    /// Conjugate-gradient iterations (0 for a direct solve).
+    pub iterations: usize,
+    /// `|b − A x| / |b|` where the solver measured it (conjugate gradients), else 0.
+    pub relative_residual: f64,
+}
+
+/// Why a linear solve failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LinearError {
+    /// The matrix is not positive definite (a pivot of the factorisation, or a curvature of
+    /// conjugate gradients, was not positive).
+    #[error("the system matrix is not positive definite")]
+    NotPositiveDefinite,
+    /// Conjugate gradients did not reach the tolerance.
+    #[error("conjugate gradients reached relative residual {relative_residual:e} after {iterations} iterations")]
+    NotConverged {
+        iterations: usize,
+        relative_residual: f64,
+    },
+    /// The factorisation could not allocate or failed otherwise.
+    #[error("the sparse factorisation failed: {0}")]
+    Factorisation(String),
+}

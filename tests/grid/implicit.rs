@@ -1,0 +1,249 @@
+//! Implicit integration and statics with the built-ins: backward Euler never blows up and
+//! never gains energy from stiffness 1e0 to 1e9 and steps from 1e-6 to 1/24; the observed
+//! orders of backward Euler (1) and BDF2 (2); the stiff catenary's sag against the
+//! inextensible catenary; the direct and the iterative solver agree.
+
+#![allow(clippy::needless_range_loop)]
+
+use frechet::potentials::{Bending, Shear, Stretch};
+use frechet::{
+    Error, Grid, Implicit, Integrator, LinearSolver, Model, NewtonOptions, State,
+};
+
+/// A small sheet in R^3 (stretch, shear, bending of stiffness `k`), pinned along one edge,
+/// started from a smooth deformation of its rest shape with a swirl of velocity: no loads, no
+/// damping, so its total energy is what backward Euler may only lose.
+fn sheet<T: frechet::Real>(k: f64, nodes: usize) -> (Model<T, 2, 3>, State<T, 3>) {
+    let c = |x: f64| T::from_f64(x);
+    let grid = Grid::<T, 2>::from_box_nodes([c(0.0); 2], [c(1.0); 2], [nodes, nodes]).unwrap();
+    let h = 0.5 / nodes as f64;
+    let model = Model::builder(grid)
+        .rest_shape(move |q: &[T; 2]| [q[0], T::ZERO, q[1]])
+        .potential(Stretch::new([c(k); 2]))
+        .potential(Shear::new([[c(0.1 * k); 2]; 2]))
+        .potential(Bending::new([c(1e-3 * k); 2]))
+        .pin_where(move |q: &[T; 2]| q[1].to_f64() < h)
+        .build()
+        .unwrap();
+    let mut state = model.rest_state();
+    for i in model.grid().nodes() {
+        let q = model.grid().q(i);
+        let (u, w) = (q[0].to_f64(), q[1].to_f64());
+        if w < h {
+            continue;
+        }
+        state.x[i][1] = c(0.1 * w * w * (3.0 * u).sin());
+        state.x[i][0] = c(u + 0.02 * w * (2.0 * w).cos());
+        state.v[i] = [c(-0.3 * w), c(0.5 * u * w), c(0.2 * w)];
+    }
+    (model, state)
+}
+
+fn finite<T: frechet::Real>(s: &State<T, 3>) -> bool {
+    s.x.iter().chain(&s.v).flatten().all(|x| x.is_finite())
+}
+
+/// Steps of backward Euler over the grid of stiffnesses and steps: every state finite, the
+/// total energy never above the step's start (to rounding of its size).
+fn stability<T: frechet::Real>(stiffnesses: &[f64], steps: &[f64], relative_slack: f64) {
+    for &k in stiffnesses {
+        for &dt in steps {
+            let (model, mut state) = sheet::<T>(k, 6);
+            let mut be = Implicit::backward_euler(&model);
+            let mut e = model.total_energy(&state).unwrap().to_f64();
+            for step in 0..4 {
+                match be.step(&model, &mut state, T::from_f64(dt)) {
+                    Ok(()) => {}
+                    // A typed refusal is allowed (f32 at the extremes); a non-finite state is not.
+                    Err(err @ (Error::NewtonNotConverged { .. } | Error::LineSearchFailed { .. })) => {
+                        assert!(T::EPSILON.to_f64() > 1e-10, "k {k:e}, dt {dt:e}, step {step}: {err}");
+                        break;
+                    }
+                    Err(err) => panic!("k {k:e}, dt {dt:e}, step {step}: {err}"),
+                }
+                assert!(finite(&state), "k {k:e}, dt {dt:e}: non-finite state");
+                let next = model.total_energy(&state).unwrap().to_f64();
+                assert!(
+                    next <= e + relative_slack * e.abs().max(1e-300),
+                    "k {k:e}, dt {dt:e}, step {step}: total energy {e:e} -> {next:e}"
+                );
+                e = next;
+            }
+        }
+    }
+}
+
+#[test]
+fn backward_euler_is_stable_and_dissipative_f64() {
+    let stiffnesses = [1e0, 1e3, 1e6, 1e9];
+    let steps = [1e-6, 1e-4, 1e-2, 1.0 / 24.0];
+    stability::<f64>(&stiffnesses, &steps, 1e-9);
+}
+
+#[test]
+fn backward_euler_is_stable_and_dissipative_f32() {
+    stability::<f32>(&[1e0, 1e3, 1e6], &[1e-4, 1e-2, 1.0 / 24.0], 1e-4);
+}
+
+/// A sheet folded flat onto itself, and one collapsed to a point: Newton either converges or
+/// says it did not, and the state stays finite.
+#[test]
+fn folded_and_collapsed_states_converge_or_fail_typed() {
+    for case in ["folded", "collapsed"] {
+        let (model, mut state) = sheet::<f64>(1e4, 6);
+        for i in model.grid().nodes() {
+            if model.pinned().contains(&i) {
+                continue;
+            }
+            let q = model.grid().q(i);
+            state.x[i] = match case {
+                "folded" => [q[0], 1e-9 * q[1], 0.2 - (q[1] - 0.2).abs()],
+                _ => [0.5, 0.0, 0.1],
+            };
+            state.v[i] = [0.0; 3];
+        }
+        let mut be = Implicit::backward_euler(&model);
+        for _ in 0..3 {
+            match be.step(&model, &mut state, 1.0 / 60.0) {
+                Ok(()) => assert!(finite(&state), "{case}"),
+                Err(e) => {
+                    assert!(
+                        matches!(e, Error::NewtonNotConverged { .. } | Error::LineSearchFailed { .. } | Error::LinearSolve { .. }),
+                        "{case}: {e}"
+                    );
+                    assert!(finite(&state), "{case}: state left finite");
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// A string of 9 nodes swinging in the plane, gravity on, one end pinned: smooth, so the
+/// methods meet their orders. The error at `T = 0.4` against a run at a step 64 times smaller
+/// of the same method, at `dt`, `dt/2`, `dt/4`.
+fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>) -> f64 {
+    let grid = Grid::<f64, 1>::from_box_nodes([0.0], [1.0], [9]).unwrap();
+    let model = Model::builder(grid)
+        .rest_shape(|q: &[f64; 1]| [q[0], 0.0])
+        .potential(Stretch::new([50.0]))
+        .potential(Bending::new([1e-3]))
+        .gravity([0.0, -9.81])
+        .pin_nodes([0])
+        .build()
+        .unwrap();
+    let run = |dt: f64| {
+        let mut state = model.rest_state();
+        let mut integrator = make(&model);
+        let steps = (0.4 / dt).round() as usize;
+        let tight = NewtonOptions {
+            relative: 1e-12,
+            absolute: 1e-14,
+            ..NewtonOptions::default()
+        };
+        integrator = integrator.with_options(tight);
+        for _ in 0..steps {
+            integrator.step(&model, &mut state, dt).unwrap();
+        }
+        state.x
+    };
+    let dt0 = 0.02;
+    let reference = run(dt0 / 64.0);
+    let error = |x: Vec<[f64; 2]>| {
+        x.iter()
+            .zip(&reference)
+            .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+            .fold(0.0f64, f64::max)
+    };
+    let errors: Vec<f64> = [dt0, dt0 / 2.0, dt0 / 4.0].iter().map(|&dt| error(run(dt))).collect();
+    // The order between the two finer steps, where the asymptotic regime is reached.
+    (errors[1] / errors[2]).log2()
+}
+
+#[test]
+fn backward_euler_is_first_order() {
+    let p = observed_order(Implicit::backward_euler);
+    assert!((p - 1.0).abs() <= 0.1, "observed order {p}");
+}
+
+#[test]
+fn bdf2_is_second_order() {
+    let p = observed_order(Implicit::bdf2);
+    assert!((p - 2.0).abs() <= 0.1, "observed order {p}");
+}
+
+/// The inextensible catenary of length `l` between points `d` apart: `y = a cosh(x/a) + c`
+/// with `2 a sinh(d / 2a) = l`; its sag `a (cosh(d / 2a) − 1)`.
+fn catenary_sag(l: f64, d: f64) -> f64 {
+    let (mut lo, mut hi) = (1e-6, 1e6);
+    for _ in 0..200 {
+        let a = (lo * hi).sqrt();
+        if 2.0 * a * (d / (2.0 * a)).sinh() > l {
+            lo = a;
+        } else {
+            hi = a;
+        }
+    }
+    let a = (lo * hi).sqrt();
+    a * ((d / (2.0 * a)).cosh() - 1.0)
+}
+
+/// The hanging cable of 65 nodes, rest length 1 between pins 0.8 apart, from the straight
+/// slack line, by statics.
+fn cable_sag(stiffness: f64, solver: LinearSolver) -> (f64, Vec<[f64; 2]>, f64, f64) {
+    let nodes = 65;
+    let grid = Grid::<f64, 1>::from_box_nodes([0.0], [1.0], [nodes]).unwrap();
+    let model = Model::builder(grid)
+        .rest_shape(|q: &[f64; 1]| [q[0], 0.0])
+        .potential(Stretch::new([stiffness]))
+        .gravity([0.0, -9.81])
+        .pin_nodes([0, nodes - 1])
+        .build()
+        .unwrap();
+    let mut x: Vec<[f64; 2]> = (0..nodes)
+        .map(|i| [0.8 * i as f64 / (nodes - 1) as f64, 0.0])
+        .collect();
+    let options = NewtonOptions {
+        relative: 1e-10,
+        max_iterations: 200,
+        solver,
+        ..NewtonOptions::default()
+    };
+    let report = model.equilibrium(&mut x, 0.0, &options).unwrap();
+    let sag = -x.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    (sag, x, report.residual, report.scale)
+}
+
+#[test]
+fn the_stiff_catenary_approaches_the_inextensible_one() {
+    let want = catenary_sag(1.0, 0.8);
+    let mut previous = f64::INFINITY;
+    for k in [1e2, 1e4, 1e6] {
+        let (sag, _, residual, scale) = cable_sag(k, LinearSolver::Cholesky);
+        let error = (sag - want).abs() / want;
+        assert!(residual <= 1e-10 * scale + 1e-12, "k {k:e}: residual {residual:e}");
+        assert!(error < previous, "k {k:e}: error {error:e} not below {previous:e}");
+        previous = error;
+        if k >= 1e6 {
+            assert!(error <= 5e-3, "k {k:e}: sag {sag} against {want} ({error:e})");
+        }
+    }
+}
+
+#[test]
+fn direct_and_iterative_solvers_agree() {
+    let (_, direct, _, scale) = cable_sag(1e4, LinearSolver::Cholesky);
+    let (_, iterative, _, _) = cable_sag(
+        1e4,
+        LinearSolver::ConjugateGradient {
+            relative_tolerance: 1e-12,
+            max_iterations: 10_000,
+        },
+    );
+    let size = direct.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    for (a, b) in direct.iter().zip(&iterative) {
+        for d in 0..2 {
+            assert!((a[d] - b[d]).abs() <= 1e-8 * size, "{a:?} vs {b:?} (force scale {scale:e})");
+        }
+    }
+}
