@@ -32,6 +32,7 @@ pub mod real;
 pub mod scene;
 mod signed_sum;
 mod stencil;
+pub mod symmetric_eigen;
 
 pub use assemble::{Assembly, Workspace};
 pub use error::{Error, Result, StatePart};
@@ -52,3 +53,4 @@ pub use potential::{
 pub use potential::{SlotOrders, SlotRows, SlotSource};
 pub use real::Real;
 pub use scene::{RunSummary, Scene};
+pub use symmetric_eigen::SymmetricEigen;

@@ -1,0 +1,170 @@
+//! Eigenvalues and eigenvectors of small dense symmetric matrices by the cyclic Jacobi method:
+//! the local Hessians of grid sites (a few dozen rows) and the tridiagonal matrices of
+//! Lanczos, without a linear-algebra dependency.
+//!
+//! Jacobi is slow for large matrices (`O(n³)` a sweep, a handful of sweeps) but simple,
+//! unconditionally convergent, accurate to a few ulps of the matrix's norm in every
+//! eigenvalue, and deterministic: the rotations run in a fixed order, so the same input
+//! gives the same bits on every machine and thread count.
+
+use crate::real::Real;
+
+/// How many sweeps over all pairs are tried before giving up; quadratic convergence needs
+/// well under ten for the sizes this is meant for (up to about 64×64).
+const MAX_SWEEPS: usize = 60;
+
+/// After this many sweeps, an off-diagonal entry too small to change either diagonal entry
+/// it couples (in floating point) is set to zero instead of rotated away: the last sweeps
+/// then end exactly, not after an underflow.
+const SKIP_AFTER: usize = 4;
+
+/// The eigen-decomposition `A = V diag(values) Vᵀ` of a symmetric `n × n` matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SymmetricEigen<T> {
+    /// The eigenvalues, in increasing order.
+    pub values: Vec<T>,
+    /// The eigenvectors, orthonormal, row-major `n × n`: eigenvector `k` is the column `k`,
+    /// entries `vectors[i * n + k]`.
+    pub vectors: Vec<T>,
+}
+
+impl<T: Real> SymmetricEigen<T> {
+    /// Decomposes the symmetric matrix `a` (row-major, `n × n`; only its upper triangle and
+    /// diagonal are read).
+    ///
+    /// # Panics
+    ///
+    /// If `a.len() != n * n`.
+    pub fn new(a: &[T], n: usize) -> Self {
+        assert_eq!(
+            a.len(),
+            n * n,
+            "a symmetric {n}×{n} matrix has {} entries",
+            n * n
+        );
+        let mut work = a.to_vec();
+        for i in 0..n {
+            for j in 0..i {
+                work[i * n + j] = work[j * n + i];
+            }
+        }
+        let mut vectors = vec![T::ZERO; n * n];
+        jacobi(&mut work, &mut vectors, n);
+        // Sort the pairs by eigenvalue, ties in their original order.
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&i, &j| {
+            work[i * n + i]
+                .partial_cmp(&work[j * n + j])
+                .unwrap_or(core::cmp::Ordering::Equal)
+        });
+        let values = order.iter().map(|&k| work[k * n + k]).collect();
+        let mut sorted = vec![T::ZERO; n * n];
+        for (to, &from) in order.iter().enumerate() {
+            for i in 0..n {
+                sorted[i * n + to] = vectors[i * n + from];
+            }
+        }
+        Self {
+            values,
+            vectors: sorted,
+        }
+    }
+}
+
+/// Diagonalises the symmetric matrix `a` (row-major `n × n`, both triangles filled) in
+/// place by cyclic Jacobi rotations, and writes the orthonormal eigenvectors into `v` (as
+/// columns): afterwards `a`'s diagonal holds the eigenvalues, unsorted, the eigenvector of
+/// `a[k][k]` being column `k` of `v`.
+pub(crate) fn jacobi<T: Real>(a: &mut [T], v: &mut [T], n: usize) {
+    debug_assert!(a.len() == n * n && v.len() == n * n);
+    v.fill(T::ZERO);
+    for i in 0..n {
+        v[i * n + i] = T::ONE;
+    }
+    let hundred = T::from_f64(100.0);
+    // Beyond this `|θ|`, `θ²` may overflow and `t ≈ 1 / (2θ)` is exact to rounding.
+    let big_theta = T::ONE / T::EPSILON;
+    for sweep in 0..MAX_SWEEPS {
+        let mut off = T::ZERO;
+        for p in 0..n {
+            for q in p + 1..n {
+                off += a[p * n + q].abs();
+            }
+        }
+        if off == T::ZERO {
+            return;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[p * n + q];
+                if apq == T::ZERO {
+                    continue;
+                }
+                let (app, aqq) = (a[p * n + p], a[q * n + q]);
+                let g = hundred * apq.abs();
+                if sweep >= SKIP_AFTER && app.abs() + g == app.abs() && aqq.abs() + g == aqq.abs() {
+                    a[p * n + q] = T::ZERO;
+                    a[q * n + p] = T::ZERO;
+                    continue;
+                }
+                rotate(a, v, n, p, q, big_theta);
+            }
+        }
+    }
+}
+
+/// One Jacobi rotation in the plane `(p, q)` that zeroes `a[p][q]`, applied to `a` on both
+/// sides and to the columns of `v` (the stable form with `τ = s / (1 + c)`).
+fn rotate<T: Real>(a: &mut [T], v: &mut [T], n: usize, p: usize, q: usize, big_theta: T) {
+    let apq = a[p * n + q];
+    let theta = (a[q * n + q] - a[p * n + p]) / (T::TWO * apq);
+    let t = if theta.abs() > big_theta {
+        T::ONE / (T::TWO * theta)
+    } else {
+        let t = T::ONE / (theta.abs() + (theta * theta + T::ONE).sqrt());
+        if theta < T::ZERO {
+            -t
+        } else {
+            t
+        }
+    };
+    let c = T::ONE / (t * t + T::ONE).sqrt();
+    let s = t * c;
+    let tau = s / (T::ONE + c);
+    a[p * n + p] -= t * apq;
+    a[q * n + q] += t * apq;
+    a[p * n + q] = T::ZERO;
+    a[q * n + p] = T::ZERO;
+    for r in 0..n {
+        if r == p || r == q {
+            continue;
+        }
+        let (arp, arq) = (a[r * n + p], a[r * n + q]);
+        let rp = arp - s * (arq + tau * arp);
+        let rq = arq + s * (arp - tau * arq);
+        a[r * n + p] = rp;
+        a[p * n + r] = rp;
+        a[r * n + q] = rq;
+        a[q * n + r] = rq;
+    }
+    for r in 0..n {
+        let (vrp, vrq) = (v[r * n + p], v[r * n + q]);
+        v[r * n + p] = vrp - s * (vrq + tau * vrp);
+        v[r * n + q] = vrq + s * (vrp - tau * vrq);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn diagonal_and_two_by_two() {
+        let e = SymmetricEigen::new(&[3.0, 0.0, 0.0, -1.0], 2);
+        assert_eq!(e.values, vec![-1.0, 3.0]);
+        let e = SymmetricEigen::new(&[2.0, 1.0, 1.0, 2.0], 2);
+        assert!((e.values[0] - 1.0).abs() < 1e-15 && (e.values[1] - 3.0).abs() < 1e-15);
+        let s = 0.5f64.sqrt();
+        assert!((e.vectors[1].abs() - s).abs() < 1e-15);
+    }
+}
