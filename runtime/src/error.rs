@@ -15,6 +15,8 @@ pub enum StatePart {
     Force,
     /// An acceleration buffer.
     Acceleration,
+    /// The direction a second variation is applied to.
+    Direction,
 }
 
 impl core::fmt::Display for StatePart {
@@ -24,6 +26,7 @@ impl core::fmt::Display for StatePart {
             StatePart::Velocity => "velocity",
             StatePart::Force => "force",
             StatePart::Acceleration => "acceleration",
+            StatePart::Direction => "direction",
         })
     }
 }
@@ -103,6 +106,16 @@ pub enum Error {
     #[error("{part} at node {node}, component {component}, is not finite at t = {t:?}")]
     NonFiniteForce {
         part: StatePart,
+        t: f64,
+        node: usize,
+        component: usize,
+    },
+    /// A second variation (an entry of a Hessian-vector product or of an assembled Hessian)
+    /// is not finite: a potential singular at these positions, or one that overflows.
+    #[error(
+        "the second variation at node {node}, component {component}, is not finite at t = {t:?}"
+    )]
+    NonFiniteHessian {
         t: f64,
         node: usize,
         component: usize,

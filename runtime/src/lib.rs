@@ -31,10 +31,11 @@ pub mod potential;
 pub mod real;
 pub mod scene;
 mod signed_sum;
+pub mod sparse;
 mod stencil;
 pub mod symmetric_eigen;
 
-pub use assemble::{Assembly, Workspace};
+pub use assemble::{Assembly, Projection, Workspace};
 pub use error::{Error, Result, StatePart};
 pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;
@@ -53,4 +54,5 @@ pub use potential::{
 pub use potential::{SlotOrders, SlotRows, SlotSource};
 pub use real::Real;
 pub use scene::{RunSummary, Scene};
+pub use sparse::SparseHessian;
 pub use symmetric_eigen::SymmetricEigen;

@@ -3,13 +3,17 @@
 
 use std::sync::Arc;
 
-use crate::assemble::{check_positions, Assembly, PotentialSet, Workspace, WorkspacePool};
+use crate::assemble::{
+    check_matrix, check_positions, check_product, matrix_result, product_result, Assembly,
+    PotentialSet, Projection, Workspace, WorkspacePool,
+};
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
 use crate::field::Field;
 use crate::grid::Grid;
 use crate::potential::Potential;
 use crate::real::Real;
+use crate::sparse::SparseHessian;
 
 /// Positions and velocities of every grid node at time `t`.
 ///
@@ -484,6 +488,62 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         self.check_len(force.len(), StatePart::Force)?;
         let e = self.potentials.force(ws, x, t, force);
         finite_internal_energy(&self.grid, e, x, t)
+    }
+
+    /// Whether node `i` moves freely: in Q and not pinned. The second variation lives on
+    /// these nodes only.
+    fn is_free(&self, i: usize) -> bool {
+        self.inv_mass[i] > T::ZERO
+    }
+
+    /// Writes `H v` into `out`: the second variation of the internal energy (every
+    /// potential's `E_h`) at `x`, time `t`, applied to `v`, with pinned nodes eliminated:
+    /// `v` is read as zero at pinned nodes and `out` is zero there (and outside Q). See
+    /// [`Assembly::hessian_vec`] for what is exact; this is `−d/dε F(x + εv)` for the
+    /// internal force `F` of [`Model::internal_force`] at the free nodes.
+    ///
+    /// Fails on wrong lengths, a non-finite `t`, a non-finite `x` or `v` at a node of Q
+    /// (`NonFiniteState`), or a non-finite result (`NonFiniteHessian`).
+    pub fn hessian_vec(&self, x: &[[T; N]], t: T, v: &[[T; N]], out: &mut [[T; N]]) -> Result<()> {
+        self.workspaces
+            .with(|ws| self.hessian_vec_in(ws, x, t, v, out))
+    }
+
+    /// [`Model::hessian_vec`] with the caller's workspace: no allocation after its first
+    /// use with this model.
+    pub fn hessian_vec_in(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        v: &[[T; N]],
+        out: &mut [[T; N]],
+    ) -> Result<()> {
+        check_product(&self.grid, x, t, v, out)?;
+        let keep = &|i: usize| self.is_free(i);
+        let finite = self.potentials.hessian_vec(ws, x, t, v, out, keep);
+        product_result(&self.grid, finite, out, t)
+    }
+
+    /// The second variation of the internal energy at `x`, time `t`, assembled as a sparse
+    /// symmetric matrix of `N × N` blocks ([`SparseHessian`]), each site's local Hessian
+    /// projected as `projection` says. Rows and columns of pinned nodes are left out (zero),
+    /// so it equals [`Model::hessian_vec`] as an operator.
+    ///
+    /// Fails on a wrong length, a non-finite `t` or `x` at a node of Q, or a non-finite
+    /// entry (`NonFiniteHessian`).
+    pub fn hessian(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        projection: Projection,
+    ) -> Result<SparseHessian<T, N>> {
+        check_matrix(&self.grid, x, t)?;
+        let keep = &|i: usize| self.is_free(i);
+        let h = self
+            .potentials
+            .hessian(self.grid.len(), x, t, projection, keep);
+        matrix_result(h, t)
     }
 
     fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {

@@ -154,6 +154,41 @@ fn rotate<T: Real>(a: &mut [T], v: &mut [T], n: usize, p: usize, q: usize, big_t
     }
 }
 
+/// Buffers for [`project_psd`] on matrices of up to `n × n`.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ProjectScratch<T> {
+    work: Vec<T>,
+    vectors: Vec<T>,
+}
+
+/// Replaces the symmetric matrix `a` (row-major `n × n`, both triangles filled) by its
+/// nearest positive semi-definite matrix in the Frobenius norm, `V max(Λ, 0) Vᵀ`. A matrix
+/// with no negative eigenvalue is left exactly as it was, so that projecting a convex
+/// site's Hessian changes no bit of it.
+pub(crate) fn project_psd<T: Real>(a: &mut [T], n: usize, scratch: &mut ProjectScratch<T>) {
+    scratch.work.clear();
+    scratch.work.extend_from_slice(a);
+    scratch.vectors.resize(n * n, T::ZERO);
+    let (work, v) = (&mut scratch.work, &mut scratch.vectors);
+    jacobi(work, v, n);
+    if (0..n).all(|k| work[k * n + k] >= T::ZERO) {
+        return;
+    }
+    for i in 0..n {
+        for j in i..n {
+            let mut sum = T::ZERO;
+            for k in 0..n {
+                let l = work[k * n + k];
+                if l > T::ZERO {
+                    sum += v[i * n + k] * l * v[j * n + k];
+                }
+            }
+            a[i * n + j] = sum;
+            a[j * n + i] = sum;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,5 +201,19 @@ mod tests {
         assert!((e.values[0] - 1.0).abs() < 1e-15 && (e.values[1] - 3.0).abs() < 1e-15);
         let s = 0.5f64.sqrt();
         assert!((e.vectors[1].abs() - s).abs() < 1e-15);
+    }
+
+    #[test]
+    fn projection_clamps_negative_eigenvalues_only() {
+        let mut a = [2.0, 1.0, 1.0, 2.0];
+        let before = a;
+        project_psd(&mut a, 2, &mut ProjectScratch::default());
+        assert_eq!(a, before, "a positive definite matrix is left alone");
+        // Eigenvalues 3 and -1 with eigenvectors (1, 1)/√2 and (1, -1)/√2.
+        let mut a = [1.0, 2.0, 2.0, 1.0];
+        project_psd(&mut a, 2, &mut ProjectScratch::default());
+        for x in a {
+            assert!((x - 1.5).abs() < 1e-14, "{a:?}");
+        }
     }
 }

@@ -32,6 +32,14 @@
 //! are compiled once per scalar and dimensions, whatever the potentials. Plans are read-only;
 //! everything an evaluation writes lies in a [`Workspace`].
 //!
+//! # The second variation
+//!
+//! `H v` ([`Assembly::hessian_vec`]) and the assembled Hessian ([`Assembly::hessian`]) reuse
+//! the plan (kinds, the slots' stencils, runs, the rest slots) but not the banded walk: they
+//! work on node arrays, site by site through [`Potential::term_flux_linear`], and each node
+//! gathers what the sites around it computed in a fixed order, so they too are bitwise the
+//! same for any number of threads.
+//!
 //! # Performance design
 //!
 //! Everything that depends only on the grid, the potential and the rest shape is decided at
@@ -89,11 +97,13 @@ mod block_kernel;
 mod block_plan;
 mod fused;
 mod gather;
+mod hessian;
 mod kernels;
 mod layout;
 mod plan;
 mod potential_set;
 mod rest;
+mod second_variation;
 mod site_by_site;
 #[cfg(test)]
 mod tests;
@@ -105,11 +115,15 @@ use block_kernel::*;
 use block_plan::*;
 pub(crate) use fused::Fused;
 use gather::*;
+pub use hessian::Projection;
+pub(crate) use hessian::{check_matrix, matrix_result};
 use kernels::*;
 pub(crate) use kernels::{Blocked, ErasedKernels, Pointwise};
 use layout::*;
 use plan::*;
 pub(crate) use potential_set::PotentialSet;
+use second_variation::*;
+pub(crate) use second_variation::{check_product, product_result, Keep};
 use site_by_site::*;
 use walk::*;
 pub use workspace::Workspace;
@@ -135,6 +149,7 @@ use crate::signed_sum::{
     CornerSlots, Group, PlannedSum, Rows, SignedSlot, SignedSlots, SignedSum, CENTRED_ORDERS,
     CORNER_ORDERS, MAX_SIGNED_READS,
 };
+use crate::sparse::SparseHessian;
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
 
 /// One potential discretised on a grid with a rest shape: its discrete energy and the exact
@@ -263,6 +278,51 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// The grid this potential is planned on.
     pub fn grid(&self) -> &Grid<T, M> {
         &self.plan.grid
+    }
+
+    /// Writes `H v`, the second variation of `E_h` at `x` (time `t`) applied to `v`, into
+    /// `out` (every node; zero where no site reaches): the exact derivative of the force
+    /// along `v` with the sign flipped, `H v = −d/dε F(x + εv)`, matrix-free.
+    ///
+    /// Exact where the potential's [`Potential::term_flux_linear`] is (every generated
+    /// potential's); central differences of its fluxes where a hand-written potential does
+    /// not override it. Each node's result is one sum in a fixed order, so it is bitwise the
+    /// same for any number of threads. Fails on wrong lengths, a non-finite `t`, a
+    /// non-finite `x` or `v` at a node of Q, or a non-finite result.
+    pub fn hessian_vec(&self, x: &[[T; N]], t: T, v: &[[T; N]], out: &mut [[T; N]]) -> Result<()> {
+        self.pool.with(|ws| self.hessian_vec_in(ws, x, t, v, out))
+    }
+
+    /// [`Assembly::hessian_vec`] with the caller's workspace (which then holds the
+    /// linearised fluxes of every site; no allocation after its first use).
+    pub fn hessian_vec_in(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        v: &[[T; N]],
+        out: &mut [[T; N]],
+    ) -> Result<()> {
+        check_product(&self.plan.grid, x, t, v, out)?;
+        let all = &|_: usize| true;
+        let finite = hessian_vec(std::slice::from_ref(self), self.id, ws, x, t, v, out, all);
+        product_result(&self.plan.grid, finite, out, t)
+    }
+
+    /// The second variation of `E_h` at `x` (time `t`) assembled as a sparse symmetric
+    /// matrix of `N × N` blocks, each site's local Hessian projected as `projection` says.
+    /// Exact as [`Assembly::hessian_vec`] is, and bitwise the same for any number of
+    /// threads. Fails on a wrong length, a non-finite `t` or `x` at a node of Q, or a
+    /// non-finite entry.
+    pub fn hessian(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        projection: Projection,
+    ) -> Result<SparseHessian<T, N>> {
+        check_matrix(&self.plan.grid, x, t)?;
+        let h = hessian::hessian(std::slice::from_ref(self), x, t, projection, &|_| true);
+        matrix_result(h, t)
     }
 
     /// `E_h` of potential `k` of the workspace's potentials.

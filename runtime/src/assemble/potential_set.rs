@@ -75,4 +75,39 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         }
         e
     }
+
+    /// The summed `H v` of every potential into `out` ([`hessian_vec`]); returns whether it
+    /// is finite. Inputs have been checked.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn hessian_vec(
+        &self,
+        ws: &mut Workspace<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        v: &[[T; N]],
+        out: &mut [[T; N]],
+        keep: Keep<'_>,
+    ) -> bool {
+        if self.assemblies.is_empty() {
+            out.fill([T::ZERO; N]);
+            return true;
+        }
+        hessian_vec(&self.assemblies, self.id, ws, x, t, v, out, keep)
+    }
+
+    /// The summed Hessian of every potential, `keep`'s nodes only ([`hessian::hessian`]), on
+    /// a grid of `nodes` nodes. Inputs have been checked.
+    pub(crate) fn hessian(
+        &self,
+        nodes: usize,
+        x: &[[T; N]],
+        t: T,
+        projection: Projection,
+        keep: Keep<'_>,
+    ) -> SparseHessian<T, N> {
+        if self.assemblies.is_empty() {
+            return SparseHessian::from_parts(nodes, vec![0; nodes + 1], Vec::new(), Vec::new());
+        }
+        hessian::hessian(&self.assemblies, x, t, projection, keep)
+    }
 }

@@ -4,7 +4,8 @@
 use super::*;
 
 /// The buffers of evaluations of one [`crate::Model`] (or one [`Assembly`]): each worker's
-/// scratch, and the energies of the grid's rows.
+/// scratch, the energies of the grid's rows, and the linearised fluxes of second-variation
+/// products (`hessian_vec_in`).
 ///
 /// Evaluations through a model's plain methods (`Model::internal_force`) take a workspace
 /// from a pool the model keeps, so concurrent calls never share one; pass your own
@@ -22,6 +23,9 @@ pub struct Workspace<T: Real, const M: usize, const N: usize> {
     /// Idle workers: a chunk takes one (or makes one) and puts it back when done, so a
     /// pool holds as many as ran at once.
     workers: Mutex<Vec<Worker<T, M, N>>>,
+    /// The linearised fluxes of second-variation products ([`SecondBuffers`]), laid out
+    /// for their own owner.
+    pub(super) second: SecondBuffers<T, N>,
 }
 
 impl<T: Real, const M: usize, const N: usize> Default for Workspace<T, M, N> {
@@ -47,6 +51,7 @@ impl<T: Real, const M: usize, const N: usize> Workspace<T, M, N> {
             row_energy: Vec::new(),
             potentials: 0,
             workers: Mutex::new(Vec::new()),
+            second: SecondBuffers::default(),
         }
     }
 

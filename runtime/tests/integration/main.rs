@@ -1,6 +1,6 @@
 //! The runtime with hand-written potentials: discrete gradient, continuum convergence,
 //! invariance, dynamics, determinism, concurrency, errors and bad inputs, output,
-//! measurement, and the symmetric eigensolver.
+//! measurement, the second variation and the eigensolver behind it.
 //!
 //! One test binary with a module per property, so each potential's assembly is compiled once
 //! for all of them.
@@ -18,4 +18,5 @@ mod gradient;
 mod invariance;
 mod measure;
 mod output;
+mod second_variation;
 mod symmetric_eigen;

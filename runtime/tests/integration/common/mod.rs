@@ -1,5 +1,7 @@
 //! Hand-written potentials with the exact formulas of the model (eqs. 12, 19, 24) and a few
-//! that exercise the other placements, plus a small deterministic random generator.
+//! that exercise the other placements, plus a small deterministic random generator. Stretch,
+//! shear and bending also linearise their fluxes exactly (`term_flux_linear`); the others use
+//! the provided central differences.
 #![allow(dead_code, clippy::needless_range_loop, clippy::type_complexity)]
 
 use frechet_runtime::kernel::{add, dot, norm, scale, sub, unit};
@@ -27,6 +29,32 @@ fn check_per_axis<T: Real, const M: usize>(
         }
     }
     Ok(())
+}
+
+/// The exact second variation of `c (|v| - S)^2` in `v` along `dv`, added to `out`:
+/// `2c [(1 - S/|v|) dv + (S/|v|)(v̂·dv) v̂]`; returns the first variation
+/// `2c (|v| - S)(v̂·dv)`. At `v = 0` the ratio is taken as zero (the fluxes' zero-vector
+/// convention makes the flux there zero).
+fn length_linear<T: Real, const N: usize>(
+    c: T,
+    v: [T; N],
+    rest_len: T,
+    dv: [T; N],
+    out: &mut [T; N],
+) -> T {
+    let l = norm(v);
+    let ratio = if l == T::ZERO { T::ZERO } else { rest_len / l };
+    let u = unit(v, l);
+    let along = dot(u, dv);
+    let two_c = T::TWO * c;
+    *out = add(
+        *out,
+        add(
+            scale(two_c * (T::ONE - ratio), dv),
+            scale(two_c * ratio * along, u),
+        ),
+    );
+    two_c * (l - rest_len) * along
 }
 
 /// (B) stretch: `sum(j) c[j] * (|d(r, j)| - |d(s, j)|)^2`.
@@ -77,6 +105,19 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Stretch<T, 
             scale(T::TWO * self.c[j] * d, unit(jet.d1[j], l)),
         );
         self.c[j] * d * d
+    }
+    fn term_flux_linear(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        dir: &Jet<T, M, N>,
+        dflux: &mut Flux<T, M, N>,
+    ) -> T {
+        let j = i[0];
+        let s = norm(rest.d1[j]);
+        length_linear(self.c[j], jet.d1[j], s, dir.d1[j], &mut dflux.d1[j])
     }
     fn euler_lagrange(&self) -> &'static str {
         "-2 sum(j) d_j(c[j] (1 - |d(s,j)|/|d(r,j)|) d(r,j))"
@@ -140,6 +181,26 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Shear<T, M>
         flux.d1[j] = add(flux.d1[j], scale(g, jet.d1[k]));
         flux.d1[k] = add(flux.d1[k], scale(g, jet.d1[j]));
         self.c[j][k] * d * d
+    }
+    fn term_flux_linear(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        dir: &Jet<T, M, N>,
+        dflux: &mut Flux<T, M, N>,
+    ) -> T {
+        let (j, k) = (i[0], i[1]);
+        let (a, b) = (jet.d1[j], jet.d1[k]);
+        let (da, db) = (dir.d1[j], dir.d1[k]);
+        let two_c = T::TWO * self.c[j][k];
+        let d = dot(a, b) - dot(rest.d1[j], rest.d1[k]);
+        let dd = dot(da, b) + dot(a, db);
+        // δ(2c d b) = 2c (δd b + d δb), and the same for `a`.
+        dflux.d1[j] = add(dflux.d1[j], add(scale(two_c * dd, b), scale(two_c * d, db)));
+        dflux.d1[k] = add(dflux.d1[k], add(scale(two_c * dd, a), scale(two_c * d, da)));
+        two_c * d * dd
     }
     fn euler_lagrange(&self) -> &'static str {
         ""
@@ -213,6 +274,25 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Bending<T, 
             scale(T::TWO * self.c[j] * d, unit(jet.d2[j][j], l)),
         );
         self.c[j] * d * d
+    }
+    fn term_flux_linear(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        dir: &Jet<T, M, N>,
+        dflux: &mut Flux<T, M, N>,
+    ) -> T {
+        let j = i[0];
+        let s = norm(rest.d2[j][j]);
+        length_linear(
+            self.c[j],
+            jet.d2[j][j],
+            s,
+            dir.d2[j][j],
+            &mut dflux.d2[j][j],
+        )
     }
     fn euler_lagrange(&self) -> &'static str {
         ""

@@ -1,0 +1,289 @@
+//! Executor: the second variation of `E_h` applied to a vector, matrix-free,
+//! `H v = V Σ_sites Sᵀ (∂²ℓ/∂J²) (S v)`, for one potential or all of a model's at once.
+//!
+//! Two phases, each parallel over rows and each writing disjoint places:
+//!
+//! 1. *Linearise*: at every site of every kind, the jet of `x`, the direction jet of `v`
+//!    (the same stencils, [`gather_slot`]), the rest jet and `q`; every evaluation's
+//!    [`Potential::term_flux_linear`] into one flux; each body slot's linearised flux
+//!    (`d2[a][b] + d2[b][a]` for a mixed slot, as [`take_block`] combines them) into a dense
+//!    per-kind buffer indexed by base node, slot after slot, zero where no site is.
+//! 2. *Gather*: each node's result is a fixed-order sum over (potential, kind, slot, stencil
+//!    point) of `V · w · buf[n − offset]`, the transposed stencils as in the force; so the
+//!    result is bitwise the same for any number of threads.
+//!
+//! The buffers live in the caller's [`Workspace`] (sized once per model or assembly, then
+//! rewritten in place: places without a site stay zero), so an evaluation allocates nothing.
+//! Unlike the force path, this works on node arrays directly (no windows of transposed
+//! rows, no block kernels): a product costs a few force evaluations.
+
+use super::*;
+
+/// The linearised fluxes of every kind of every potential of one model or assembly: kind
+/// `k`'s buffer holds, for base node `g` and body slot `s`, `kinds[k][g * slots + s]`.
+#[derive(Default)]
+pub(super) struct SecondBuffers<T, const N: usize> {
+    /// Which model or assembly the buffers are laid out for ([`owner_id`]).
+    owner: u64,
+    kinds: Vec<Vec<[T; N]>>,
+}
+
+impl<T: Real, const N: usize> SecondBuffers<T, N> {
+    /// Makes the buffers fit `owner`'s kinds: zeros everywhere on first use, kept as they
+    /// are after (every call rewrites every site and nothing else).
+    fn prepare<const M: usize>(&mut self, owner: u64, assemblies: &[Assembly<T, M, N>]) {
+        let lens = assemblies.iter().flat_map(|a| {
+            let nodes = a.plan.grid.len();
+            a.plan.kinds.iter().map(move |k| nodes * k.body.len())
+        });
+        let fits = self.owner == owner
+            && lens.clone().count() == self.kinds.len()
+            && lens.clone().zip(&self.kinds).all(|(n, b)| b.len() == n);
+        if !fits {
+            self.owner = owner;
+            self.kinds = lens.map(|n| vec![[T::ZERO; N]; n]).collect();
+        }
+    }
+}
+
+/// Which nodes a product reads `v` at and writes its result at: all of them for an
+/// assembly, the free ones for a model (pinned nodes read as zero and get zero).
+pub(crate) type Keep<'a> = &'a (dyn Fn(usize) -> bool + Sync);
+
+/// `H v` of every potential of `assemblies` (one grid), summed, into `out`, which is zero
+/// wherever `keep` is false and outside Q. `v` is read as zero where `keep` is false.
+/// Lengths have been checked. Returns whether every entry of `out` is finite.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
+    assemblies: &[Assembly<T, M, N>],
+    owner: u64,
+    ws: &mut Workspace<T, M, N>,
+    x: &[[T; N]],
+    t: T,
+    v: &[[T; N]],
+    out: &mut [[T; N]],
+    keep: Keep<'_>,
+) -> bool {
+    let bufs = &mut ws.second;
+    bufs.prepare(owner, assemblies);
+    let mut at = 0;
+    for a in assemblies {
+        for kind in &a.plan.kinds {
+            let buf = &mut bufs.kinds[at];
+            at += 1;
+            if !kind.body.is_empty() {
+                a.plan
+                    .linearise_kind(&*a.kernels.inner, kind, x, t, v, keep, buf);
+            }
+        }
+    }
+    let Some(first) = assemblies.first() else {
+        out.fill([T::ZERO; N]);
+        return true;
+    };
+    let (grid, row_len) = (&first.plan.grid, first.plan.layout.row_len);
+    let nodes = grid.len() as isize;
+    let bufs = &bufs.kinds;
+    out.par_chunks_mut(row_len)
+        .enumerate()
+        .map(|(r, row)| {
+            let mut finite = true;
+            for (i, o) in row.iter_mut().enumerate() {
+                let n = r * row_len + i;
+                let mut acc = [T::ZERO; N];
+                if grid.is_inside(n) && keep(n) {
+                    let mut at = 0;
+                    for a in assemblies {
+                        for kind in &a.plan.kinds {
+                            let (buf, slots) = (&bufs[at], kind.body.len());
+                            at += 1;
+                            for (s, sp) in kind.body.iter().enumerate() {
+                                // The site based at `n − o` reads node `n` as its point `o`.
+                                let value = combine_points(&sp.points, |&o| {
+                                    let g = n as isize - o;
+                                    if (0..nodes).contains(&g) {
+                                        buf[g as usize * slots + s]
+                                    } else {
+                                        [T::ZERO; N]
+                                    }
+                                });
+                                for c in 0..N {
+                                    acc[c] += a.plan.volume * value[c];
+                                }
+                            }
+                        }
+                    }
+                }
+                finite &= acc.iter().all(|c| c.is_finite());
+                *o = acc;
+            }
+            finite
+        })
+        .reduce(|| true, |a, b| a && b)
+}
+
+/// The flux of the jet entry a slot's stencil produced: `d2[a][b]` and `d2[b][a]` are one
+/// variable, so their fluxes add ([`take_block`] without the scale).
+#[inline(always)]
+pub(super) fn take<T: Real, const M: usize, const N: usize>(
+    flux: &Flux<T, M, N>,
+    key: SlotAt,
+) -> [T; N] {
+    match key {
+        SlotAt::Value => flux.r,
+        SlotAt::D1(a) => flux.d1[a],
+        SlotAt::D2(a, b) if a == b => flux.d2[a][a],
+        SlotAt::D2(a, b) => core::array::from_fn(|c| flux.d2[a][b][c] + flux.d2[b][a][c]),
+    }
+}
+
+impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
+    /// The body and rest jets of the site `i` of `kind` (in run order) based at node `g`;
+    /// `jet.t` is the caller's.
+    #[inline]
+    pub(super) fn site_jets(
+        &self,
+        kind: &Kind<T, M, N>,
+        x: &[[T; N]],
+        g: usize,
+        i: usize,
+        jet: &mut Jet<T, M, N>,
+        rest: &mut Jet<T, M, N>,
+    ) {
+        for sp in &kind.body {
+            put(jet, sp.key, gather_slot(&sp.points, x, g));
+        }
+        for (s, sp) in kind.rest.iter().enumerate() {
+            put(rest, sp.key, kind.rest_data[s * kind.sites + i]);
+        }
+        if kind.uses_q {
+            jet.q = self.site_q(kind, g);
+        }
+    }
+
+    /// Phase 1 for one kind: every site's linearised slot fluxes into `buf`, row by row in
+    /// parallel.
+    #[allow(clippy::too_many_arguments)]
+    fn linearise_kind(
+        &self,
+        p: &dyn ErasedKernels<T, M, N>,
+        kind: &Kind<T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        v: &[[T; N]],
+        keep: Keep<'_>,
+        buf: &mut [[T; N]],
+    ) {
+        let lay = &self.layout;
+        let slots = kind.body.len();
+        let potential = p.potential();
+        buf.par_chunks_mut(lay.row_len * slots)
+            .enumerate()
+            .for_each(|(r, rows)| {
+                let lines = r * lay.lines_per_row..(r + 1) * lay.lines_per_row;
+                let runs = &kind.runs[kind.line_runs[lines.start]..kind.line_runs[lines.end]];
+                let first = r * lay.row_len;
+                let (mut jet, mut rest, mut dir) = (Jet::zero(), Jet::zero(), Jet::zero());
+                jet.t = t;
+                let direction = |o: &isize, g: usize| {
+                    let m = g.wrapping_add_signed(*o);
+                    if keep(m) {
+                        v[m]
+                    } else {
+                        [T::ZERO; N]
+                    }
+                };
+                for run in runs {
+                    for j in 0..run.len {
+                        let g = run.start + j;
+                        self.site_jets(kind, x, g, run.rest_at + j, &mut jet, &mut rest);
+                        for sp in &kind.body {
+                            put(
+                                &mut dir,
+                                sp.key,
+                                combine_points(&sp.points, |o| direction(o, g)),
+                            );
+                        }
+                        let mut dflux = Flux::zero();
+                        for (term, range) in &kind.evals {
+                            let index = &kind.indices[range.clone()];
+                            potential.term_flux_linear(*term, index, &jet, &rest, &dir, &mut dflux);
+                        }
+                        let out = &mut rows[(g - first) * slots..][..slots];
+                        for (o, sp) in out.iter_mut().zip(&kind.body) {
+                            *o = take(&dflux, sp.key);
+                        }
+                    }
+                }
+            });
+    }
+}
+
+/// The checks of a product's inputs: `t` finite, one entry per node in `x`, `v` and `out`,
+/// `x` and `v` finite at every node of Q.
+pub(crate) fn check_product<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    x: &[[T; N]],
+    t: T,
+    v: &[[T; N]],
+    out: &[[T; N]],
+) -> Result<()> {
+    check_time(t)?;
+    for (part, a) in [(StatePart::Position, x), (StatePart::Direction, v)] {
+        check_node_array(grid, a, part)?;
+    }
+    check_len(grid, out.len(), StatePart::Force)
+}
+
+/// One entry per node, finite at every node of Q.
+pub(crate) fn check_node_array<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    a: &[[T; N]],
+    part: StatePart,
+) -> Result<()> {
+    check_len(grid, a.len(), part)?;
+    match grid.first_non_finite(a) {
+        Some((node, component)) => Err(Error::NonFiniteState {
+            part,
+            node,
+            component,
+        }),
+        None => Ok(()),
+    }
+}
+
+fn check_len<T: Real, const M: usize>(
+    grid: &Grid<T, M>,
+    got: usize,
+    part: StatePart,
+) -> Result<()> {
+    let expected = grid.len();
+    if got == expected {
+        Ok(())
+    } else {
+        Err(Error::StateLength {
+            part,
+            expected,
+            got,
+        })
+    }
+}
+
+/// `Ok` where every entry of a product was finite, otherwise the first node of Q where it
+/// is not.
+pub(crate) fn product_result<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    finite: bool,
+    out: &[[T; N]],
+    t: T,
+) -> Result<()> {
+    if finite {
+        return Ok(());
+    }
+    let (node, component) = grid.first_non_finite(out).unwrap_or((0, 0));
+    Err(Error::NonFiniteHessian {
+        t: t.to_f64(),
+        node,
+        component,
+    })
+}

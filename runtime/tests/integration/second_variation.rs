@@ -1,0 +1,454 @@
+//! The second variation on the grid: `H v` against central differences of the force, its
+//! symmetry, the assembled matrix against the matrix-free product, determinism across
+//! thread counts, the positive semi-definite projection, and pinned nodes.
+
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
+
+use crate::common::Rng;
+use crate::common::*;
+use frechet_runtime::{
+    Assembly, Error, Field, Grid, Model, Potential, Projection, SparseHessian, StatePart,
+};
+use nalgebra::{DMatrix, SymmetricEigen as NaEigen};
+
+/// A random direction at every node of Q (NaN outside, so reading it poisons the result).
+fn direction<const M: usize, const N: usize>(grid: &Grid<f64, M>, rng: &mut Rng) -> Vec<[f64; N]> {
+    (0..grid.len())
+        .map(|i| {
+            if grid.is_inside(i) {
+                rng.vector(1.0)
+            } else {
+                [f64::NAN; N]
+            }
+        })
+        .collect()
+}
+
+fn dot<const N: usize>(a: &[[f64; N]], b: &[[f64; N]], inside: impl Fn(usize) -> bool) -> f64 {
+    (0..a.len())
+        .filter(|&i| inside(i))
+        .map(|i| (0..N).map(|c| a[i][c] * b[i][c]).sum::<f64>())
+        .sum()
+}
+
+fn max_abs<const N: usize>(a: &[[f64; N]]) -> f64 {
+    a.iter()
+        .flatten()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// `-(F(x + εv) - F(x - εv)) / 2ε`, the product `H v` by central differences of a force.
+fn force_difference<const N: usize>(
+    force: impl Fn(&[[f64; N]], &mut [[f64; N]]),
+    x: &[[f64; N]],
+    v: &[[f64; N]],
+) -> Vec<[f64; N]> {
+    let eps = 1e-5;
+    let shift = |s: f64| -> Vec<[f64; N]> {
+        x.iter()
+            .zip(v)
+            .map(|(x, v)| core::array::from_fn(|c| x[c] + s * v[c]))
+            .collect()
+    };
+    let (mut fp, mut fm) = (vec![[0.0; N]; x.len()], vec![[0.0; N]; x.len()]);
+    force(&shift(eps), &mut fp);
+    force(&shift(-eps), &mut fm);
+    fp.iter()
+        .zip(&fm)
+        .map(|(p, m)| core::array::from_fn(|c| -(p[c] - m[c]) / (2.0 * eps)))
+        .collect()
+}
+
+/// Asserts `got` equals `want` at every node of Q within `tol` of `want`'s largest entry,
+/// and that `got` is exactly zero outside Q; returns the largest difference over it.
+fn assert_close<const M: usize, const N: usize>(
+    what: &str,
+    grid: &Grid<f64, M>,
+    got: &[[f64; N]],
+    want: &[[f64; N]],
+    tol: f64,
+) -> f64 {
+    let scale = max_abs(want);
+    assert!(scale > 0.0, "{what}: zero reference");
+    let mut worst = 0.0f64;
+    for i in 0..grid.len() {
+        if !grid.is_inside(i) {
+            assert_eq!(got[i], [0.0; N], "{what}: nonzero outside Q at node {i}");
+            continue;
+        }
+        for c in 0..N {
+            let err = (got[i][c] - want[i][c]).abs();
+            worst = worst.max(err / scale);
+            assert!(
+                err <= tol * scale,
+                "{what}: node {i} comp {c}: {} vs {} (scale {scale:.3e})",
+                got[i][c],
+                want[i][c]
+            );
+        }
+    }
+    worst
+}
+
+/// Every property of one potential's second variation on `grid` at a random state:
+/// `H v` against differences of the force (to `tol`), then, where the potential linearises
+/// exactly, symmetry, the assembled matrix's product and the matrix's symmetry to 1e-12,
+/// and bitwise the same results on one and on two threads.
+fn check_potential<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
+    grid: &Grid<f64, M>,
+    potential: P,
+    seed: u64,
+    tol: f64,
+) {
+    let exact = tol <= 1e-6;
+    let mut rng = Rng::new(seed);
+    let name = potential.name();
+    let (rest, x) = rest_and_state::<M, N>(grid, &mut rng);
+    let asm = Assembly::new(grid, potential, &rest).unwrap();
+    let (v, w) = (
+        direction::<M, N>(grid, &mut rng),
+        direction::<M, N>(grid, &mut rng),
+    );
+    let mut hv = vec![[0.0; N]; grid.len()];
+    asm.hessian_vec(&x, 0.0, &v, &mut hv).unwrap();
+    let fd = force_difference(
+        |x, f| {
+            asm.force(x, 0.0, f).unwrap();
+        },
+        &x,
+        &v,
+    );
+    let worst = assert_close(&format!("{name} H v vs FD"), grid, &hv, &fd, tol);
+    println!("{name} M={M} N={N}: |Hv - FD| / max|Hv| = {worst:.2e}");
+
+    let mut hw = vec![[0.0; N]; grid.len()];
+    asm.hessian_vec(&x, 0.0, &w, &mut hw).unwrap();
+    let inside = |i: usize| grid.is_inside(i);
+    let (whv, vhw) = (dot(&w, &hv, inside), dot(&v, &hw, inside));
+    let sym_tol = if exact { 1e-12 } else { 1e-7 };
+    let norm = dot(&hv, &hv, inside).sqrt() * dot(&w, &w, inside).sqrt();
+    assert!(
+        (whv - vhw).abs() <= sym_tol * norm,
+        "{name}: w·Hv = {whv} vs v·Hw = {vhw}"
+    );
+
+    let h = asm.hessian(&x, 0.0, Projection::None).unwrap();
+    let zeroed: Vec<[f64; N]> = v
+        .iter()
+        .map(|v| if v[0].is_nan() { [0.0; N] } else { *v })
+        .collect();
+    let mut mv = vec![[0.0; N]; grid.len()];
+    h.mul_vec(&zeroed, &mut mv);
+    let mat_tol = if exact { 1e-12 } else { 1e-7 };
+    assert_close(&format!("{name} matrix v vs H v"), grid, &mv, &hv, mat_tol);
+    assert_symmetric(name, &h, mat_tol);
+
+    let (hv1, h1) = in_pool(1, || product_and_matrix(&asm, &x, &v));
+    let (hv2, h2) = in_pool(2, || product_and_matrix(&asm, &x, &v));
+    assert_eq!(bits(&hv1), bits(&hv2), "{name}: H v on 1 vs 2 threads");
+    assert_eq!(
+        bits(&hv1),
+        bits(&hv),
+        "{name}: H v on 1 thread vs the default pool"
+    );
+    assert_eq!(h1, h2, "{name}: matrix on 1 vs 2 threads");
+    let v1: Vec<u64> = h1.values().iter().map(|v| v.to_bits()).collect();
+    let v2: Vec<u64> = h2.values().iter().map(|v| v.to_bits()).collect();
+    assert_eq!(v1, v2, "{name}: matrix bits on 1 vs 2 threads");
+}
+
+fn product_and_matrix<const M: usize, const N: usize>(
+    asm: &Assembly<f64, M, N>,
+    x: &[[f64; N]],
+    v: &[[f64; N]],
+) -> (Vec<[f64; N]>, SparseHessian<f64, N>) {
+    let mut hv = vec![[0.0; N]; x.len()];
+    asm.hessian_vec(x, 0.0, v, &mut hv).unwrap();
+    (hv, asm.hessian(x, 0.0, Projection::None).unwrap())
+}
+
+fn bits<const N: usize>(a: &[[f64; N]]) -> Vec<u64> {
+    a.iter().flatten().map(|v| v.to_bits()).collect()
+}
+
+fn assert_symmetric<const N: usize>(name: &str, h: &SparseHessian<f64, N>, tol: f64) {
+    let scale = h.values().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for n in 0..h.nodes() {
+        for b in h.row_ptr()[n]..h.row_ptr()[n + 1] {
+            let m = h.cols()[b];
+            let (a, t) = (
+                h.block(n, m).unwrap(),
+                h.block(m, n).expect("symmetric pattern"),
+            );
+            for i in 0..N {
+                for j in 0..N {
+                    assert!(
+                        (a[i][j] - t[j][i]).abs() <= tol * scale,
+                        "{name}: block ({n}, {m}) is not symmetric"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Every common potential that the dimensions allow: the exact ones to 1e-6, those that
+/// use the provided central differences to 1e-5.
+fn all_potentials<const M: usize, const N: usize>(grid: &Grid<f64, M>, seed: u64) {
+    let mut rng = Rng::new(seed);
+    let c = per_axis::<M>(&mut rng);
+    check_potential::<M, N, _>(grid, Stretch { c }, seed, 1e-6);
+    check_potential::<M, N, _>(grid, Bending { c }, seed + 1, 1e-6);
+    check_potential::<M, N, _>(grid, Laplace { c: 0.7 }, seed + 2, 1e-5);
+    let field = Field::new(|q: &[f64; M]| 1.0 + 0.5 * q.iter().sum::<f64>().sin());
+    check_potential::<M, N, _>(grid, Mixed { c: field }, seed + 3, 1e-5);
+    if M >= 2 {
+        let c = per_pair::<M>(&mut rng);
+        check_potential::<M, N, _>(grid, Shear { c }, seed + 4, 1e-6);
+        check_potential::<M, N, _>(grid, Twist { c: 1.3 }, seed + 5, 1e-5);
+    }
+}
+
+#[test]
+fn second_variation_m1_n2() {
+    let grid = Grid::new([12], [0.1], [0.27]).unwrap();
+    all_potentials::<1, 2>(&grid, 110);
+    let masked = grid.with_mask(|q| (q[0] - 1.45).abs() > 0.1).unwrap();
+    all_potentials::<1, 2>(&masked, 120);
+}
+
+#[test]
+fn second_variation_m2_n3() {
+    let grid = Grid::new([6, 7], [-0.6, -0.7], [0.23, 0.21]).unwrap();
+    all_potentials::<2, 3>(&grid, 130);
+    let masked = grid
+        .with_mask(|q| !(q[0] > 0.0 && q[1] > 0.0) && (q[0] + 0.14).hypot(q[1] + 0.07) > 0.1)
+        .unwrap();
+    all_potentials::<2, 3>(&masked, 140);
+}
+
+#[test]
+fn second_variation_m3_n3() {
+    let grid = Grid::new([4, 5, 4], [0.0; 3], [0.3, 0.25, 0.35]).unwrap();
+    all_potentials::<3, 3>(&grid, 150);
+    let ball = grid
+        .with_mask(|q| (q[0] - 0.45).powi(2) + (q[1] - 0.5).powi(2) + (q[2] - 0.5).powi(2) < 0.5)
+        .unwrap();
+    all_potentials::<3, 3>(&ball, 160);
+}
+
+/// A sheet with every exact potential, a varying mass density and its left edge pinned.
+fn pinned_sheet(pin: bool) -> Model<f64, 2, 3> {
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [5, 4]).unwrap();
+    let builder = Model::builder(grid)
+        .potential(Stretch { c: [1.0, 1.2] })
+        .potential(Shear {
+            c: [[0.0, 0.5], [0.5, 0.0]],
+        })
+        .potential(Bending { c: [0.01, 0.02] })
+        .rest_shape(|q| [q[0], q[1], 0.3 * q[0] * q[1]])
+        .mass_density_field(Field::new(|q: &[f64; 2]| 1.0 + q[0] + 0.5 * q[1]));
+    let builder = if pin {
+        builder.pin_where(|q| q[0] < 1e-9)
+    } else {
+        builder
+    };
+    builder.build().unwrap()
+}
+
+#[test]
+fn model_sums_its_potentials_and_eliminates_pins() {
+    let model = pinned_sheet(true);
+    let grid = model.grid().clone();
+    let x = near_rest(&model, 7);
+    let mut rng = Rng::new(8);
+    let v = direction::<2, 3>(&grid, &mut rng);
+    let pinned = model.pinned().to_vec();
+    assert_eq!(pinned.len(), 5);
+
+    // The model's product is the sum of its potentials' with pinned nodes eliminated.
+    let mut free_v = v.clone();
+    for &i in &pinned {
+        free_v[i] = [0.0; 3];
+    }
+    let mut sum = vec![[0.0; 3]; grid.len()];
+    for a in model.potentials() {
+        let mut part = vec![[0.0; 3]; grid.len()];
+        a.hessian_vec(&x, 0.0, &free_v, &mut part).unwrap();
+        for (s, p) in sum.iter_mut().zip(&part) {
+            for c in 0..3 {
+                s[c] += p[c];
+            }
+        }
+    }
+    for &i in &pinned {
+        sum[i] = [0.0; 3];
+    }
+    let mut hv = vec![[0.0; 3]; grid.len()];
+    model.hessian_vec(&x, 0.0, &v, &mut hv).unwrap();
+    assert_close("model H v vs sum of potentials", &grid, &hv, &sum, 1e-14);
+    for &i in &pinned {
+        assert_eq!(hv[i], [0.0; 3], "H v at pinned node {i}");
+    }
+    let fd = force_difference(
+        |x, f| {
+            model.internal_force(x, 0.0, f).unwrap();
+        },
+        &x,
+        &free_v,
+    );
+    let mut fd_free = fd.clone();
+    for &i in &pinned {
+        fd_free[i] = [0.0; 3];
+    }
+    assert_close("model H v vs FD", &grid, &hv, &fd_free, 1e-6);
+
+    // A direction that moves only pinned nodes changes nothing.
+    let mut only_pins = vec![[0.0; 3]; grid.len()];
+    for &i in &pinned {
+        only_pins[i] = [1.0, -2.0, 3.0];
+    }
+    model.hessian_vec(&x, 0.0, &only_pins, &mut hv).unwrap();
+    assert!(hv.iter().all(|h| *h == [0.0; 3]), "pinned directions act");
+
+    // The matrix: pinned rows and columns are zero; it is the same operator.
+    let h = model.hessian(&x, 0.0, Projection::None).unwrap();
+    let dense = h.to_dense();
+    let dim = grid.len() * 3;
+    for &i in &pinned {
+        for c in 0..3 {
+            let r = i * 3 + c;
+            assert!(
+                (0..dim).all(|k| dense[r * dim + k] == 0.0),
+                "row of pinned node {i}"
+            );
+            assert!(
+                (0..dim).all(|k| dense[k * dim + r] == 0.0),
+                "column of pinned node {i}"
+            );
+        }
+        assert!(h.block(i, i).is_none());
+    }
+    let mut mv = vec![[0.0; 3]; grid.len()];
+    h.mul_vec(&free_v, &mut mv);
+    model.hessian_vec(&x, 0.0, &v, &mut hv).unwrap();
+    assert_close("model matrix v vs H v", &grid, &mv, &hv, 1e-12);
+    assert_eq!(h.nnz(), h.block_count() * 9);
+}
+
+/// The smallest eigenvalue of a dense symmetric matrix, and its largest magnitude.
+fn extreme_eigenvalues(dense: &[f64], dim: usize) -> (f64, f64) {
+    let e = NaEigen::new(DMatrix::from_row_slice(dim, dim, dense));
+    let min = e.eigenvalues.iter().cloned().fold(f64::INFINITY, f64::min);
+    let norm = e.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    (min, norm)
+}
+
+#[test]
+fn projection_is_positive_semidefinite() {
+    // Compressed and twisted: indefinite site Hessians.
+    let model = pinned_sheet(false);
+    let grid = model.grid().clone();
+    let x: Vec<[f64; 3]> = near_rest(&model, 3)
+        .iter()
+        .map(|p| [0.7 * p[0], 0.8 * p[1], p[2]])
+        .collect();
+    let dim = grid.len() * 3;
+    let exact = model.hessian(&x, 0.0, Projection::None).unwrap();
+    let (min, norm) = extreme_eigenvalues(&exact.to_dense(), dim);
+    assert!(
+        min < -1e-6 * norm,
+        "the compressed state should be indefinite: {min}"
+    );
+    let projected = model.hessian(&x, 0.0, Projection::PerSite).unwrap();
+    let (min, norm) = extreme_eigenvalues(&projected.to_dense(), dim);
+    println!("projected: smallest eigenvalue {min:.3e}, norm {norm:.3e}");
+    assert!(
+        min >= -1e-12 * norm,
+        "projected matrix has eigenvalue {min}"
+    );
+    assert_eq!(
+        projected.cols(),
+        exact.cols(),
+        "projection keeps the pattern"
+    );
+
+    // Stretched everywhere: every stretch site's Hessian is positive semi-definite, so the
+    // projection changes nothing.
+    let (grid, flat) = flat_sheet(4);
+    let stretch = Assembly::new(&grid, Stretch { c: [1.0, 0.7] }, &flat).unwrap();
+    let mut rng = Rng::new(4);
+    let x: Vec<[f64; 3]> = flat
+        .iter()
+        .map(|p| {
+            let n: [f64; 3] = rng.vector(0.01);
+            [1.3 * p[0] + n[0], 1.2 * p[1] + n[1], n[2]]
+        })
+        .collect();
+    let exact = stretch.hessian(&x, 0.0, Projection::None).unwrap();
+    let projected = stretch.hessian(&x, 0.0, Projection::PerSite).unwrap();
+    assert_eq!(exact, projected);
+}
+
+#[test]
+fn bad_inputs_are_refused() {
+    let model = pinned_sheet(true);
+    let n = model.grid().len();
+    let x = model.rest_shape().to_vec();
+    let v = vec![[1.0; 3]; n];
+    let mut out = vec![[0.0; 3]; n];
+    let short = vec![[0.0; 3]; n - 1];
+    assert!(matches!(
+        model.hessian_vec(&short, 0.0, &v, &mut out),
+        Err(Error::StateLength {
+            part: StatePart::Position,
+            ..
+        })
+    ));
+    assert!(matches!(
+        model.hessian_vec(&x, 0.0, &short, &mut out),
+        Err(Error::StateLength {
+            part: StatePart::Direction,
+            ..
+        })
+    ));
+    let mut short_out = short.clone();
+    assert!(matches!(
+        model.hessian_vec(&x, 0.0, &v, &mut short_out),
+        Err(Error::StateLength {
+            part: StatePart::Force,
+            ..
+        })
+    ));
+    let mut bad_v = v.clone();
+    bad_v[7][1] = f64::NAN;
+    assert!(matches!(
+        model.hessian_vec(&x, 0.0, &bad_v, &mut out),
+        Err(Error::NonFiniteState {
+            part: StatePart::Direction,
+            node: 7,
+            component: 1
+        })
+    ));
+    let mut bad_x = x.clone();
+    bad_x[9][2] = f64::INFINITY;
+    assert!(matches!(
+        model.hessian(&bad_x, 0.0, Projection::None),
+        Err(Error::NonFiniteState {
+            part: StatePart::Position,
+            node: 9,
+            component: 2
+        })
+    ));
+    assert!(matches!(
+        model.hessian_vec(&x, f64::NAN, &v, &mut out),
+        Err(Error::NonFiniteTime { .. })
+    ));
+    // Positions so large that the fluxes overflow.
+    let huge: Vec<[f64; 3]> = x.iter().map(|p| p.map(|c| c * 1e200)).collect();
+    assert!(matches!(
+        model.hessian_vec(&huge, 0.0, &v, &mut out),
+        Err(Error::NonFiniteHessian { .. })
+    ));
+}
