@@ -496,7 +496,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
 
     /// Whether node `i` moves freely: in Q and not pinned. The second variation lives on
     /// these nodes only.
-    fn is_free(&self, i: usize) -> bool {
+    pub fn is_free(&self, i: usize) -> bool {
         self.inv_mass[i] > T::ZERO
     }
 

@@ -20,7 +20,7 @@ use crate::model::Model;
 use crate::real::Real;
 use crate::solve::cg::ConjugateGradient;
 use crate::solve::cholesky::Cholesky;
-use crate::solve::{FreeSystem, LinearSolver};
+use crate::solve::{FreeSystem, LinearError, LinearSolver};
 
 /// When Newton's method stops, and how it searches.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,6 +34,9 @@ pub struct NewtonOptions {
     pub max_halvings: usize,
     /// The linear solver of each iteration.
     pub solver: LinearSolver,
+    /// The projection of the second variation where the exact one does not give a descent
+    /// direction ([`Projection::PerSite`] or [`Projection::Absolute`]).
+    pub projection: Projection,
 }
 
 impl Default for NewtonOptions {
@@ -44,6 +47,7 @@ impl Default for NewtonOptions {
             max_iterations: 50,
             max_halvings: 30,
             solver: LinearSolver::Auto,
+            projection: Projection::Absolute,
         }
     }
 }
@@ -81,6 +85,9 @@ pub struct NewtonReport {
     pub linear_iterations: usize,
     /// Step halvings over all line searches.
     pub halvings: usize,
+    /// Whether it stopped because the Newton step fell below the rounding of the positions
+    /// (the residual is then at its floor, which may lie above the tolerance).
+    pub at_rounding: bool,
 }
 
 /// The coefficients of one incremental potential (see the module docs).
@@ -182,7 +189,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
         let mut report = NewtonReport::default();
         let (mut phi, mut scale) =
             evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
-        let mut mu = if inc.regularise { 1e-3 } else { 0.0 };
+        let mut mu = if inc.regularise { 1e-6 } else { 0.0 };
+        // The exact second variation while the system it gives is positive definite and its
+        // direction descends (quadratic convergence), the projected one from the first time
+        // either fails (a descent direction always).
+        let mut projection = Projection::None;
+        let fallback = options.projection;
         loop {
             let residual = self.residual(model);
             report.residual = residual;
@@ -200,7 +212,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             report.iterations += 1;
-            let h = model.hessian(x, inc.t, Projection::PerSite)?;
+            let h = model.hessian(x, inc.t, projection)?;
             let masses = model.masses();
             let shift = inc.a + inc.b;
             let lm = T::from_f64(mu * stiffness_per_mass(model, &h));
@@ -228,9 +240,13 @@ impl<T: Real, const N: usize> Newton<T, N> {
             };
             let linear = match solved {
                 Ok(r) => r,
-                Err(e) if inc.regularise => {
+                Err(LinearError::NotPositiveDefinite) if projection == Projection::None => {
+                    projection = fallback;
+                    report.iterations -= 1;
+                    continue;
+                }
+                Err(_) if inc.regularise => {
                     // A singular direction of statics: shift more and try again.
-                    let _ = e;
                     mu = (mu * 10.0).max(1e-6);
                     continue;
                 }
@@ -238,6 +254,26 @@ impl<T: Real, const N: usize> Newton<T, N> {
             };
             report.linear_iterations += linear.iterations;
             system.scatter(&self.solution, &mut self.step);
+            // A step below the rounding of the positions cannot reduce the residual further:
+            // the residual's floor there is the rounding of the forces it balances (at tiny
+            // steps, inertia `m (x − x̂) / h²` of positions known to `ε |x|`).
+            let (mut step_max, mut x_max) = (0.0f64, 0.0f64);
+            for i in model.grid().nodes() {
+                for d in 0..N {
+                    step_max = step_max.max(self.step[i][d].to_f64().abs());
+                    x_max = x_max.max(x[i][d].to_f64().abs());
+                }
+            }
+            let newton_like = !inc.regularise || mu <= 1e-8;
+            if newton_like && step_max <= 16.0 * T::EPSILON.to_f64() * x_max {
+                for i in 0..n {
+                    x[i] = core::array::from_fn(|d| x[i][d] + self.step[i][d]);
+                }
+                evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
+                report.residual = self.residual(model);
+                report.at_rounding = true;
+                return Ok(report);
+            }
             // Armijo backtracking on Φ along the step.
             let slope: f64 = self
                 .gradient
@@ -245,6 +281,11 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 .zip(&self.step)
                 .flat_map(|(g, s)| g.iter().zip(s).map(|(g, s)| (*g * *s).to_f64()))
                 .sum();
+            if slope >= 0.0 && projection == Projection::None && !inc.single_step {
+                projection = fallback;
+                report.iterations -= 1;
+                continue;
+            }
             let mut alpha = 1.0f64;
             let mut accepted = false;
             let halvings = if inc.single_step { 0 } else { options.max_halvings };
@@ -277,10 +318,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
                     residual: self.residual(model),
                 });
             }
+            if std::env::var("NEWTON_DEBUG").is_ok() { eprintln!("it {} phi {phi:e} res {:e} alpha {alpha} mu {mu:e} proj {projection:?}", report.iterations, self.residual(model)); }
             x.copy_from_slice(&self.trial);
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
             if inc.regularise {
-                mu *= 0.1;
+                // A full step trusts the model: shift less. A shortened one: more.
+                mu = if alpha == 1.0 { mu * 0.1 } else { (mu * 4.0).max(1e-6) };
             }
         }
     }

@@ -166,6 +166,18 @@ pub(crate) struct ProjectScratch<T> {
 /// with no negative eigenvalue is left exactly as it was, so that projecting a convex
 /// site's Hessian changes no bit of it.
 pub(crate) fn project_psd<T: Real>(a: &mut [T], n: usize, scratch: &mut ProjectScratch<T>) {
+    project(a, n, scratch, false);
+}
+
+/// [`project_psd`], or with `absolute` the matrix `V |Λ| Vᵀ`: negative eigenvalues mirrored
+/// rather than clamped, which keeps a stiffness against the directions a compressed element
+/// buckles in (the clamp leaves them free, and Newton's steps along them far too long).
+pub(crate) fn project<T: Real>(
+    a: &mut [T],
+    n: usize,
+    scratch: &mut ProjectScratch<T>,
+    absolute: bool,
+) {
     scratch.work.clear();
     scratch.work.extend_from_slice(a);
     scratch.vectors.resize(n * n, T::ZERO);
@@ -179,9 +191,8 @@ pub(crate) fn project_psd<T: Real>(a: &mut [T], n: usize, scratch: &mut ProjectS
             let mut sum = T::ZERO;
             for k in 0..n {
                 let l = work[k * n + k];
-                if l > T::ZERO {
-                    sum += v[i * n + k] * l * v[j * n + k];
-                }
+                let l = if absolute { l.abs() } else { l.max(T::ZERO) };
+                sum += v[i * n + k] * l * v[j * n + k];
             }
             a[i * n + j] = sum;
             a[j * n + i] = sum;

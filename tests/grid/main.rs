@@ -1,5 +1,6 @@
 //! The runtime's grid properties again with the macro-generated built-ins and custom
-//! potentials, and generated == hand-written on the grid.
+//! potentials, generated == hand-written on the grid, their second variation, and implicit
+//! integration and statics with them.
 //!
 //! One test binary with a module per property, so each potential's assembly is compiled once
 //! for all of them.
@@ -11,4 +12,6 @@ mod reference;
 mod continuum;
 mod generated_vs_handwritten;
 mod gradient;
+mod implicit;
 mod invariance;
+mod second_variation;

@@ -26,7 +26,9 @@ fn dot<const N: usize>(a: &[[f64; N]], b: &[[f64; N]]) -> (f64, f64) {
 /// The state squashed along axis 0 to `1e-3` of its extent about its mean: nearly collapsed
 /// (every first derivative along axis 0 tiny), but no slot exactly zero.
 fn squashed<const N: usize>(x: &[[f64; N]]) -> Vec<[f64; N]> {
-    let mean: f64 = x.iter().map(|p| p[0]).sum::<f64>() / x.len() as f64;
+    // Nodes outside Q hold NaN, which stays where it is.
+    let inside: Vec<f64> = x.iter().map(|p| p[0]).filter(|v| v.is_finite()).collect();
+    let mean = inside.iter().sum::<f64>() / inside.len() as f64;
     x.iter()
         .map(|p| {
             let mut q = *p;
@@ -60,7 +62,11 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
             .fold(0.0f64, |m, c| m.max(c.abs()));
         assert!(size > 0.0 && size.is_finite(), "{name}, {state}: |Hv| = {size}");
         // H v = −dF/dε (x + ε v): fourth-order central differences of the force.
-        let eps = 1e-3 * x.iter().flatten().fold(0.0f64, |m, c| m.max(c.abs()));
+        let eps = 1e-5
+            * x.iter()
+                .flatten()
+                .filter(|c| c.is_finite())
+                .fold(0.0f64, |m, c| m.max(c.abs()));
         let force_at = |s: f64| {
             let xs: Vec<[f64; N]> = x
                 .iter()

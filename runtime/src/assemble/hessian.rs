@@ -15,7 +15,7 @@
 
 use super::*;
 use crate::sparse::SparseHessian;
-use crate::symmetric_eigen::{project_psd, ProjectScratch};
+use crate::symmetric_eigen::{project, ProjectScratch};
 
 /// What becomes of each site's local Hessian before it is added to the matrix.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -28,6 +28,12 @@ pub enum Projection {
     /// such is positive semi-definite, as Newton-type solvers need. A site whose Hessian has
     /// no negative eigenvalue is left exactly as it was.
     PerSite,
+    /// Each site's local Hessian with its negative eigenvalues replaced by their absolute
+    /// values, `V |Λ| Vᵀ`: positive semi-definite too, and stiffer than [`Projection::PerSite`]
+    /// against the buckling directions of compressed elements, where Newton's steps converge
+    /// much faster from far away (a slack cable, a crumpled sheet). Equal to the exact Hessian
+    /// where that is already PSD.
+    Absolute,
 }
 
 /// One kind of one potential, ready to be gathered: its stencil points, each body slot's
@@ -130,8 +136,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             h[b * d + a] = m;
                         }
                     }
-                    if projection == Projection::PerSite {
-                        project_psd(h, d, scratch);
+                    match projection {
+                        Projection::None => {}
+                        Projection::PerSite => project(h, d, scratch, false),
+                        Projection::Absolute => project(h, d, scratch, true),
                     }
                 });
         }

@@ -53,49 +53,49 @@ impl FreeSystem {
     pub fn assemble<T: Real, const N: usize>(&mut self, h: &SparseHessian<T, N>, d: &[T]) {
         debug_assert_eq!(N, self.components);
         let (hp, hc, hv) = (h.row_ptr(), h.cols(), h.values());
-        self.row_ptr.clear();
-        self.col.clear();
-        self.val.clear();
-        self.diag_at.clear();
-        self.row_ptr.push(0);
-        for &i in &self.free {
-            // This row's blocks with free columns, the diagonal block inserted if absent.
-            let blocks = (hp[i]..hp[i + 1]).filter(|&b| self.index[hc[b]] != usize::MAX);
+        let (index, free) = (&self.index, &self.free);
+        let (row_ptr, col, val, diag_at) =
+            (&mut self.row_ptr, &mut self.col, &mut self.val, &mut self.diag_at);
+        row_ptr.clear();
+        col.clear();
+        val.clear();
+        diag_at.clear();
+        row_ptr.push(0);
+        for &i in free.iter() {
             for a in 0..N {
+                // Row `(k, a)`: the row's blocks with free columns in ascending order, the
+                // diagonal block inserted where `H` has none.
                 let mut diagonal_seen = false;
-                let mut push_diagonal_block = |sys: &mut Self, block: Option<usize>| {
-                    let k = sys.index[i];
+                let mut push_block = |j: usize, block: Option<usize>| {
+                    let kj = index[j];
                     for c in 0..N {
                         let mut v = block.map_or(0.0, |b| hv[b * N * N + a * N + c].to_f64());
-                        if c == a {
+                        if j == i && c == a {
                             v += d[i].to_f64();
-                            sys.diag_at.push(sys.val.len());
+                            diag_at.push(val.len());
                         }
-                        sys.col.push(k * N + c);
-                        sys.val.push(v);
+                        col.push(kj * N + c);
+                        val.push(v);
                     }
                 };
-                for b in blocks.clone() {
+                for b in hp[i]..hp[i + 1] {
                     let j = hc[b];
-                    if j == i {
-                        push_diagonal_block(self, Some(b));
-                        diagonal_seen = true;
+                    if index[j] == usize::MAX {
                         continue;
                     }
                     if j > i && !diagonal_seen {
-                        push_diagonal_block(self, None);
+                        push_block(i, None);
                         diagonal_seen = true;
                     }
-                    let k = self.index[j];
-                    for c in 0..N {
-                        self.col.push(k * N + c);
-                        self.val.push(hv[b * N * N + a * N + c].to_f64());
+                    if j == i {
+                        diagonal_seen = true;
                     }
+                    push_block(j, Some(b));
                 }
                 if !diagonal_seen {
-                    push_diagonal_block(self, None);
+                    push_block(i, None);
                 }
-                self.row_ptr.push(self.col.len());
+                row_ptr.push(col.len());
             }
         }
     }
