@@ -32,6 +32,7 @@ pub mod real;
 pub mod scene;
 mod signed_sum;
 pub mod sparse;
+mod stable_step;
 mod stencil;
 pub mod symmetric_eigen;
 

@@ -14,6 +14,7 @@ use crate::grid::Grid;
 use crate::potential::Potential;
 use crate::real::Real;
 use crate::sparse::SparseHessian;
+use crate::stable_step::{largest_eigenvalue, start_vector};
 
 /// Positions and velocities of every grid node at time `t`.
 ///
@@ -544,6 +545,60 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             .potentials
             .hessian(self.grid.len(), x, t, projection, keep);
         matrix_result(h, t)
+    }
+
+    /// The largest squared angular frequency of small oscillations about `state.x`:
+    /// `λ_max(M⁻¹H)`, the largest eigenvalue of the lumped mass matrix's inverse times the
+    /// internal energy's Hessian at the free nodes (pinned nodes eliminated; loads and
+    /// damping have no stiffness).
+    ///
+    /// Estimated by Lanczos with full reorthogonalisation on the symmetric form
+    /// `M^{-1/2} H M^{-1/2}` through [`Model::hessian_vec`], from a fixed pseudo-random start
+    /// vector, with at most 64 products (fewer once the estimate has converged to about
+    /// 1e-4): the largest Ritz value plus its residual bound, so that an estimate that has
+    /// not converged errs high. Bitwise the same for any number of threads. Each call
+    /// allocates its Lanczos basis (up to 64 vectors of the state's size).
+    ///
+    /// Zero where nothing is stiff (no potentials, every node pinned); negative where every
+    /// mode is unstable. Fails as [`Model::hessian_vec`] does.
+    pub fn max_frequency_squared(&self, state: &State<T, N>) -> Result<T> {
+        self.check_state(state)?;
+        let nodes = self.grid.len();
+        let free = |i: usize| self.is_free(i);
+        let dim = (0..nodes).filter(|&i| free(i)).count() * N;
+        let root: Vec<T> = self.inv_mass.iter().map(|w| w.sqrt()).collect();
+        let mut scaled = vec![[T::ZERO; N]; nodes];
+        self.workspaces.with(|ws| {
+            largest_eigenvalue(start_vector(nodes, free), dim, |y, out| {
+                for ((s, y), r) in scaled.iter_mut().zip(y).zip(&root) {
+                    *s = core::array::from_fn(|c| *r * y[c]);
+                }
+                self.hessian_vec_in(ws, &state.x, state.t, &scaled, out)?;
+                for (o, r) in out.iter_mut().zip(&root) {
+                    o.iter_mut().for_each(|c| *c *= *r);
+                }
+                Ok(())
+            })
+        })
+    }
+
+    /// The largest time step at which velocity Verlet (and symplectic Euler, the same
+    /// scheme) is linearly stable about `state.x`: `2 / sqrt(λ_max)` with `λ_max` from
+    /// [`Model::max_frequency_squared`]. A mode of frequency `ω` is stable exactly when
+    /// `ω dt < 2`; above that the highest mode grows by a factor of more than one a step.
+    /// It is a property of the linearisation at this state: a body that moves into stiffer
+    /// states (stretched further, bent more) needs a margin below it; RK4's limit is about
+    /// `2.8 / sqrt(λ_max)`.
+    ///
+    /// `+∞` where no mode is stiff (`λ_max ≤ 0`): nothing internal limits the step. Fails as
+    /// [`Model::hessian_vec`] does.
+    pub fn stable_time_step(&self, state: &State<T, N>) -> Result<T> {
+        let lambda = self.max_frequency_squared(state)?;
+        Ok(if lambda > T::ZERO {
+            T::TWO / lambda.sqrt()
+        } else {
+            T::ONE / T::ZERO
+        })
     }
 
     fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {

@@ -1,13 +1,15 @@
 //! The second variation on the grid: `H v` against central differences of the force, its
 //! symmetry, the assembled matrix against the matrix-free product, determinism across
-//! thread counts, the positive semi-definite projection, and pinned nodes.
+//! thread counts, the positive semi-definite projection, pinned nodes, and the stable time
+//! step against a dense eigensolver and against velocity Verlet.
 
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
 use crate::common::Rng;
 use crate::common::*;
 use frechet_runtime::{
-    Assembly, Error, Field, Grid, Model, Potential, Projection, SparseHessian, StatePart,
+    Assembly, Error, Field, Grid, Integrator, Model, Potential, Projection, SparseHessian,
+    StatePart, VelocityVerlet,
 };
 use nalgebra::{DMatrix, SymmetricEigen as NaEigen};
 
@@ -451,4 +453,88 @@ fn bad_inputs_are_refused() {
         model.hessian_vec(&huge, 0.0, &v, &mut out),
         Err(Error::NonFiniteHessian { .. })
     ));
+}
+
+/// `M^{-1/2} H M^{-1/2}` over the free nodes, dense, from the assembled matrix.
+fn mass_scaled_dense(model: &Model<f64, 2, 3>, x: &[[f64; 3]]) -> (Vec<f64>, usize) {
+    let h = model.hessian(x, 0.0, Projection::None).unwrap();
+    let dense = h.to_dense();
+    let all = model.grid().len() * 3;
+    let free: Vec<usize> = model
+        .grid()
+        .nodes()
+        .filter(|i| !model.pinned().contains(i))
+        .flat_map(|i| (0..3).map(move |c| i * 3 + c))
+        .collect();
+    let dim = free.len();
+    let inv_root = |k: usize| 1.0 / model.masses()[k / 3].sqrt();
+    let mut a = vec![0.0; dim * dim];
+    for (r, &i) in free.iter().enumerate() {
+        for (c, &j) in free.iter().enumerate() {
+            a[r * dim + c] = inv_root(i) * dense[i * all + j] * inv_root(j);
+        }
+    }
+    (a, dim)
+}
+
+#[test]
+fn stable_time_step_matches_dense_and_verlet() {
+    let model = pinned_sheet(true);
+    let mut state = model.rest_state();
+    state.x = near_rest(&model, 11);
+    let (a, dim) = mass_scaled_dense(&model, &state.x);
+    let e = NaEigen::new(DMatrix::from_row_slice(dim, dim, &a));
+    let lambda = e
+        .eigenvalues
+        .iter()
+        .cloned()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let estimate = model.max_frequency_squared(&state).unwrap();
+    let dt = model.stable_time_step(&state).unwrap();
+    let exact_dt = 2.0 / lambda.sqrt();
+    println!("λ_max {lambda:.6e} (dense) vs {estimate:.6e}; dt {dt:.6e} vs {exact_dt:.6e}");
+    assert!(
+        (dt - exact_dt).abs() <= 0.05 * exact_dt,
+        "dt {dt} vs {exact_dt}"
+    );
+    assert!((estimate - lambda).abs() <= 1e-3 * lambda);
+    let same = in_pool(1, || model.max_frequency_squared(&state).unwrap());
+    assert_eq!(
+        same.to_bits(),
+        estimate.to_bits(),
+        "1 thread vs the default pool"
+    );
+
+    // Velocity Verlet just below the limit stays bounded; just above, it blows up.
+    let run = |factor: f64| -> Result<f64, Error> {
+        let mut s = state.clone();
+        let mut verlet = VelocityVerlet::new(&model);
+        let e0 = model.total_energy(&s)?;
+        let mut worst = 1.0f64;
+        for _ in 0..600 {
+            verlet.step(&model, &mut s, factor * dt)?;
+            worst = worst.max(model.total_energy(&s)? / e0);
+        }
+        Ok(worst)
+    };
+    let below = run(0.9).unwrap();
+    println!("0.9 dt: largest energy ratio {below:.3}");
+    assert!(below < 10.0, "0.9 dt: energy grew by {below}");
+    match run(1.2) {
+        Ok(growth) => {
+            println!("1.2 dt: largest energy ratio {growth:.3e}");
+            assert!(growth > 1e6, "1.2 dt: energy grew only by {growth}");
+        }
+        Err(e) => println!("1.2 dt: {e}"),
+    }
+
+    // Nothing stiff: no limit.
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [2, 2]).unwrap();
+    let loose = Model::<f64, 2, 3>::builder(grid)
+        .rest_shape(|q| [q[0], q[1], 0.0])
+        .build()
+        .unwrap();
+    let rest = loose.rest_state();
+    assert_eq!(loose.max_frequency_squared(&rest).unwrap(), 0.0);
+    assert_eq!(loose.stable_time_step(&rest).unwrap(), f64::INFINITY);
 }
