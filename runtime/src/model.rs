@@ -267,6 +267,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             inv_mass[i] = inv;
         }
 
+        let free = inv_mass.iter().map(|&w| w > T::ZERO).collect();
         Ok(Model {
             grid,
             potentials: PotentialSet::new(potentials),
@@ -274,6 +275,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             rest,
             mass,
             inv_mass,
+            free,
             loads: self.loads,
             pinned,
             path_pins,
@@ -292,6 +294,8 @@ pub struct Model<T: Real, const M: usize, const N: usize> {
     mass: Vec<T>,
     /// `1 / m` at free nodes of Q, 0 at pinned nodes and outside Q.
     inv_mass: Vec<T>,
+    /// Whether each node is in Q and not pinned: where the second variation lives.
+    free: Vec<bool>,
     loads: Loads<T, N>,
     pinned: Vec<usize>,
     /// (node, index into `paths`) for nodes following a path.
@@ -494,7 +498,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Whether node `i` moves freely: in Q and not pinned. The second variation lives on
     /// these nodes only.
     fn is_free(&self, i: usize) -> bool {
-        self.inv_mass[i] > T::ZERO
+        self.free[i]
     }
 
     /// Writes `H v` into `out`: the second variation of the internal energy (every
@@ -521,8 +525,8 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         out: &mut [[T; N]],
     ) -> Result<()> {
         check_product(&self.grid, x, t, v, out)?;
-        let keep = &|i: usize| self.is_free(i);
-        let finite = self.potentials.hessian_vec(ws, x, t, v, out, keep);
+        let free = (!self.pinned.is_empty()).then_some(&self.free[..]);
+        let finite = self.potentials.hessian_vec(ws, x, t, v, out, free);
         product_result(&self.grid, finite, out, t)
     }
 
@@ -540,10 +544,10 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         projection: Projection,
     ) -> Result<SparseHessian<T, N>> {
         check_matrix(&self.grid, x, t)?;
-        let keep = &|i: usize| self.is_free(i);
+        let free = (!self.pinned.is_empty()).then_some(&self.free[..]);
         let h = self
             .potentials
-            .hessian(self.grid.len(), x, t, projection, keep);
+            .hessian(self.grid.len(), x, t, projection, free);
         matrix_result(h, t)
     }
 

@@ -187,14 +187,16 @@ impl<T: Real> KindHessian<T> {
 }
 
 /// The summed Hessian of every potential of `assemblies` (one grid) at `x`, `t`; rows and
-/// columns of nodes where `keep` is false are left out (zero). Lengths have been checked.
+/// columns of nodes that `free` says are not free are left out (zero). Lengths have been
+/// checked.
 pub(super) fn hessian<T: Real, const M: usize, const N: usize>(
     assemblies: &[Assembly<T, M, N>],
     x: &[[T; N]],
     t: T,
     projection: Projection,
-    keep: Keep<'_>,
+    free: Free<'_>,
 ) -> SparseHessian<T, N> {
+    let keep = |n: usize| free.is_none_or(|f| f[n]);
     let kinds: Vec<KindHessian<T>> = assemblies
         .iter()
         .flat_map(|a| {

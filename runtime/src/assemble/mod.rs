@@ -123,7 +123,7 @@ use layout::*;
 use plan::*;
 pub(crate) use potential_set::PotentialSet;
 use second_variation::*;
-pub(crate) use second_variation::{check_product, product_result, Keep};
+pub(crate) use second_variation::{check_product, product_result, Free};
 use site_by_site::*;
 use walk::*;
 pub use workspace::Workspace;
@@ -304,8 +304,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         out: &mut [[T; N]],
     ) -> Result<()> {
         check_product(&self.plan.grid, x, t, v, out)?;
-        let all = &|_: usize| true;
-        let finite = hessian_vec(std::slice::from_ref(self), self.id, ws, x, t, v, out, all);
+        let finite = hessian_vec(std::slice::from_ref(self), self.id, ws, x, t, v, out, None);
         product_result(&self.plan.grid, finite, out, t)
     }
 
@@ -321,7 +320,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         projection: Projection,
     ) -> Result<SparseHessian<T, N>> {
         check_matrix(&self.plan.grid, x, t)?;
-        let h = hessian::hessian(std::slice::from_ref(self), x, t, projection, &|_| true);
+        let h = hessian::hessian(std::slice::from_ref(self), x, t, projection, None);
         matrix_result(h, t)
     }
 

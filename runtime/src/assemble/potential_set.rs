@@ -86,16 +86,16 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         t: T,
         v: &[[T; N]],
         out: &mut [[T; N]],
-        keep: Keep<'_>,
+        free: Free<'_>,
     ) -> bool {
         if self.assemblies.is_empty() {
             out.fill([T::ZERO; N]);
             return true;
         }
-        hessian_vec(&self.assemblies, self.id, ws, x, t, v, out, keep)
+        hessian_vec(&self.assemblies, self.id, ws, x, t, v, out, free)
     }
 
-    /// The summed Hessian of every potential, `keep`'s nodes only ([`hessian::hessian`]), on
+    /// The summed Hessian of every potential, free nodes only ([`hessian::hessian`]), on
     /// a grid of `nodes` nodes. Inputs have been checked.
     pub(crate) fn hessian(
         &self,
@@ -103,11 +103,11 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         x: &[[T; N]],
         t: T,
         projection: Projection,
-        keep: Keep<'_>,
+        free: Free<'_>,
     ) -> SparseHessian<T, N> {
         if self.assemblies.is_empty() {
             return SparseHessian::from_parts(nodes, vec![0; nodes + 1], Vec::new(), Vec::new());
         }
-        hessian::hessian(&self.assemblies, x, t, projection, keep)
+        hessian::hessian(&self.assemblies, x, t, projection, free)
     }
 }

@@ -10,7 +10,9 @@
 //!    per-kind buffer indexed by base node, slot after slot, zero where no site is.
 //! 2. *Gather*: each node's result is a fixed-order sum over (potential, kind, slot, stencil
 //!    point) of `V · w · buf[n − offset]`, the transposed stencils as in the force; so the
-//!    result is bitwise the same for any number of threads.
+//!    result is bitwise the same for any number of threads. A row of nodes takes one pass
+//!    per stencil point over the row (a straight loop over consecutive sites), not one
+//!    signed sum per node.
 //!
 //! The buffers live in the caller's [`Workspace`] (sized once per model or assembly, then
 //! rewritten in place: places without a site stay zero), so an evaluation allocates nothing.
@@ -19,39 +21,89 @@
 
 use super::*;
 
-/// The linearised fluxes of every kind of every potential of one model or assembly: kind
-/// `k`'s buffer holds, for base node `g` and body slot `s`, `kinds[k][g * slots + s]`.
+/// The linearised fluxes of every kind of every potential of one model or assembly, with
+/// the transposed stencils that gather them, and a copy of the direction with pinned nodes
+/// zeroed.
 #[derive(Default)]
 pub(super) struct SecondBuffers<T, const N: usize> {
     /// Which model or assembly the buffers are laid out for ([`owner_id`]).
     owner: u64,
-    kinds: Vec<Vec<[T; N]>>,
+    kinds: Vec<KindBuffer<T, N>>,
+    direction: Vec<[T; N]>,
+}
+
+/// One kind's linearised fluxes: body slot `s` of the site based at node `g` at
+/// `fluxes[g * slots + s]`, zero where no site is; and its transposed stencils as taps.
+struct KindBuffer<T, const N: usize> {
+    fluxes: Vec<[T; N]>,
+    slots: usize,
+    /// `(slot, offset, weight)`: node `n` adds `weight · fluxes[(n − offset) * slots + slot]`;
+    /// the weight is the stencil's times `V`, a point listed twice in a signed sum once.
+    taps: Vec<(usize, isize, T)>,
 }
 
 impl<T: Real, const N: usize> SecondBuffers<T, N> {
     /// Makes the buffers fit `owner`'s kinds: zeros everywhere on first use, kept as they
     /// are after (every call rewrites every site and nothing else).
     fn prepare<const M: usize>(&mut self, owner: u64, assemblies: &[Assembly<T, M, N>]) {
-        let lens = assemblies.iter().flat_map(|a| {
-            let nodes = a.plan.grid.len();
-            a.plan.kinds.iter().map(move |k| nodes * k.body.len())
-        });
+        let kinds = || assemblies.iter().flat_map(|a| a.plan.kinds.iter());
         let fits = self.owner == owner
-            && lens.clone().count() == self.kinds.len()
-            && lens.clone().zip(&self.kinds).all(|(n, b)| b.len() == n);
-        if !fits {
-            self.owner = owner;
-            self.kinds = lens.map(|n| vec![[T::ZERO; N]; n]).collect();
+            && kinds().count() == self.kinds.len()
+            && kinds()
+                .zip(&self.kinds)
+                .all(|(k, b)| b.slots == k.body.len());
+        if fits {
+            return;
         }
+        self.owner = owner;
+        self.kinds = assemblies
+            .iter()
+            .flat_map(|a| a.plan.kinds.iter().map(move |k| (a, k)))
+            .map(|(a, kind)| KindBuffer {
+                fluxes: vec![[T::ZERO; N]; a.plan.grid.len() * kind.body.len()],
+                slots: kind.body.len(),
+                taps: taps(kind, a.plan.volume),
+            })
+            .collect();
     }
 }
 
-/// Which nodes a product reads `v` at and writes its result at: all of them for an
-/// assembly, the free ones for a model (pinned nodes read as zero and get zero).
-pub(crate) type Keep<'a> = &'a (dyn Fn(usize) -> bool + Sync);
+/// A kind's transposed stencils as `(slot, offset, V · weight)`, slot by slot, each point
+/// once in the order of its first appearance.
+fn taps<T: Real, const M: usize, const N: usize>(
+    kind: &Kind<T, M, N>,
+    volume: T,
+) -> Vec<(usize, isize, T)> {
+    let mut taps: Vec<(usize, isize, T)> = Vec::new();
+    for (s, sp) in kind.body.iter().enumerate() {
+        let first = taps.len();
+        let mut at = 0;
+        for group in &sp.points.groups {
+            let sources = &sp.points.sources[at..at + group.pos + group.neg];
+            at += group.pos + group.neg;
+            for (k, &o) in sources.iter().enumerate() {
+                let w = if k < group.pos {
+                    group.scale
+                } else {
+                    -group.scale
+                };
+                match taps[first..].iter_mut().find(|t| t.1 == o) {
+                    Some(t) => t.2 += w,
+                    None => taps.push((s, o, w)),
+                }
+            }
+        }
+        taps[first..].iter_mut().for_each(|t| t.2 *= volume);
+    }
+    taps
+}
+
+/// The nodes a product moves: `None` for all of them (an assembly), the free ones for a
+/// model (pinned nodes read as zero and get zero).
+pub(crate) type Free<'a> = Option<&'a [bool]>;
 
 /// `H v` of every potential of `assemblies` (one grid), summed, into `out`, which is zero
-/// wherever `keep` is false and outside Q. `v` is read as zero where `keep` is false.
+/// where `free` says a node is not free and outside Q; `v` is read as zero at such nodes.
 /// Lengths have been checked. Returns whether every entry of `out` is finite.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
@@ -62,60 +114,67 @@ pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
     t: T,
     v: &[[T; N]],
     out: &mut [[T; N]],
-    keep: Keep<'_>,
+    free: Free<'_>,
 ) -> bool {
-    let bufs = &mut ws.second;
-    bufs.prepare(owner, assemblies);
-    let mut at = 0;
-    for a in assemblies {
-        for kind in &a.plan.kinds {
-            let buf = &mut bufs.kinds[at];
-            at += 1;
-            if !kind.body.is_empty() {
-                a.plan
-                    .linearise_kind(&*a.kernels.inner, kind, x, t, v, keep, buf);
-            }
-        }
-    }
     let Some(first) = assemblies.first() else {
         out.fill([T::ZERO; N]);
         return true;
     };
+    ws.second.prepare(owner, assemblies);
+    let SecondBuffers {
+        kinds, direction, ..
+    } = &mut ws.second;
+    let v = match free {
+        None => v,
+        Some(free) => {
+            direction.clear();
+            direction.extend(
+                v.iter()
+                    .zip(free)
+                    .map(|(v, &f)| if f { *v } else { [T::ZERO; N] }),
+            );
+            &direction[..]
+        }
+    };
+    let mut buffers = kinds.iter_mut();
+    for a in assemblies {
+        for (kind, buf) in a.plan.kinds.iter().zip(&mut buffers) {
+            if buf.slots > 0 {
+                a.plan
+                    .linearise_kind(&*a.kernels.inner, kind, x, t, v, &mut buf.fluxes);
+            }
+        }
+    }
     let (grid, row_len) = (&first.plan.grid, first.plan.layout.row_len);
     let nodes = grid.len() as isize;
-    let bufs = &bufs.kinds;
+    let kinds = &*kinds;
     out.par_chunks_mut(row_len)
         .enumerate()
         .map(|(r, row)| {
-            let mut finite = true;
-            for (i, o) in row.iter_mut().enumerate() {
-                let n = r * row_len + i;
-                let mut acc = [T::ZERO; N];
-                if grid.is_inside(n) && keep(n) {
-                    let mut at = 0;
-                    for a in assemblies {
-                        for kind in &a.plan.kinds {
-                            let (buf, slots) = (&bufs[at], kind.body.len());
-                            at += 1;
-                            for (s, sp) in kind.body.iter().enumerate() {
-                                // The site based at `n − o` reads node `n` as its point `o`.
-                                let value = combine_points(&sp.points, |&o| {
-                                    let g = n as isize - o;
-                                    if (0..nodes).contains(&g) {
-                                        buf[g as usize * slots + s]
-                                    } else {
-                                        [T::ZERO; N]
-                                    }
-                                });
-                                for c in 0..N {
-                                    acc[c] += a.plan.volume * value[c];
-                                }
-                            }
+            let start = (r * row_len) as isize;
+            let len = row.len() as isize;
+            row.fill([T::ZERO; N]);
+            for k in kinds {
+                for &(s, o, w) in &k.taps {
+                    // Node `start + i` reads the site based at `start + i − o`, if any.
+                    let lo = (o - start).clamp(0, len) as usize;
+                    let hi = (nodes + o - start).clamp(0, len) as usize;
+                    let base = start - o;
+                    for (i, out) in row.iter_mut().enumerate().take(hi).skip(lo) {
+                        let f = &k.fluxes[(base + i as isize) as usize * k.slots + s];
+                        for c in 0..N {
+                            out[c] += w * f[c];
                         }
                     }
                 }
-                finite &= acc.iter().all(|c| c.is_finite());
-                *o = acc;
+            }
+            let mut finite = true;
+            for (i, out) in row.iter_mut().enumerate() {
+                let n = r * row_len + i;
+                if !grid.is_inside(n) || free.is_some_and(|f| !f[n]) {
+                    *out = [T::ZERO; N];
+                }
+                finite &= out.iter().all(|c| c.is_finite());
             }
             finite
         })
@@ -163,7 +222,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
 
     /// Phase 1 for one kind: every site's linearised slot fluxes into `buf`, row by row in
     /// parallel.
-    #[allow(clippy::too_many_arguments)]
     fn linearise_kind(
         &self,
         p: &dyn ErasedKernels<T, M, N>,
@@ -171,7 +229,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         x: &[[T; N]],
         t: T,
         v: &[[T; N]],
-        keep: Keep<'_>,
         buf: &mut [[T; N]],
     ) {
         let lay = &self.layout;
@@ -185,24 +242,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 let first = r * lay.row_len;
                 let (mut jet, mut rest, mut dir) = (Jet::zero(), Jet::zero(), Jet::zero());
                 jet.t = t;
-                let direction = |o: &isize, g: usize| {
-                    let m = g.wrapping_add_signed(*o);
-                    if keep(m) {
-                        v[m]
-                    } else {
-                        [T::ZERO; N]
-                    }
-                };
                 for run in runs {
                     for j in 0..run.len {
                         let g = run.start + j;
                         self.site_jets(kind, x, g, run.rest_at + j, &mut jet, &mut rest);
                         for sp in &kind.body {
-                            put(
-                                &mut dir,
-                                sp.key,
-                                combine_points(&sp.points, |o| direction(o, g)),
-                            );
+                            put(&mut dir, sp.key, gather_slot(&sp.points, v, g));
                         }
                         let mut dflux = Flux::zero();
                         for (term, range) in &kind.evals {
