@@ -558,10 +558,11 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     ///
     /// Estimated by Lanczos with full reorthogonalisation on the symmetric form
     /// `M^{-1/2} H M^{-1/2}` through [`Model::hessian_vec`], from a fixed pseudo-random start
-    /// vector, with at most 64 products (fewer once the estimate has converged to about
-    /// 1e-4): the largest Ritz value plus its residual bound, so that an estimate that has
-    /// not converged errs high. Bitwise the same for any number of threads. Each call
-    /// allocates its Lanczos basis (up to 64 vectors of the state's size).
+    /// vector, with at most 64 products (fewer once the residual bound of the largest Ritz
+    /// value is below 0.5% of it): that Ritz value plus its bound, so that the estimate
+    /// errs high (the time step low) by at most about that much. Bitwise the same for any
+    /// number of threads. Each call allocates its Lanczos basis (up to 64 vectors of the
+    /// state's size).
     ///
     /// Zero where nothing is stiff (no potentials, every node pinned); negative where every
     /// mode is unstable. Fails as [`Model::hessian_vec`] does.

@@ -6,7 +6,7 @@
 //! eigenvalue of the small tridiagonal matrix it produces (a *Ritz value*, by
 //! [`SymmetricEigen`]) converges to the operator's largest eigenvalue from below, fastest of
 //! all its eigenvalues. Reorthogonalising every new vector against the whole basis (twice,
-//! classical Gram–Schmidt) keeps the basis orthogonal in floating point, so no spurious
+//! classical Gram–Schmidt, the second pass where the first cancelled much) keeps the basis orthogonal in floating point, so no spurious
 //! copies of converged eigenvalues appear; the basis is at most [`MAX_ITERATIONS`] vectors.
 //! Every inner product is summed in fixed chunks in a fixed order, and the start vector is
 //! a fixed function of the node and component, so the estimate is bitwise the same for any
@@ -22,8 +22,16 @@ use crate::symmetric_eigen::SymmetricEigen;
 pub(crate) const MAX_ITERATIONS: usize = 64;
 
 /// Lanczos stops once the residual bound of the largest Ritz value is below this fraction
-/// of it.
-const TOLERANCE: f64 = 1e-4;
+/// of it: the time step `2 / sqrt(λ)` is then known to about a quarter of a percent. On a
+/// fine grid the top of the spectrum is a dense cluster, in which the bound shrinks only
+/// slowly although the Ritz value has long converged; a tighter tolerance would mostly
+/// buy iterations.
+const TOLERANCE: f64 = 5e-3;
+
+/// A second pass of Gram–Schmidt runs where the first one shrank the vector below this
+/// fraction of its length (the criterion of Daniel, Gragg, Kaufman and Stewart): only then
+/// can rounding have left a component along the basis that matters.
+const REORTHOGONALISE: f64 = core::f64::consts::FRAC_1_SQRT_2;
 
 /// How many iterations pass between looks at the Ritz values.
 const CHECK_EVERY: usize = 4;
@@ -112,14 +120,19 @@ pub(crate) fn largest_eigenvalue<T: Real, const N: usize>(
         basis.push(q);
         // Full reorthogonalisation against every basis vector, this one included (which
         // removes `α q_k`, and `β q_{k-1}` with it); twice is enough.
+        let mut b = dot(&w, &w).sqrt();
         for _ in 0..2 {
             coefficients.clear();
             coefficients.extend(basis.par_iter().map(|b| dot(b, &w)).collect::<Vec<T>>());
             for (b, &c) in basis.iter().zip(&coefficients) {
                 axpy(-c, b, &mut w);
             }
+            let before = b;
+            b = dot(&w, &w).sqrt();
+            if b >= T::from_f64(REORTHOGONALISE) * before {
+                break;
+            }
         }
-        let b = dot(&w, &w).sqrt();
         let scale = alpha
             .iter()
             .chain(&beta)

@@ -497,7 +497,8 @@ fn stable_time_step_matches_dense_and_verlet() {
         (dt - exact_dt).abs() <= 0.05 * exact_dt,
         "dt {dt} vs {exact_dt}"
     );
-    assert!((estimate - lambda).abs() <= 1e-3 * lambda);
+    // The estimate errs high by at most its tolerance (0.5%), never low.
+    assert!(estimate >= lambda * (1.0 - 1e-9) && estimate <= lambda * 1.01);
     let same = in_pool(1, || model.max_frequency_squared(&state).unwrap());
     assert_eq!(
         same.to_bits(),
