@@ -9,7 +9,7 @@ use crate::common::Rng;
 use crate::common::*;
 use frechet_runtime::{
     Assembly, Error, Field, Grid, Integrator, Model, Potential, Projection, SparseHessian,
-    StatePart, VelocityVerlet,
+    StatePart, VelocityVerlet, Workspace,
 };
 use nalgebra::{DMatrix, SymmetricEigen as NaEigen};
 
@@ -306,6 +306,33 @@ fn model_sums_its_potentials_and_eliminates_pins() {
     }
     assert_close("model H v vs FD", &grid, &hv, &fd_free, 1e-6);
 
+    // Bitwise the same on one and two threads, and with one workspace used in turn for the
+    // model and one of its potentials.
+    let on = |threads: usize| {
+        in_pool(threads, || {
+            let mut out = vec![[0.0; 3]; grid.len()];
+            model.hessian_vec(&x, 0.0, &v, &mut out).unwrap();
+            out
+        })
+    };
+    assert_eq!(bits(&on(1)), bits(&on(2)), "model H v on 1 vs 2 threads");
+    let mut ws = Workspace::new();
+    let (mut again, mut part) = (vec![[0.0; 3]; grid.len()], vec![[0.0; 3]; grid.len()]);
+    model
+        .hessian_vec_in(&mut ws, &x, 0.0, &v, &mut again)
+        .unwrap();
+    model.potentials()[1]
+        .hessian_vec_in(&mut ws, &x, 0.0, &free_v, &mut part)
+        .unwrap();
+    model
+        .hessian_vec_in(&mut ws, &x, 0.0, &v, &mut again)
+        .unwrap();
+    assert_eq!(
+        bits(&again),
+        bits(&hv),
+        "a workspace shared with an assembly"
+    );
+
     // A direction that moves only pinned nodes changes nothing.
     let mut only_pins = vec![[0.0; 3]; grid.len()];
     for &i in &pinned {
@@ -526,7 +553,10 @@ fn stable_time_step_matches_dense_and_verlet() {
             println!("1.2 dt: largest energy ratio {growth:.3e}");
             assert!(growth > 1e6, "1.2 dt: energy grew only by {growth}");
         }
-        Err(e) => println!("1.2 dt: {e}"),
+        Err(e @ (Error::NonFiniteStep { .. } | Error::StepEnergy { .. })) => {
+            println!("1.2 dt: {e}")
+        }
+        Err(e) => panic!("1.2 dt: unexpected error {e}"),
     }
 
     // Nothing stiff: no limit.
