@@ -35,6 +35,7 @@ pub mod solve;
 mod statics;
 mod signed_sum;
 pub mod sparse;
+mod stable_step;
 mod stencil;
 pub mod symmetric_eigen;
 

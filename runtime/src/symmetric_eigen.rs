@@ -165,6 +165,7 @@ pub(crate) struct ProjectScratch<T> {
 /// nearest positive semi-definite matrix in the Frobenius norm, `V max(Λ, 0) Vᵀ`. A matrix
 /// with no negative eigenvalue is left exactly as it was, so that projecting a convex
 /// site's Hessian changes no bit of it.
+#[cfg(test)]
 pub(crate) fn project_psd<T: Real>(a: &mut [T], n: usize, scratch: &mut ProjectScratch<T>) {
     project(a, n, scratch, false);
 }
