@@ -34,6 +34,11 @@ pub struct NewtonOptions {
     pub max_halvings: usize,
     /// The linear solver of each iteration.
     pub solver: LinearSolver,
+    /// Also converged when a Newton step moves no position by more than this times the
+    /// largest position: the residual is then at the floor the rounding of the forces sets,
+    /// which for stiff bodies lies above `absolute + relative · scale` (a position change of
+    /// 1e-12 is nothing an animation or an equilibrium shows).
+    pub step_relative: f64,
     /// The projection of the second variation where the exact one does not give a descent
     /// direction ([`Projection::PerSite`] or [`Projection::Absolute`]).
     pub projection: Projection,
@@ -44,9 +49,10 @@ impl Default for NewtonOptions {
         Self {
             relative: 1e-6,
             absolute: 1e-12,
-            max_iterations: 50,
+            max_iterations: 100,
             max_halvings: 30,
             solver: LinearSolver::Auto,
+            step_relative: 1e-12,
             projection: Projection::Absolute,
         }
     }
@@ -85,8 +91,10 @@ pub struct NewtonReport {
     pub linear_iterations: usize,
     /// Step halvings over all line searches.
     pub halvings: usize,
-    /// Whether it stopped because the Newton step fell below the rounding of the positions
-    /// (the residual is then at its floor, which may lie above the tolerance).
+    /// Whether it stopped because the Newton step fell below
+    /// [`NewtonOptions::step_relative`] of the positions, or its decrease of the potential
+    /// below the potential's rounding (the residual is then at its floor, which may lie above
+    /// the tolerance).
     pub at_rounding: bool,
 }
 
@@ -110,6 +118,8 @@ pub(crate) struct Newton<T, const N: usize> {
     force: Vec<[T; N]>,
     gradient: Vec<[T; N]>,
     trial: Vec<[T; N]>,
+    trial_force: Vec<[T; N]>,
+    trial_gradient: Vec<[T; N]>,
     step: Vec<[T; N]>,
     diagonal: Vec<T>,
     rhs: Vec<f64>,
@@ -265,7 +275,8 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 }
             }
             let newton_like = !inc.regularise || mu <= 1e-8;
-            if newton_like && step_max <= 16.0 * T::EPSILON.to_f64() * x_max {
+            let smallest = (64.0 * T::EPSILON.to_f64()).max(options.step_relative);
+            if newton_like && step_max <= smallest * x_max {
                 for i in 0..n {
                     x[i] = core::array::from_fn(|d| x[i][d] + self.step[i][d]);
                 }
@@ -284,6 +295,36 @@ impl<T: Real, const N: usize> Newton<T, N> {
             if slope >= 0.0 && projection == Projection::None && !inc.single_step {
                 projection = fallback;
                 report.iterations -= 1;
+                continue;
+            }
+            // Where the decrease the step promises is below the rounding of `Φ` itself, `Φ`
+            // cannot judge it: the full step is taken if it lowers the residual instead.
+            let noise = 64.0 * T::EPSILON.to_f64() * phi.abs().max(f64::MIN_POSITIVE);
+            if -slope <= noise && !inc.single_step {
+                for i in 0..n {
+                    self.trial[i] = core::array::from_fn(|d| x[i][d] + self.step[i][d]);
+                }
+                let before = self.residual(model);
+                let (trial_force, trial_gradient) = (&mut self.trial_force, &mut self.trial_gradient);
+                trial_force.resize(n, [T::ZERO; N]);
+                trial_gradient.resize(n, [T::ZERO; N]);
+                let after = evaluate(model, inc, &self.trial, Some((trial_force, trial_gradient)))
+                    .ok()
+                    .map(|_| residual_of(model, trial_gradient));
+                match after {
+                    Some(after) if after < before => {
+                        x.copy_from_slice(&self.trial);
+                        (phi, scale) =
+                            evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
+                        mu *= 0.1;
+                    }
+                    // No progress is possible from here: the residual is at its floor.
+                    _ => {
+                        report.residual = before;
+                        report.at_rounding = true;
+                        return Ok(report);
+                    }
+                }
                 continue;
             }
             let mut alpha = 1.0f64;
@@ -318,9 +359,14 @@ impl<T: Real, const N: usize> Newton<T, N> {
                     residual: self.residual(model),
                 });
             }
-            if std::env::var("NEWTON_DEBUG").is_ok() { eprintln!("it {} phi {phi:e} res {:e} alpha {alpha} mu {mu:e} proj {projection:?}", report.iterations, self.residual(model)); }
             x.copy_from_slice(&self.trial);
+            let before = phi;
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
+            if !inc.single_step && before - phi <= noise && mu <= 1e-8 {
+                report.residual = self.residual(model);
+                report.at_rounding = true;
+                return Ok(report);
+            }
             if inc.regularise {
                 // A full step trusts the model: shift less. A shortened one: more.
                 mu = if alpha == 1.0 { mu * 0.1 } else { (mu * 4.0).max(1e-6) };
@@ -329,13 +375,21 @@ impl<T: Real, const N: usize> Newton<T, N> {
     }
 
     fn residual<const M: usize>(&self, model: &Model<T, M, N>) -> f64 {
-        model
-            .grid()
-            .nodes()
-            .flat_map(|i| self.gradient[i])
-            .fold(0.0f64, |m, g| m.max(g.to_f64().abs()))
+        residual_of(model, &self.gradient)
     }
 
+}
+
+/// The largest component of a gradient over the nodes of Q.
+fn residual_of<T: Real, const M: usize, const N: usize>(
+    model: &Model<T, M, N>,
+    gradient: &[[T; N]],
+) -> f64 {
+    model
+        .grid()
+        .nodes()
+        .flat_map(|i| gradient[i])
+        .fold(0.0f64, |m, g| m.max(g.to_f64().abs()))
 }
 
 /// The mean diagonal stiffness per unit mass of `h` over the free nodes: the scale of the

@@ -120,9 +120,9 @@ fn folded_and_collapsed_states_converge_or_fail_typed() {
 }
 
 /// A string of 9 nodes swinging in the plane, gravity on, one end pinned: smooth, so the
-/// methods meet their orders. The error at `T = 0.4` against a run at a step 64 times smaller
-/// of the same method, at `dt`, `dt/2`, `dt/4`.
-fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>) -> f64 {
+/// methods meet their orders. The error at `T = 0.4` against a run of the same method at a
+/// step 64 times smaller, at `dt0/2` and `dt0/4`.
+fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>, dt0: f64) -> f64 {
     let grid = Grid::<f64, 1>::from_box_nodes([0.0], [1.0], [9]).unwrap();
     let model = Model::builder(grid)
         .rest_shape(|q: &[f64; 1]| [q[0], 0.0])
@@ -147,7 +147,6 @@ fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>) -> f64 {
         }
         state.x
     };
-    let dt0 = 0.02;
     let reference = run(dt0 / 64.0);
     let error = |x: Vec<[f64; 2]>| {
         x.iter()
@@ -162,13 +161,14 @@ fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>) -> f64 {
 
 #[test]
 fn backward_euler_is_first_order() {
-    let p = observed_order(Implicit::backward_euler);
+    let p = observed_order(Implicit::backward_euler, 0.02);
     assert!((p - 1.0).abs() <= 0.1, "observed order {p}");
 }
 
 #[test]
 fn bdf2_is_second_order() {
-    let p = observed_order(Implicit::bdf2);
+    // Steps of 5 ms and less: BDF2 reaches its asymptotic regime later than backward Euler.
+    let p = observed_order(Implicit::bdf2, 0.01);
     assert!((p - 2.0).abs() <= 0.1, "observed order {p}");
 }
 
