@@ -135,6 +135,53 @@ pub enum Error {
         node: usize,
         component: usize,
     },
+    /// An adaptive step cannot meet its tolerance: it was rejected at the smallest time step
+    /// allowed (`dt_min`, or the resolution of `t`). `error` is the scaled error estimate of
+    /// the last try (at most 1 passes; infinite where the trial step itself failed), largest
+    /// at `node`, `component` of `part`. The state is the last accepted one.
+    #[error(
+        "the adaptive step from t = {t:?} cannot meet its tolerance: at dt = {dt:?} (dt_min = \
+         {dt_min:?}) the scaled error estimate is {error:?} (at most 1 passes), largest at node \
+         {node}, {part} component {component} (state left at the last accepted step)"
+    )]
+    ToleranceNotMet {
+        t: f64,
+        dt: f64,
+        dt_min: f64,
+        error: f64,
+        part: StatePart,
+        node: usize,
+        component: usize,
+    },
+    /// An adaptive step was rejected more times in a row than allowed; the fields are those of
+    /// the last try, as in [`Error::ToleranceNotMet`]. The state is the last accepted one.
+    #[error(
+        "the adaptive step from t = {t:?} was rejected {rejections} times in a row; the last try, \
+         dt = {dt:?}, has scaled error estimate {error:?}, largest at node {node}, {part} \
+         component {component} (state left at the last accepted step)"
+    )]
+    TooManyRejections {
+        t: f64,
+        dt: f64,
+        rejections: usize,
+        error: f64,
+        part: StatePart,
+        node: usize,
+        component: usize,
+    },
+    /// An adaptive integrator's tolerance on positions or velocities is unusable.
+    #[error(
+        "the {part} tolerance is rtol = {rtol:?}, atol = {atol:?}, but both must be finite and \
+         non-negative, and not both zero"
+    )]
+    BadTolerance {
+        part: StatePart,
+        rtol: f64,
+        atol: f64,
+    },
+    /// A target time is not finite or lies before the state's time.
+    #[error("cannot advance from t = {t:?} to {t_end:?}: the end must be finite and not before t")]
+    BadEndTime { t: f64, t_end: f64 },
     /// A potential's coefficient is unusable.
     #[error(transparent)]
     Coefficient(#[from] CoefficientError),

@@ -38,7 +38,9 @@ pub use error::{Error, Result, StatePart};
 pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;
 pub use grid::Grid;
-pub use integrate::{Integrator, Rk4, SymplecticEuler, VelocityVerlet};
+pub use integrate::{
+    Adaptive, AdaptiveReport, Integrator, Rk4, SymplecticEuler, Tolerance, VelocityVerlet,
+};
 pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
 pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPrecision};

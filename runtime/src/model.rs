@@ -345,6 +345,11 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         &self.pinned
     }
 
+    /// Whether node `i` is a free node of Q (neither pinned nor outside Q).
+    pub(crate) fn is_free(&self, i: usize) -> bool {
+        self.inv_mass[i] > T::ZERO
+    }
+
     /// Whether some pinned nodes follow a prescribed path.
     pub fn has_moving_pins(&self) -> bool {
         !self.path_pins.is_empty()

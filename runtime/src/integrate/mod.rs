@@ -6,11 +6,16 @@
 //! step that blows up fails and leaves the state as it was. Nodes held by a pin keep their
 //! position (their velocity counts as zero over the step); nodes on a path are put on it
 //! after each step ([`Model::constrain`]).
+//!
+//! [`Adaptive`] wraps any of them (any `Integrator` of a declared order) in adaptive steps
+//! with an error estimate by step doubling.
 
+mod adaptive;
 mod rk4;
 mod symplectic_euler;
 mod verlet;
 
+pub use adaptive::{Adaptive, AdaptiveReport, Tolerance};
 pub use rk4::Rk4;
 pub use symplectic_euler::SymplecticEuler;
 pub use verlet::VelocityVerlet;

@@ -1,6 +1,6 @@
 //! The runtime with hand-written potentials: discrete gradient, continuum convergence,
-//! invariance, dynamics, determinism, concurrency, errors and bad inputs, output and
-//! measurement.
+//! invariance, dynamics, adaptive steps, determinism, concurrency, errors and bad inputs,
+//! output and measurement.
 //!
 //! One test binary with a module per property, so each potential's assembly is compiled once
 //! for all of them.
@@ -8,6 +8,7 @@
 mod common;
 mod reference;
 
+mod adaptive;
 mod bad_inputs;
 mod concurrency;
 mod continuum;

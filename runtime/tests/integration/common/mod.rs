@@ -89,6 +89,60 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Stretch<T, 
     }
 }
 
+/// A linear spring along every axis: `sum(j) c[j] * |d(r, j)|^2` (stretch of zero rest
+/// length, without the kink of `|d(r, j)|` at zero). Reads no rest shape.
+#[derive(Clone)]
+pub struct Spring<T, const M: usize> {
+    pub c: [T; M],
+}
+
+static SPRING_TERMS: [TermInfo; 1] = [TermInfo {
+    source: "sum(j) c[j] * |d(r, j)|^2",
+    outer: 1,
+    inner: 0,
+    constraints: &[],
+    reads: &STRETCH_READS,
+    rest_reads: &[],
+    uses_q: false,
+    uses_t: false,
+    cache_scalars: 0,
+    cache_vectors: 0,
+}];
+
+impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Spring<T, M> {
+    fn name(&self) -> &'static str {
+        "Spring"
+    }
+    fn terms(&self) -> &'static [TermInfo] {
+        &SPRING_TERMS
+    }
+    fn term_density(&self, _: usize, i: &[usize], jet: &Jet<T, M, N>, _: &Jet<T, M, N>) -> T {
+        let j = i[0];
+        self.c[j] * dot(jet.d1[j], jet.d1[j])
+    }
+    fn term_flux(
+        &self,
+        _: usize,
+        i: &[usize],
+        jet: &Jet<T, M, N>,
+        _: &Jet<T, M, N>,
+        flux: &mut Flux<T, M, N>,
+    ) -> T {
+        let j = i[0];
+        flux.d1[j] = add(flux.d1[j], scale(T::TWO * self.c[j], jet.d1[j]));
+        self.c[j] * dot(jet.d1[j], jet.d1[j])
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        "-2 sum(j) d_j(c[j] d(r,j))"
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        ""
+    }
+    fn check_coefficients(&self) -> Result<(), CoefficientError> {
+        check_per_axis("Spring", "c", &self.c)
+    }
+}
+
 /// (C) shear: `sum(j, k != j) c[j][k] * (<d(r, j), d(r, k)> - <d(s, j), d(s, k)>)^2`.
 #[derive(Clone)]
 pub struct Shear<T, const M: usize> {
