@@ -26,6 +26,18 @@
 //! accepted one. Nothing about the wrapped integrator is assumed beyond the trait and its
 //! order: it may be explicit or implicit, and keep caches keyed on the state it is given.
 //!
+//! The tolerance bounds the error of each step (per step, not per unit time). The global
+//! error is about the sum of the steps' errors as the flow carries them, so it grows with
+//! the number of steps and falls like `tol^(p/(p+1))`, not like `tol`: on a harmonic
+//! oscillator the tests measure about 0.3–0.4 × steps × tol. With extrapolation the state
+//! kept is one order better than the estimate, and there the global error stays within a
+//! few tolerances.
+//!
+//! A try costs three steps of the wrapped integrator; the second half step ends on the
+//! step's end time itself, so that an integrator caching forces by state (velocity Verlet)
+//! finds the accepted state's for the next try's single step. A step below the resolution of `t` (a half step would not advance it: only a last
+//! step of a few ulps can be that short) is taken once, without an estimate.
+//!
 //! The trial states live in the struct, so that after the first step nothing is allocated
 //! (if the wrapped integrator allocates nothing either).
 
@@ -516,9 +528,16 @@ impl<I, T: Real, const N: usize> Adaptive<I, T, N> {
             return blown_up(e);
         }
         copy_state(&mut self.two, state);
+        // The second half step ends on `t_new` itself (the difference is exact for t ≥ 0),
+        // so that the state kept is the one the integrator last saw.
         for _ in 0..2 {
             self.report.integrator_steps += 1;
-            if let Err(e) = self.integrator.step(model, &mut self.two, half) {
+            let dt = if self.two.t == state.t {
+                half
+            } else {
+                t_new - self.two.t
+            };
+            if let Err(e) = self.integrator.step(model, &mut self.two, dt) {
                 return blown_up(e);
             }
         }
