@@ -1,45 +1,5 @@
 //! Adaptive time stepping by step doubling, around any [`Integrator`] of a declared order.
-//!
-//! A try from the state at `t` with step `h` takes one step of `h` (`x₁`) and two of `h/2`
-//! (`x₂`) with the wrapped integrator. For a method of order `p` the local error of `x₂` is
-//! estimated as `(x₂ − x₁) / (2^p − 1)`, and measured in the scaled max norm
-//!
-//! ```text
-//! err = max over free nodes of Q, components d, positions and velocities of
-//!       |est_d| / (atol + rtol · max(|y_d(t)|, |y_d(t + h)|))
-//! ```
-//!
-//! with one `(rtol, atol)` pair for positions and one for velocities ([`Tolerance`]). The try
-//! is accepted when `err ≤ 1`: the state becomes `x₂` (the more accurate of the two, not
-//! extrapolated unless [`Adaptive::extrapolate`] asks for it: extrapolation raises the order
-//! by one but loses properties of the method such as symplecticity, and the estimate then
-//! bounds the error of `x₂`, not of the state kept). Otherwise the try is rejected and
-//! retried from the unchanged state with a smaller step. Either way the next step is
-//! `h · safety · err^(−1/(p+1))`, the factor clamped to `[shrink_limit, growth_limit]`
-//! (no growth right after a rejection), and `h` to `[dt_min, dt_max]`.
-//!
-//! A trial step the integrator refuses as blowing up ([`Error::NonFiniteStep`],
-//! [`Error::StepEnergy`]) counts as a rejection with the largest shrink; a try rejected at
-//! `dt_min` fails with [`Error::ToleranceNotMet`], one rejected more than
-//! `max_rejections` times in a row with [`Error::TooManyRejections`]; every other error of
-//! the integrator (a bad input) is returned as it is. On failure the state is the last
-//! accepted one. Nothing about the wrapped integrator is assumed beyond the trait and its
-//! order: it may be explicit or implicit, and keep caches keyed on the state it is given.
-//!
-//! The tolerance bounds the error of each step (per step, not per unit time). The global
-//! error is about the sum of the steps' errors as the flow carries them, so it grows with
-//! the number of steps and falls like `tol^(p/(p+1))`, not like `tol`: on a harmonic
-//! oscillator the tests measure about 0.3–0.4 × steps × tol. With extrapolation the state
-//! kept is one order better than the estimate, and there the global error stays within a
-//! few tolerances.
-//!
-//! A try costs three steps of the wrapped integrator; the second half step ends on the
-//! step's end time itself, so that an integrator caching forces by state (velocity Verlet)
-//! finds the accepted state's for the next try's single step. A step below the resolution of `t` (a half step would not advance it: only a last
-//! step of a few ulps can be that short) is taken once, without an estimate.
-//!
-//! The trial states live in the struct, so that after the first step nothing is allocated
-//! (if the wrapped integrator allocates nothing either).
+//! The method is described at [`Adaptive`].
 
 use super::{check_step, Integrator};
 use crate::error::{Error, Result, StatePart};
@@ -124,8 +84,49 @@ struct Estimate {
     component: usize,
 }
 
-/// Adaptive steps by step doubling around the integrator `I` of order `order`; see the
-/// [module](self) for the method.
+/// Adaptive steps by step doubling around the integrator `I` of order `order`.
+///
+/// A try from the state at `t` with step `h` takes one step of `h` (`x₁`) and two of `h/2`
+/// (`x₂`) with the wrapped integrator. For a method of order `p` the local error of `x₂` is
+/// estimated as `(x₂ − x₁) / (2^p − 1)`, and measured in the scaled max norm
+///
+/// ```text
+/// err = max over free nodes of Q, components d, positions and velocities of
+///       |est_d| / (atol + rtol · max(|y_d(t)|, |y_d(t + h)|))
+/// ```
+///
+/// with one `(rtol, atol)` pair for positions and one for velocities ([`Tolerance`]). The try
+/// is accepted when `err ≤ 1`: the state becomes `x₂` (the more accurate of the two, not
+/// extrapolated unless [`Adaptive::extrapolate`] asks for it: extrapolation raises the order
+/// by one but loses properties of the method such as symplecticity, and the estimate then
+/// bounds the error of `x₂`, not of the state kept). Otherwise the try is rejected and
+/// retried from the unchanged state with a smaller step. Either way the next step is
+/// `h · safety · err^(−1/(p+1))`, the factor clamped to `[shrink_limit, growth_limit]`
+/// (no growth right after a rejection), and `h` to `[dt_min, dt_max]`.
+///
+/// A trial step the integrator refuses as blowing up ([`Error::NonFiniteStep`],
+/// [`Error::StepEnergy`]) counts as a rejection with the largest shrink; a try rejected at
+/// `dt_min` fails with [`Error::ToleranceNotMet`], one rejected more than
+/// `max_rejections` times in a row with [`Error::TooManyRejections`]; every other error of
+/// the integrator (a bad input) is returned as it is. On failure the state is the last
+/// accepted one. Nothing about the wrapped integrator is assumed beyond the trait and its
+/// order: it may be explicit or implicit, and keep caches keyed on the state it is given.
+///
+/// The tolerance bounds the error of each step (per step, not per unit time). The global
+/// error is about the sum of the steps' errors as the flow carries them, so it grows with
+/// the number of steps and falls like `tol^(p/(p+1))`, not like `tol`: on a harmonic
+/// oscillator the tests measure about 0.3–0.4 × steps × tol. With extrapolation the state
+/// kept is one order better than the estimate, and there the global error stays within a
+/// few tolerances.
+///
+/// A try costs three steps of the wrapped integrator; the second half step ends on the
+/// step's end time itself, so that an integrator caching forces by state (velocity Verlet)
+/// finds the accepted state's for the next try's single step. A step below the resolution
+/// of `t` (a half step would not advance it: only a last step of a few ulps can be that
+/// short) is taken once, without an estimate.
+///
+/// The trial states live in the struct, so that after the first step nothing is allocated
+/// (if the wrapped integrator allocates nothing either).
 ///
 /// Options are set builder-style and checked when a call starts ([`Adaptive::check`]):
 ///
