@@ -31,11 +31,11 @@ pub mod newton;
 pub mod potential;
 pub mod real;
 pub mod scene;
-pub mod solve;
-mod statics;
 mod signed_sum;
+pub mod solve;
 pub mod sparse;
 mod stable_step;
+mod statics;
 mod stencil;
 pub mod symmetric_eigen;
 
@@ -44,17 +44,19 @@ pub use error::{Error, Result, StatePart};
 pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;
 pub use grid::Grid;
-pub use integrate::{Implicit, Integrator, Rk4, SymplecticEuler, VelocityVerlet};
+pub use integrate::{
+    Adaptive, AdaptiveReport, Implicit, Integrator, Rk4, SymplecticEuler, Tolerance, VelocityVerlet,
+};
 pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
 pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPrecision};
 pub use model::{Model, ModelBuilder, State};
 pub use newton::{NewtonOptions, NewtonReport};
-pub use solve::LinearSolver;
 pub use potential::{
     Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,
     TermInfo,
 };
+pub use solve::LinearSolver;
 // What generated block kernels name at the root.
 #[doc(hidden)]
 pub use potential::{SlotOrders, SlotRows, SlotSource};

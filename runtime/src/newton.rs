@@ -64,7 +64,11 @@ impl NewtonOptions {
         if !ok(self.relative) || !ok(self.absolute) || self.relative + self.absolute == 0.0 {
             return Err(Error::BadParameter {
                 what: "Newton tolerance",
-                value: if ok(self.relative) { self.absolute } else { self.relative },
+                value: if ok(self.relative) {
+                    self.absolute
+                } else {
+                    self.relative
+                },
                 extra: " and non-negative, relative and absolute not both zero",
             });
         }
@@ -188,7 +192,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
     ) -> Result<NewtonReport> {
         options.check()?;
         let n = x.len();
-        for v in [&mut self.force, &mut self.gradient, &mut self.trial, &mut self.step] {
+        for v in [
+            &mut self.force,
+            &mut self.gradient,
+            &mut self.trial,
+            &mut self.step,
+        ] {
             v.resize(n, [T::ZERO; N]);
         }
         self.diagonal.resize(n, T::ZERO);
@@ -260,7 +269,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
                     mu = (mu * 10.0).max(1e-6);
                     continue;
                 }
-                Err(e) => return Err(Error::LinearSolve { t: inc.t.to_f64(), source: e }),
+                Err(e) => {
+                    return Err(Error::LinearSolve {
+                        t: inc.t.to_f64(),
+                        source: e,
+                    })
+                }
             };
             report.linear_iterations += linear.iterations;
             system.scatter(&self.solution, &mut self.step);
@@ -305,7 +319,8 @@ impl<T: Real, const N: usize> Newton<T, N> {
                     self.trial[i] = core::array::from_fn(|d| x[i][d] + self.step[i][d]);
                 }
                 let before = self.residual(model);
-                let (trial_force, trial_gradient) = (&mut self.trial_force, &mut self.trial_gradient);
+                let (trial_force, trial_gradient) =
+                    (&mut self.trial_force, &mut self.trial_gradient);
                 trial_force.resize(n, [T::ZERO; N]);
                 trial_gradient.resize(n, [T::ZERO; N]);
                 let after = evaluate(model, inc, &self.trial, Some((trial_force, trial_gradient)))
@@ -329,7 +344,11 @@ impl<T: Real, const N: usize> Newton<T, N> {
             }
             let mut alpha = 1.0f64;
             let mut accepted = false;
-            let halvings = if inc.single_step { 0 } else { options.max_halvings };
+            let halvings = if inc.single_step {
+                0
+            } else {
+                options.max_halvings
+            };
             for _ in 0..=halvings {
                 let at = T::from_f64(alpha);
                 for i in 0..n {
@@ -369,7 +388,11 @@ impl<T: Real, const N: usize> Newton<T, N> {
             }
             if inc.regularise {
                 // A full step trusts the model: shift less. A shortened one: more.
-                mu = if alpha == 1.0 { mu * 0.1 } else { (mu * 4.0).max(1e-6) };
+                mu = if alpha == 1.0 {
+                    mu * 0.1
+                } else {
+                    (mu * 4.0).max(1e-6)
+                };
             }
         }
     }
@@ -377,7 +400,6 @@ impl<T: Real, const N: usize> Newton<T, N> {
     fn residual<const M: usize>(&self, model: &Model<T, M, N>) -> f64 {
         residual_of(model, &self.gradient)
     }
-
 }
 
 /// The largest component of a gradient over the nodes of Q.

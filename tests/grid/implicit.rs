@@ -55,8 +55,13 @@ fn stability<T: frechet::Real>(stiffnesses: &[f64], steps: &[f64], relative_slac
                 match be.step(&model, &mut state, T::from_f64(dt)) {
                     Ok(()) => {}
                     // A typed refusal is allowed (f32 at the extremes); a non-finite state is not.
-                    Err(err @ (Error::NewtonNotConverged { .. } | Error::LineSearchFailed { .. })) => {
-                        assert!(T::EPSILON.to_f64() > 1e-10, "k {k:e}, dt {dt:e}, step {step}: {err}");
+                    Err(
+                        err @ (Error::NewtonNotConverged { .. } | Error::LineSearchFailed { .. }),
+                    ) => {
+                        assert!(
+                            T::EPSILON.to_f64() > 1e-10,
+                            "k {k:e}, dt {dt:e}, step {step}: {err}"
+                        );
                         break;
                     }
                     Err(err) => panic!("k {k:e}, dt {dt:e}, step {step}: {err}"),
@@ -108,7 +113,12 @@ fn folded_and_collapsed_states_converge_or_fail_typed() {
                 Ok(()) => assert!(finite(&state), "{case}"),
                 Err(e) => {
                     assert!(
-                        matches!(e, Error::NewtonNotConverged { .. } | Error::LineSearchFailed { .. } | Error::LinearSolve { .. }),
+                        matches!(
+                            e,
+                            Error::NewtonNotConverged { .. }
+                                | Error::LineSearchFailed { .. }
+                                | Error::LinearSolve { .. }
+                        ),
                         "{case}: {e}"
                     );
                     assert!(finite(&state), "{case}: state left finite");
@@ -154,7 +164,10 @@ fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>, dt0: f64) -> 
             .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
             .fold(0.0f64, f64::max)
     };
-    let errors: Vec<f64> = [dt0, dt0 / 2.0, dt0 / 4.0].iter().map(|&dt| error(run(dt))).collect();
+    let errors: Vec<f64> = [dt0, dt0 / 2.0, dt0 / 4.0]
+        .iter()
+        .map(|&dt| error(run(dt)))
+        .collect();
     // The order between the two finer steps, where the asymptotic regime is reached.
     (errors[1] / errors[2]).log2()
 }
@@ -228,10 +241,16 @@ fn the_stiff_catenary_approaches_the_inextensible_one() {
             residual <= 1e-8 * scale || (report.at_rounding && residual <= 1e-6 * scale),
             "k {k:e}: {report:?}"
         );
-        assert!(error < previous, "k {k:e}: error {error:e} not below {previous:e}");
+        assert!(
+            error < previous,
+            "k {k:e}: error {error:e} not below {previous:e}"
+        );
         previous = error;
         if k >= 1e6 {
-            assert!(error <= 5e-3, "k {k:e}: sag {sag} against {want} ({error:e})");
+            assert!(
+                error <= 5e-3,
+                "k {k:e}: sag {sag} against {want} ({error:e})"
+            );
         }
     }
 }
@@ -250,7 +269,10 @@ fn direct_and_iterative_solvers_agree() {
     let size = direct.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
     for (a, b) in direct.iter().zip(&iterative) {
         for d in 0..2 {
-            assert!((a[d] - b[d]).abs() <= 1e-8 * size, "{a:?} vs {b:?} (force scale {scale:e})");
+            assert!(
+                (a[d] - b[d]).abs() <= 1e-8 * size,
+                "{a:?} vs {b:?} (force scale {scale:e})"
+            );
         }
     }
 }

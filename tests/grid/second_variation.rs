@@ -60,7 +60,10 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
             .nodes()
             .flat_map(|i| hv[i])
             .fold(0.0f64, |m, c| m.max(c.abs()));
-        assert!(size > 0.0 && size.is_finite(), "{name}, {state}: |Hv| = {size}");
+        assert!(
+            size > 0.0 && size.is_finite(),
+            "{name}, {state}: |Hv| = {size}"
+        );
         // H v = −dF/dε (x + ε v): fourth-order central differences of the force.
         let eps = 1e-5
             * x.iter()
@@ -77,7 +80,12 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
             asm.force(&xs, TIME, &mut f).unwrap();
             f
         };
-        let (p1, m1, p2, m2) = (force_at(eps), force_at(-eps), force_at(2.0 * eps), force_at(-2.0 * eps));
+        let (p1, m1, p2, m2) = (
+            force_at(eps),
+            force_at(-eps),
+            force_at(2.0 * eps),
+            force_at(-2.0 * eps),
+        );
         for i in grid.nodes() {
             for c in 0..N {
                 let fd = -(8.0 * (p1[i][c] - m1[i][c]) - (p2[i][c] - m2[i][c])) / (12.0 * eps);
@@ -113,10 +121,25 @@ fn all_potentials<const M: usize, const N: usize>(seed: u64) {
     for (g, (label, grid)) in grids::<M>().into_iter().enumerate() {
         let seed = seed + 100 * g as u64;
         let mut rng = Rng::new(seed);
-        check::<M, N, _>(label, &grid, Stretch::<f64, M>::new(per_axis(&mut rng)), seed + 1);
-        check::<M, N, _>(label, &grid, Bending::<f64, M>::new(per_axis(&mut rng)), seed + 2);
+        check::<M, N, _>(
+            label,
+            &grid,
+            Stretch::<f64, M>::new(per_axis(&mut rng)),
+            seed + 1,
+        );
+        check::<M, N, _>(
+            label,
+            &grid,
+            Bending::<f64, M>::new(per_axis(&mut rng)),
+            seed + 2,
+        );
         if M >= 2 {
-            check::<M, N, _>(label, &grid, Shear::<f64, M>::new(per_pair(&mut rng)), seed + 3);
+            check::<M, N, _>(
+                label,
+                &grid,
+                Shear::<f64, M>::new(per_pair(&mut rng)),
+                seed + 3,
+            );
         }
         check::<M, N, _>(label, &grid, membrane::<M>(&mut rng), seed + 4);
         check::<M, N, _>(label, &grid, laplacian_bending::<M>(&mut rng), seed + 5);

@@ -174,7 +174,11 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for Implicit<T
             .newton
             .minimise(model, &inc, &mut next.x, &self.options)
             .map_err(|e| match e {
-                Error::NonFiniteState { part, node, component } => Error::NonFiniteStep {
+                Error::NonFiniteState {
+                    part,
+                    node,
+                    component,
+                } => Error::NonFiniteStep {
                     t: state.t.to_f64(),
                     dt: dt.to_f64(),
                     part,

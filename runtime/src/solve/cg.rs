@@ -24,7 +24,7 @@ fn invert_spd(a: &mut [f64], n: usize, scratch: &mut [f64]) -> bool {
     }
     for k in 0..n {
         let pivot = a[k * n + k];
-        if !(pivot > 0.0) || !pivot.is_finite() {
+        if !pivot.is_finite() || pivot <= 0.0 {
             return false;
         }
         let inv = 1.0 / pivot;
@@ -101,7 +101,8 @@ impl ConjugateGradient {
         for it in 0..max_iterations {
             a.mul(&self.p, &mut self.ap);
             let pap: f64 = self.p.iter().zip(&self.ap).map(|(p, q)| p * q).sum();
-            if !(pap > 0.0) {
+            // NaN counts as not positive.
+            if pap.is_nan() || pap <= 0.0 {
                 return Err(LinearError::NotPositiveDefinite);
             }
             let alpha = rz / pap;

@@ -21,7 +21,12 @@ pub struct Cholesky {
 impl Cholesky {
     /// Factorises `A` (its lower triangle: `A` is symmetric, stored as CSR, which is the CSC of
     /// its transpose) and solves `A x = b`.
-    pub fn solve(&mut self, a: &FreeSystem, b: &[f64], x: &mut [f64]) -> Result<LinearReport, LinearError> {
+    pub fn solve(
+        &mut self,
+        a: &FreeSystem,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<LinearReport, LinearError> {
         let n = a.unknowns();
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &a.row_ptr, None, &a.col);
         if self.symbolic.is_none() || !a.same_pattern(&self.row_ptr, &self.col) {

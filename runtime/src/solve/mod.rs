@@ -18,10 +18,11 @@ pub mod system;
 pub use system::FreeSystem;
 
 /// How a linear system is solved.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum LinearSolver {
     /// [`LinearSolver::Cholesky`] up to [`AUTO_DIRECT_LIMIT`] unknowns, conjugate gradients
     /// (with [`CG_DEFAULT`]'s settings) beyond.
+    #[default]
     Auto,
     /// Preconditioned conjugate gradients to a relative residual, at most `max_iterations`.
     ConjugateGradient {
@@ -41,12 +42,6 @@ pub const CG_DEFAULT: LinearSolver = LinearSolver::ConjugateGradient {
     relative_tolerance: 1e-8,
     max_iterations: 2_000,
 };
-
-impl Default for LinearSolver {
-    fn default() -> Self {
-        LinearSolver::Auto
-    }
-}
 
 impl LinearSolver {
     /// The solver [`LinearSolver::Auto`] stands for at `unknowns` unknowns; others as they are.

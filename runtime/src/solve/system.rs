@@ -54,8 +54,12 @@ impl FreeSystem {
         debug_assert_eq!(N, self.components);
         let (hp, hc, hv) = (h.row_ptr(), h.cols(), h.values());
         let (index, free) = (&self.index, &self.free);
-        let (row_ptr, col, val, diag_at) =
-            (&mut self.row_ptr, &mut self.col, &mut self.val, &mut self.diag_at);
+        let (row_ptr, col, val, diag_at) = (
+            &mut self.row_ptr,
+            &mut self.col,
+            &mut self.val,
+            &mut self.diag_at,
+        );
         row_ptr.clear();
         col.clear();
         val.clear();
