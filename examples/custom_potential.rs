@@ -74,7 +74,6 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
 
     let cells = NODES - 1;
     let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [1.0; 2], [cells, cells])?;
-    let h = grid.spacing();
     let model = Model::builder(grid)
         .rest_shape(|q: &[f64; 2]| [q[0] - 0.5, 0.0, q[1] - 0.5])
         .potential(metric)
@@ -85,17 +84,9 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .damping(DAMPING)
         .build()?;
 
-    // Half the stable step of symplectic integrators, from a Gershgorin bound at rest: near
-    // the rest metric, c (|∂_j r|² − 1)² ≈ 4 c (|∂_j r| − 1)², a stretch spring of 4 c; the
-    // off-diagonal pairs add a shear spring of 2 c; the tether adds 2 w at most.
-    let v = h[0] * h[1];
-    let mut omega2 = 2.0 * TETHER * v;
-    for hj in h {
-        omega2 += 4.0 * 2.0 * 4.0 * METRIC * v / (hj * hj);
-        omega2 += 4.0 * 2.0 * 2.0 * METRIC * v / (hj * hj);
-        omega2 += 16.0 * 2.0 * BENDING * v / hj.powi(4);
-    }
-    let dt = 0.5 * 2.0 / (omega2 / (DENSITY * v)).sqrt();
+    // Half the stable step of velocity Verlet at rest, from the largest eigenvalue of M⁻¹H:
+    // the custom potential's second variation is generated like its force.
+    let dt = 0.5 * model.stable_time_step(&model.rest_state())?;
     let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;

@@ -60,11 +60,13 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .pin_where(move |q: &[f64; 2]| q[1] < tol && (q[0] < tol || q[0] > SIDE - tol))
         .build()?;
 
-    let dt = stable_step(h, DENSITY);
+    // Half the stable step of velocity Verlet at the start, from the largest eigenvalue of
+    // M⁻¹H (the second variation): room for the stiffening as the cloth stretches.
+    let state = model.rest_state();
+    let dt = 0.5 * model.stable_time_step(&state)?;
     let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;
-    let state = model.rest_state();
     let integrator = VelocityVerlet::new(&model);
     let nodes = model.grid().inside_count();
     let mut scene = Scene::new(model, state, integrator, dt);
@@ -81,23 +83,4 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         dir.display()
     );
     Ok(())
-}
-
-/// Half the largest step symplectic integrators are stable at, from a Gershgorin bound on
-/// the stiffness of an interior node at rest over its lumped mass `ρ h_0 h_1`.
-///
-/// Per axis: stretch springs `k = 2 c V / h²` on two edges (bound `4k`); bending through
-/// `(1, −2, 1) / h²` (`|stencil|² = 16`, so `16 · 2 c V / h⁴`); shear of both ordered pairs
-/// behaves like a spring of `2 · 2 c_jk V / h²` across a face.
-fn stable_step(h: [f64; 2], density: f64) -> f64 {
-    let v = h[0] * h[1];
-    let mass = density * v;
-    let mut omega2 = 0.0;
-    for hj in h {
-        omega2 += 4.0 * 2.0 * STRETCH * v / (hj * hj);
-        omega2 += 16.0 * 2.0 * BENDING * v / hj.powi(4);
-        omega2 += 4.0 * 2.0 * 2.0 * SHEAR * v / (hj * hj);
-    }
-    let omega = (omega2 / mass).sqrt();
-    0.5 * 2.0 / omega
 }

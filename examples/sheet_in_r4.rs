@@ -57,7 +57,6 @@ fn flat(q: &[f64; 2]) -> [f64; 4] {
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let cells = NODES - 1;
     let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [SPAN; 2], [cells, cells])?;
-    let h = grid.spacing();
     let model = Model::builder(grid)
         .rest_shape(torus)
         .potential(Stretch::new([STRETCH; 2]))
@@ -75,7 +74,8 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     }
 
     let start = state.x.clone();
-    let dt = stable_step(h);
+    // Half the stable step of velocity Verlet at the start state (second variation).
+    let dt = 0.5 * model.stable_time_step(&state)?;
     let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;
@@ -125,18 +125,4 @@ fn mean_curvature(grid: &Grid<f64, 2>, x: &[[f64; 4]]) -> f64 {
         }
     }
     sum / count as f64
-}
-
-/// Half the largest stable step of symplectic integrators, from a Gershgorin bound on an
-/// interior node at rest (see the `hanging_cloth` example).
-fn stable_step(h: [f64; 2]) -> f64 {
-    let v = h[0] * h[1];
-    let mut omega2 = 0.0;
-    for hj in h {
-        omega2 += 4.0 * 2.0 * STRETCH * v / (hj * hj);
-        omega2 += 16.0 * 2.0 * BENDING * v / hj.powi(4);
-        omega2 += 4.0 * 2.0 * 2.0 * SHEAR * v / (hj * hj);
-    }
-    let omega = (omega2 / (DENSITY * v)).sqrt();
-    0.5 * 2.0 / omega
 }

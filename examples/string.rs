@@ -61,11 +61,8 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .pin_where(move |q: &[f64; 1]| q[0] < tol)
         .build()?;
 
-    // Half the stable step of symplectic integrators, from a Gershgorin bound at rest: two
-    // stretch springs of 2 c V / h² and bending through (1, −2, 1) / h², over the mass ρ h.
-    let mass = DENSITY * h;
-    let omega2 = (4.0 * 2.0 * STRETCH / h + 16.0 * 2.0 * BENDING / h.powi(3)) / mass;
-    let dt = 0.5 * 2.0 / omega2.sqrt();
+    // Half the stable step of velocity Verlet at rest, from the largest eigenvalue of M⁻¹H.
+    let dt = 0.5 * model.stable_time_step(&model.rest_state())?;
     let (dt, frame_every, steps) = common::frame_timing(dt, FPS, DURATION);
 
     common::clear_frames(dir)?;

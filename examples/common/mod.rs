@@ -20,6 +20,8 @@ pub fn main(name: &str, run: impl FnOnce(&Path) -> Result<(), Box<dyn Error>>) -
 /// `(dt, frame_every, steps)`: the largest step not above `stable_dt` that divides the frame
 /// interval `1 / fps` evenly, the steps per frame, and the steps of `duration` seconds, so
 /// frames fall exactly on the frame times.
+// The implicit examples step once per frame and need no fitting of steps to frames.
+#[allow(dead_code)]
 pub fn frame_timing(stable_dt: f64, fps: f64, duration: f64) -> (f64, usize, usize) {
     let frame_every = ((1.0 / fps) / stable_dt).ceil() as usize;
     let dt = 1.0 / fps / frame_every as f64;

@@ -354,7 +354,6 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         &self.pinned
     }
 
-
     /// Whether some pinned nodes follow a prescribed path.
     pub fn has_moving_pins(&self) -> bool {
         !self.path_pins.is_empty()

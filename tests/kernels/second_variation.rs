@@ -17,6 +17,8 @@
 //! - shear, per unordered pair with `c_jk + c_kj`:
 //!   `δflux.d1[j] = 2 Σ_{k≠j} (c_jk + c_kj) [(⟨δa_j, a_k⟩ + ⟨a_j, δa_k⟩) a_k + (⟨a_j, a_k⟩ − ⟨s_j, s_k⟩) δa_k]`.
 
+#![allow(clippy::needless_range_loop)]
+
 use crate::common::custom::{
     assorted, attractor, graded, laplacian_bending, membrane, opening, twist,
 };
