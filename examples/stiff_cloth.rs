@@ -1,14 +1,13 @@
 //! A stiff square of cloth, 1 m × 1 m on a 64 × 64 grid (stretch stiffness 1e4 N/m), held at
-//! two corners, falls from the horizontal and swings for two seconds at one backward Euler
-//! step per frame (dt = 1/60 s). Velocity Verlet would need steps of about 1e-4 s here; the
-//! implicit step is a few Newton iterations, each a sparse Cholesky solve.
+//! two corners, falls from the horizontal and swings for two seconds at one implicit step per
+//! frame (dt = 1/60 s): linearised backward Euler (Baraff–Witkin), one sparse Cholesky solve
+//! a step. Velocity Verlet would need steps of about 1e-4 s here.
 //!
 //! ```text
 //! cargo run --release --example stiff_cloth [OUTPUT_DIR]
 //! ```
 //!
-//! Writes one Wavefront OBJ per frame into `OUTPUT_DIR` (default `out/stiff_cloth`), y up, and
-//! prints the median Newton iterations per step.
+//! Writes one Wavefront OBJ per frame into `OUTPUT_DIR` (default `out/stiff_cloth`), y up.
 
 mod common;
 
@@ -56,24 +55,20 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let steps = (DURATION * FPS).round() as usize;
     common::clear_frames(dir)?;
     let mut frames = FrameWriter::new(dir)?;
-    let mut integrator = Implicit::backward_euler(&model);
-    let mut iterations = Vec::with_capacity(steps);
+    let mut integrator = Implicit::linearised(&model);
     let start = std::time::Instant::now();
     let e0 = model.total_energy(&state)?;
     frames.write(model.grid(), &state.x, state.t)?;
     for _ in 0..steps {
         integrator.step(&model, &mut state, dt)?;
-        iterations.push(integrator.last_report().map_or(0, |r| r.iterations));
         frames.write(model.grid(), &state.x, state.t)?;
     }
     let wall = start.elapsed().as_secs_f64();
-    iterations.sort_unstable();
     println!(
-        "stiff_cloth ({NODES}×{NODES} nodes, backward Euler at dt = 1/{FPS} s, {:.0}× the \
-         explicit stable step {explicit_dt:.2e} s): {steps} steps in {wall:.2} s, median \
-         {} Newton iterations a step, energy {e0:.4e} -> {:.4e} J",
+        "stiff_cloth ({NODES}×{NODES} nodes, linearised backward Euler at dt = 1/{FPS} s, \
+         {:.0}× the explicit stable step {explicit_dt:.2e} s): {steps} steps in {wall:.2} s, \
+         energy {e0:.4e} -> {:.4e} J",
         dt / explicit_dt,
-        iterations[steps / 2],
         model.total_energy(&state)?
     );
     common::check_frames(dir, steps + 1, model.grid().inside_count())?;

@@ -36,8 +36,10 @@ pub struct NewtonOptions {
     pub solver: LinearSolver,
     /// Also converged when a Newton step moves no position by more than this times the
     /// largest position: the residual is then at the floor the rounding of the forces sets,
-    /// which for stiff bodies lies above `absolute + relative · scale` (a position change of
-    /// 1e-12 is nothing an animation or an equilibrium shows).
+    /// or converged as far as positions show: a Newton step of 1e-9 of the body's size is
+    /// nothing an animation or an equilibrium shows, and stiff, ill-conditioned bodies (cloth
+    /// of stretch 1e4 at 1/60 s) reach it long before their residual meets a tolerance
+    /// relative to the small forces that remain.
     pub step_relative: f64,
     /// The projection of the second variation where the exact one does not give a descent
     /// direction ([`Projection::PerSite`] or [`Projection::Absolute`]).
@@ -52,7 +54,7 @@ impl Default for NewtonOptions {
             max_iterations: 100,
             max_halvings: 30,
             solver: LinearSolver::Auto,
-            step_relative: 1e-12,
+            step_relative: 1e-9,
             projection: Projection::Absolute,
         }
     }

@@ -39,6 +39,7 @@ pub struct Implicit<T, const N: usize> {
     current: State<T, N>,
     saved: State<T, N>,
     last: Option<NewtonReport>,
+    halving: u32,
 }
 
 impl<T: Real, const N: usize> Implicit<T, N> {
@@ -61,6 +62,7 @@ impl<T: Real, const N: usize> Implicit<T, N> {
             current: empty(),
             saved: empty(),
             last: None,
+            halving: 3,
         }
     }
 
@@ -93,6 +95,13 @@ impl<T: Real, const N: usize> Implicit<T, N> {
         self
     }
 
+    /// Where a step's Newton solve fails, retry it as two steps of half the size, down to
+    /// `levels` halvings (`2^levels` steps); 0 turns this off. Default 3.
+    pub fn with_step_halving(mut self, levels: u32) -> Self {
+        self.halving = levels;
+        self
+    }
+
     /// What the last successful step's Newton solve did.
     pub fn last_report(&self) -> Option<NewtonReport> {
         self.last
@@ -117,6 +126,53 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for Implicit<T
     }
 
     fn step(&mut self, model: &Model<T, M, N>, state: &mut State<T, N>, dt: T) -> Result<()> {
+        check_step(model, state, dt)?;
+        self.halved(model, state, dt, self.halving)
+    }
+}
+
+/// Whether an implicit step failed for want of convergence, which a shorter step remedies.
+fn not_converged(e: &Error) -> bool {
+    matches!(
+        e,
+        Error::NewtonNotConverged { .. }
+            | Error::LineSearchFailed { .. }
+            | Error::LinearSolve { .. }
+    )
+}
+
+impl<T: Real, const N: usize> Implicit<T, N> {
+    /// One step of `dt`, or where it does not converge two of `dt / 2`, `levels` deep. On
+    /// failure the state is as it was before the first half.
+    fn halved<const M: usize>(
+        &mut self,
+        model: &Model<T, M, N>,
+        state: &mut State<T, N>,
+        dt: T,
+        levels: u32,
+    ) -> Result<()> {
+        match self.single(model, state, dt) {
+            Err(e) if levels > 0 && not_converged(&e) => {
+                let before = state.clone();
+                let half = T::HALF * dt;
+                let result = self
+                    .halved(model, state, half, levels - 1)
+                    .and_then(|()| self.halved(model, state, half, levels - 1));
+                if result.is_err() {
+                    *state = before;
+                }
+                result
+            }
+            other => other,
+        }
+    }
+
+    fn single<const M: usize>(
+        &mut self,
+        model: &Model<T, M, N>,
+        state: &mut State<T, N>,
+        dt: T,
+    ) -> Result<()> {
         check_step(model, state, dt)?;
         let n = state.x.len();
         size_state(&mut self.next, n);
