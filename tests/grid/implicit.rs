@@ -129,16 +129,16 @@ fn folded_and_collapsed_states_converge_or_fail_typed() {
     }
 }
 
-/// A string of 9 nodes swinging in the plane, gravity on, one end pinned: smooth, so the
+/// A string of 9 nodes swinging in a plane of R^3, gravity on, one end pinned: smooth, so the
 /// methods meet their orders. The error at `T = 0.4` against a run of the same method at a
 /// step 64 times smaller, at `dt0/2` and `dt0/4`.
-fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>, dt0: f64) -> f64 {
+fn observed_order(make: fn(&Model<f64, 1, 3>) -> Implicit<f64, 3>, dt0: f64) -> f64 {
     let grid = Grid::<f64, 1>::from_box_nodes([0.0], [1.0], [9]).unwrap();
     let model = Model::builder(grid)
-        .rest_shape(|q: &[f64; 1]| [q[0], 0.0])
+        .rest_shape(|q: &[f64; 1]| [q[0], 0.0, 0.0])
         .potential(Stretch::new([50.0]))
         .potential(Bending::new([1e-3]))
-        .gravity([0.0, -9.81])
+        .gravity([0.0, -9.81, 0.0])
         .pin_nodes([0])
         .build()
         .unwrap();
@@ -158,10 +158,10 @@ fn observed_order(make: fn(&Model<f64, 1, 2>) -> Implicit<f64, 2>, dt0: f64) -> 
         state.x
     };
     let reference = run(dt0 / 64.0);
-    let error = |x: Vec<[f64; 2]>| {
+    let error = |x: Vec<[f64; 3]>| {
         x.iter()
             .zip(&reference)
-            .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+            .map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).powi(2)).sum::<f64>().sqrt())
             .fold(0.0f64, f64::max)
     };
     let errors: Vec<f64> = [dt0, dt0 / 2.0, dt0 / 4.0]
@@ -203,18 +203,18 @@ fn catenary_sag(l: f64, d: f64) -> f64 {
 
 /// The hanging cable of 65 nodes, rest length 1 between pins 0.8 apart, from the straight
 /// slack line, by statics.
-fn cable_sag(stiffness: f64, solver: LinearSolver) -> (f64, Vec<[f64; 2]>, NewtonReport) {
+fn cable_sag(stiffness: f64, solver: LinearSolver) -> (f64, Vec<[f64; 3]>, NewtonReport) {
     let nodes = 65;
     let grid = Grid::<f64, 1>::from_box_nodes([0.0], [1.0], [nodes]).unwrap();
     let model = Model::builder(grid)
-        .rest_shape(|q: &[f64; 1]| [q[0], 0.0])
+        .rest_shape(|q: &[f64; 1]| [q[0], 0.0, 0.0])
         .potential(Stretch::new([stiffness]))
-        .gravity([0.0, -9.81])
+        .gravity([0.0, -9.81, 0.0])
         .pin_nodes([0, nodes - 1])
         .build()
         .unwrap();
-    let mut x: Vec<[f64; 2]> = (0..nodes)
-        .map(|i| [0.8 * i as f64 / (nodes - 1) as f64, 0.0])
+    let mut x: Vec<[f64; 3]> = (0..nodes)
+        .map(|i| [0.8 * i as f64 / (nodes - 1) as f64, 0.0, 0.0])
         .collect();
     let options = NewtonOptions {
         relative: 1e-8,

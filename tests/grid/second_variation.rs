@@ -147,9 +147,11 @@ fn all_potentials<const M: usize, const N: usize>(seed: u64) {
     }
 }
 
+/// Curves in R^3 (the runtime's own tests cover `M = 1, N = 2` with hand-written potentials;
+/// this binary's other tests use `N = 3`, so its assembly is compiled for one `N` fewer).
 #[test]
-fn hessian_vec_m1_n2() {
-    all_potentials::<1, 2>(5_000);
+fn hessian_vec_m1_n3() {
+    all_potentials::<1, 3>(5_000);
 }
 
 #[test]
