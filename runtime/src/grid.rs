@@ -5,7 +5,7 @@
 //! index `Σ_a p_a · stride_a` with `stride_{M-1} = 1`. Node `p` sits at
 //! `q = origin + Σ_a p_a h_a e_a`.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, StatePart};
 use crate::real::Real;
 
 /// A regular grid in `M` dimensions with a mask of the nodes that belong to Q.
@@ -139,6 +139,20 @@ impl<T: Real, const M: usize> Grid<T, M> {
     #[inline]
     pub fn len(&self) -> usize {
         self.inside.len()
+    }
+
+    /// Checks that a per-node array of `part` has one entry per node of the box.
+    pub(crate) fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
+        let expected = self.len();
+        if got == expected {
+            Ok(())
+        } else {
+            Err(Error::StateLength {
+                part,
+                expected,
+                got,
+            })
+        }
     }
 
     /// Always false: a grid has at least one node.

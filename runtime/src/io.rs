@@ -154,13 +154,7 @@ fn check_frame<T: Real, const M: usize, const N: usize>(
     x: &[[T; N]],
     t: T,
 ) -> Result<()> {
-    if x.len() != grid.len() {
-        return Err(Error::StateLength {
-            part: StatePart::Position,
-            expected: grid.len(),
-            got: x.len(),
-        });
-    }
+    grid.check_len(x.len(), StatePart::Position)?;
     if !t.is_finite() {
         return Err(Error::NonFiniteTime { t: t.to_f64() });
     }

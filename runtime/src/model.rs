@@ -382,7 +382,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
 
     /// Checks the length of a per-node array and that it is finite at every node of Q.
     fn check_positions(&self, a: &[[T; N]], part: StatePart) -> Result<()> {
-        self.check_len(a.len(), part)?;
+        self.grid.check_len(a.len(), part)?;
         match self.grid.first_non_finite(a) {
             Some((node, component)) => Err(Error::NonFiniteState {
                 part,
@@ -404,23 +404,6 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             }
         }
         (best.1, best.2)
-    }
-
-    pub(crate) fn check_position_len(&self, got: usize) -> Result<()> {
-        self.check_len(got, StatePart::Position)
-    }
-
-    fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
-        let expected = self.grid.len();
-        if got == expected {
-            Ok(())
-        } else {
-            Err(Error::StateLength {
-                part,
-                expected,
-                got,
-            })
-        }
     }
 
     /// The sum of the potentials' discrete energies at positions `x`, time `t`. Fails unless
@@ -493,8 +476,8 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         force: &mut [[T; N]],
     ) -> Result<T> {
         check_time(t)?;
-        self.check_len(x.len(), StatePart::Position)?;
-        self.check_len(force.len(), StatePart::Force)?;
+        self.grid.check_len(x.len(), StatePart::Position)?;
+        self.grid.check_len(force.len(), StatePart::Force)?;
         let e = self.potentials.force(ws, x, t, force);
         finite_internal_energy(&self.grid, e, x, t)
     }
@@ -625,9 +608,9 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// positions do, so a step that blows up is stopped early.
     pub fn accelerations(&self, x: &[[T; N]], v: &[[T; N]], t: T, acc: &mut [[T; N]]) -> Result<T> {
         check_time(t)?;
-        self.check_len(x.len(), StatePart::Position)?;
-        self.check_len(v.len(), StatePart::Velocity)?;
-        self.check_len(acc.len(), StatePart::Acceleration)?;
+        self.grid.check_len(x.len(), StatePart::Position)?;
+        self.grid.check_len(v.len(), StatePart::Velocity)?;
+        self.grid.check_len(acc.len(), StatePart::Acceleration)?;
         let e = self.internal_force_unchecked(x, t, acc);
         let loads = self.loads;
         // The finiteness check rides along this pass over the accelerations.
@@ -678,8 +661,8 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         if !(dt.is_finite() && dt > T::ZERO) {
             return Err(Error::BadTimeStep { dt: dt.to_f64() });
         }
-        self.check_len(state.x.len(), StatePart::Position)?;
-        self.check_len(state.v.len(), StatePart::Velocity)?;
+        self.grid.check_len(state.x.len(), StatePart::Position)?;
+        self.grid.check_len(state.v.len(), StatePart::Velocity)?;
         self.hold_pinned(&mut state.v);
         for &(i, p) in &self.path_pins {
             let q = self.grid.q(i);

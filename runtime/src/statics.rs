@@ -2,7 +2,7 @@
 //! free nodes, as the minimiser of `E_h(x) − Σ m ⟨g, x⟩` by Newton's method with projected
 //! Hessians, a line search and a Levenberg–Marquardt shift ([`crate::newton`]).
 
-use crate::error::Result;
+use crate::error::{Result, StatePart};
 use crate::model::Model;
 use crate::newton::{Increment, Newton, NewtonOptions, NewtonReport};
 use crate::real::Real;
@@ -21,7 +21,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         options: &NewtonOptions,
     ) -> Result<NewtonReport> {
         crate::model::check_time(t)?;
-        self.check_position_len(x.len())?;
+        self.grid().check_len(x.len(), StatePart::Position)?;
         let rest = x.to_vec();
         let inc = Increment {
             t,

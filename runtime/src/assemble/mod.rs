@@ -230,7 +230,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// [`Assembly::energy`] with the caller's workspace.
     pub fn energy_in(&self, ws: &mut Workspace<T, M, N>, x: &[[T; N]], t: T) -> Result<T> {
         check_time(t)?;
-        self.check_len(x.len(), StatePart::Position)?;
+        self.plan.grid.check_len(x.len(), StatePart::Position)?;
         let rows = self.plan.layout.rows;
         let e = self.energy_of(x, t, &mut ws.prepare(self.id, 1, rows), 0);
         finite_internal_energy(&self.plan.grid, e, x, t)
@@ -267,8 +267,8 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         write: ForceWrite,
     ) -> Result<T> {
         check_time(t)?;
-        self.check_len(x.len(), StatePart::Position)?;
-        self.check_len(force.len(), StatePart::Force)?;
+        self.plan.grid.check_len(x.len(), StatePart::Position)?;
+        self.plan.grid.check_len(force.len(), StatePart::Force)?;
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
         let e = self.force_of(x, t, force, write, &mut parts, 0);
@@ -370,19 +370,6 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
                 });
             });
         ws.energy(k, plan.volume)
-    }
-
-    fn check_len(&self, got: usize, part: StatePart) -> Result<()> {
-        let expected = self.plan.grid.len();
-        if got == expected {
-            Ok(())
-        } else {
-            Err(Error::StateLength {
-                part,
-                expected,
-                got,
-            })
-        }
     }
 }
 

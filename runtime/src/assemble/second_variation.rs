@@ -277,7 +277,7 @@ pub(crate) fn check_product<T: Real, const M: usize, const N: usize>(
     for (part, a) in [(StatePart::Position, x), (StatePart::Direction, v)] {
         check_node_array(grid, a, part)?;
     }
-    check_len(grid, out.len(), StatePart::Force)
+    grid.check_len(out.len(), StatePart::Force)
 }
 
 /// One entry per node, finite at every node of Q.
@@ -286,7 +286,7 @@ pub(crate) fn check_node_array<T: Real, const M: usize, const N: usize>(
     a: &[[T; N]],
     part: StatePart,
 ) -> Result<()> {
-    check_len(grid, a.len(), part)?;
+    grid.check_len(a.len(), part)?;
     match grid.first_non_finite(a) {
         Some((node, component)) => Err(Error::NonFiniteState {
             part,
@@ -294,23 +294,6 @@ pub(crate) fn check_node_array<T: Real, const M: usize, const N: usize>(
             component,
         }),
         None => Ok(()),
-    }
-}
-
-fn check_len<T: Real, const M: usize>(
-    grid: &Grid<T, M>,
-    got: usize,
-    part: StatePart,
-) -> Result<()> {
-    let expected = grid.len();
-    if got == expected {
-        Ok(())
-    } else {
-        Err(Error::StateLength {
-            part,
-            expected,
-            got,
-        })
     }
 }
 
