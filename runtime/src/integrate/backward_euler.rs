@@ -8,7 +8,7 @@
 //! solve the minimisation of an incremental potential of the same form, so the same Newton
 //! method with projected Hessians and a line search applies.
 
-use super::{check_step, commit, size_state, Integrator};
+use super::{check_step, commit, in_step, size_state, Integrator};
 use crate::error::{Error, Result};
 use crate::model::{Model, State};
 use crate::newton::{Increment, Newton, NewtonOptions, NewtonReport};
@@ -229,20 +229,7 @@ impl<T: Real, const N: usize> Implicit<T, N> {
         let report = self
             .newton
             .minimise(model, &inc, &mut next.x, &self.options)
-            .map_err(|e| match e {
-                Error::NonFiniteState {
-                    part,
-                    node,
-                    component,
-                } => Error::NonFiniteStep {
-                    t: state.t.to_f64(),
-                    dt: dt.to_f64(),
-                    part,
-                    node,
-                    component,
-                },
-                e => e,
-            })?;
+            .map_err(|e| in_step(e, model, &next.x, state.t, dt))?;
         for i in 0..n {
             if model.is_free(i) {
                 next.v[i] = core::array::from_fn(|d| (next.x[i][d] - self.anchor[i][d]) / h);
