@@ -236,7 +236,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
             let h = model.hessian(x, inc.t, projection)?;
             let masses = model.masses();
             let shift = inc.a + inc.b;
-            let lm = T::from_f64(mu * stiffness_per_mass(model, &h));
+            // The shift's scale is a pass over the diagonal blocks: only statics pays for it.
+            let lm = if inc.regularise {
+                T::from_f64(mu * stiffness_per_mass(model, &h))
+            } else {
+                T::ZERO
+            };
             for i in 0..n {
                 self.diagonal[i] = (shift + lm) * masses[i];
             }

@@ -8,6 +8,8 @@ use super::{FreeSystem, LinearError, LinearReport};
 #[derive(Clone, Debug, Default)]
 pub struct ConjugateGradient {
     inverse_blocks: Vec<f64>,
+    /// The identity each block's inversion turns into its inverse.
+    block_scratch: Vec<f64>,
     r: Vec<f64>,
     z: Vec<f64>,
     p: Vec<f64>,
@@ -62,11 +64,11 @@ impl ConjugateGradient {
         let len = a.unknowns();
         let nodes = len / n.max(1);
         self.inverse_blocks.resize(nodes * n * n, 0.0);
-        let mut scratch = vec![0.0; n * n];
+        self.block_scratch.resize(n * n, 0.0);
         for k in 0..nodes {
             let block = &mut self.inverse_blocks[k * n * n..(k + 1) * n * n];
             a.diagonal_block(k, block);
-            if !invert_spd(block, n, &mut scratch) {
+            if !invert_spd(block, n, &mut self.block_scratch) {
                 return Err(LinearError::NotPositiveDefinite);
             }
         }

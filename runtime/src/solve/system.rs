@@ -18,8 +18,6 @@ pub struct FreeSystem {
     pub(crate) row_ptr: Vec<usize>,
     pub(crate) col: Vec<usize>,
     pub(crate) val: Vec<f64>,
-    /// Where each unknown's diagonal entry is in `val`.
-    diag_at: Vec<usize>,
 }
 
 impl FreeSystem {
@@ -54,16 +52,10 @@ impl FreeSystem {
         debug_assert_eq!(N, self.components);
         let (hp, hc, hv) = (h.row_ptr(), h.cols(), h.values());
         let (index, free) = (&self.index, &self.free);
-        let (row_ptr, col, val, diag_at) = (
-            &mut self.row_ptr,
-            &mut self.col,
-            &mut self.val,
-            &mut self.diag_at,
-        );
+        let (row_ptr, col, val) = (&mut self.row_ptr, &mut self.col, &mut self.val);
         row_ptr.clear();
         col.clear();
         val.clear();
-        diag_at.clear();
         row_ptr.push(0);
         for &i in free.iter() {
             for a in 0..N {
@@ -76,7 +68,6 @@ impl FreeSystem {
                         let mut v = block.map_or(0.0, |b| hv[b * N * N + a * N + c].to_f64());
                         if j == i && c == a {
                             v += d[i].to_f64();
-                            diag_at.push(val.len());
                         }
                         col.push(kj * N + c);
                         val.push(v);
