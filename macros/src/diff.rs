@@ -237,45 +237,8 @@ fn derivative1(dag: &mut Dag, f: Fn1, a: Id, n: Id) -> Id {
 
 #[cfg(test)]
 mod tests {
-    use crate::eval::{eval, run_plan, CoefValue, Env, Jet, SlotAt};
+    use crate::eval::{assignments, checked, eval, run_plan, slots, CoefValue, Env, Jet};
     use crate::expand::compile;
-    use crate::typed::{Potential, Rel};
-
-    fn checked(src: &str) -> &'static Potential {
-        let tokens: proc_macro2::TokenStream = src.parse().expect("tokens");
-        let ast = crate::parse::parse(tokens).expect("parses");
-        let mut ps = crate::check::check(&ast).unwrap_or_else(|e| panic!("{e}"));
-        Box::leak(Box::new(ps.remove(0)))
-    }
-
-    /// Every assignment of a term's outer indices that satisfies its constraints.
-    fn assignments(outer: u8, constraints: &[(u8, Rel, u8)], m: usize) -> Vec<Vec<usize>> {
-        let mut out: Vec<Vec<usize>> = vec![vec![]];
-        for level in 0..outer {
-            let mut next = Vec::new();
-            for prefix in &out {
-                for a in 0..m {
-                    let ok = constraints.iter().filter(|c| c.0 == level).all(|c| {
-                        let o = prefix[c.2 as usize];
-                        match c.1 {
-                            Rel::Ne => a != o,
-                            Rel::Lt => a < o,
-                            Rel::Le => a <= o,
-                            Rel::Gt => a > o,
-                            Rel::Ge => a >= o,
-                        }
-                    });
-                    if ok {
-                        let mut p = prefix.clone();
-                        p.push(a);
-                        next.push(p);
-                    }
-                }
-            }
-            out = next;
-        }
-        out
-    }
 
     /// Checks every term's flux plan against central differences of its density, at a few
     /// random jets, for dimensions `m`, `n`.
@@ -319,14 +282,7 @@ mod tests {
                         index: idx.clone(),
                     };
                     run_plan(&ct.dag, &ct.plan, &mut env, &mut flux);
-                    let mut slots = vec![SlotAt::Value];
-                    for a in 0..m {
-                        slots.push(SlotAt::D1(a));
-                        for b in 0..m {
-                            slots.push(SlotAt::D2(a, b));
-                        }
-                    }
-                    for slot in &slots {
+                    for slot in &slots(m) {
                         for i in 0..n {
                             let h = 1e-6;
                             let mut plus = jet.clone();

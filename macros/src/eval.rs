@@ -4,7 +4,7 @@
 
 use crate::diff::Accum;
 use crate::ir::{Ax, Body, Dag, Id, Op, Rel, SlotKey};
-use crate::typed::CoefKind;
+use crate::typed::{CoefKind, Potential};
 
 #[derive(Clone, Debug)]
 pub struct Jet {
@@ -293,4 +293,54 @@ pub fn run_plan(dag: &Dag, plan: &[Accum], env: &mut Env, flux: &mut Jet) {
             }
         }
     }
+}
+
+/// The first potential of a declaration, checked (leaked: tests hold it for their run).
+pub fn checked(src: &str) -> &'static Potential {
+    let tokens: proc_macro2::TokenStream = src.parse().expect("tokens");
+    let ast = crate::parse::parse(tokens).expect("parses");
+    let mut ps = crate::check::check(&ast).unwrap_or_else(|e| panic!("{e}"));
+    Box::leak(Box::new(ps.remove(0)))
+}
+
+/// Every assignment of a term's outer indices that satisfies its constraints.
+pub fn assignments(outer: u8, constraints: &[(u8, Rel, u8)], m: usize) -> Vec<Vec<usize>> {
+    let mut out: Vec<Vec<usize>> = vec![vec![]];
+    for level in 0..outer {
+        let mut next = Vec::new();
+        for prefix in &out {
+            for a in 0..m {
+                let ok = constraints.iter().filter(|c| c.0 == level).all(|c| {
+                    let o = prefix[c.2 as usize];
+                    match c.1 {
+                        Rel::Ne => a != o,
+                        Rel::Lt => a < o,
+                        Rel::Le => a <= o,
+                        Rel::Gt => a > o,
+                        Rel::Ge => a >= o,
+                    }
+                });
+                if ok {
+                    let mut p = prefix.clone();
+                    p.push(a);
+                    next.push(p);
+                }
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// Every slot of a jet in `m` axes: the value, each first and each second derivative (both
+/// spellings of a mixed one).
+pub fn slots(m: usize) -> Vec<SlotAt> {
+    let mut out = vec![SlotAt::Value];
+    for a in 0..m {
+        out.push(SlotAt::D1(a));
+        for b in 0..m {
+            out.push(SlotAt::D2(a, b));
+        }
+    }
+    out
 }

@@ -155,26 +155,8 @@ pub fn linearise(dag: &mut Dag, plan: &[Accum]) -> (Id, Vec<Accum>) {
 
 #[cfg(test)]
 mod tests {
-    use crate::eval::{eval, run_plan, CoefValue, Env, Jet, SlotAt};
+    use crate::eval::{assignments, checked, eval, run_plan, slots, CoefValue, Env, Jet};
     use crate::expand::compile;
-
-    fn checked(src: &str) -> &'static crate::typed::Potential {
-        let tokens: proc_macro2::TokenStream = src.parse().expect("tokens");
-        let ast = crate::parse::parse(tokens).expect("parses");
-        let mut ps = crate::check::check(&ast).unwrap_or_else(|e| panic!("{e}"));
-        Box::leak(Box::new(ps.remove(0)))
-    }
-
-    fn slots(m: usize) -> Vec<SlotAt> {
-        let mut out = vec![SlotAt::Value];
-        for a in 0..m {
-            out.push(SlotAt::D1(a));
-            for b in 0..m {
-                out.push(SlotAt::D2(a, b));
-            }
-        }
-        out
-    }
 
     /// `jet + h·dir` over every body slot.
     fn shifted(jet: &Jet, dir: &Jet, h: f64, m: usize) -> Jet {
@@ -208,17 +190,8 @@ mod tests {
             let rest = Jet::random(m, n, &mut seed);
             let dir = Jet::random(m, n, &mut seed);
             for ct in &compiled.terms {
-                let info_outer = ct.term.outer as usize;
-                let mut assignments = vec![vec![]];
-                for _ in 0..info_outer {
-                    assignments = assignments
-                        .into_iter()
-                        .flat_map(|p: Vec<usize>| {
-                            (0..m).map(move |a| [p.clone(), vec![a]].concat())
-                        })
-                        .collect();
-                }
-                for index in assignments {
+                // Every assignment, the ones the term's constraints exclude too.
+                for index in assignments(ct.term.outer, &[], m) {
                     let mut idx = index.clone();
                     idx.resize(64, 0);
                     fn env<'a>(
