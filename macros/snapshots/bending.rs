@@ -411,4 +411,113 @@ impl<
             }
         }
     }
+    #[inline]
+    fn term_flux_linear_block<'a, S: ::frechet::SlotSource<'a, T, N>>(
+        &self,
+        call: ::frechet::block::BlockCall<'_, T, S>,
+        dirs: &S,
+    ) -> ::core::option::Option<()> {
+        let ::frechet::block::BlockCall {
+            term,
+            index,
+            reads,
+            cache,
+            flux,
+            flux_at,
+            flux_scale,
+            densities,
+            sites,
+        } = call;
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                if !const {
+                    <S as ::frechet::SlotSource<'a, T, N>>::ORDERS
+                        .contains(::frechet::SlotOrders::of_reads(Self::TERMS[0].reads))
+                } {
+                    return ::core::option::Option::None;
+                }
+                let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(reads);
+                if given != 1 * N {
+                    ::frechet::kernel::wrong_row_count(0, "reads", 1 * N, given);
+                }
+                if flux_at.len() != 1 * N {
+                    ::frechet::kernel::wrong_row_count(
+                        0,
+                        "flux_at",
+                        1 * N,
+                        flux_at.len(),
+                    );
+                }
+                if flux_scale.len() != 1 {
+                    ::frechet::kernel::wrong_scale_count(0, 1, flux_scale.len());
+                }
+                if cache.len() != 1 + 0 * N {
+                    ::frechet::kernel::wrong_row_count(
+                        0,
+                        "cache",
+                        1 + 0 * N,
+                        cache.len(),
+                    );
+                }
+                let sc0: T = flux_scale[0];
+                let r0 = ::frechet::SlotSource::<'a, T, N>::rows(reads, 0, sites);
+                let given: usize = ::frechet::SlotSource::<'a, T, N>::row_count(dirs);
+                if given != 1 * N {
+                    ::frechet::kernel::wrong_row_count(0, "dirs", 1 * N, given);
+                }
+                let d0 = ::frechet::SlotSource::<'a, T, N>::rows(dirs, 0, sites);
+                let cs0: &[T] = &cache[0][..sites];
+                let f0: [usize; N] = ::frechet::kernel::flux_starts(
+                    flux.len(),
+                    flux_at,
+                    0,
+                    sites,
+                );
+                if densities.len() < sites {
+                    ::frechet::kernel::short_density_row(0, sites, densities.len());
+                }
+                let densities: &mut [T] = &mut densities[..sites];
+                for i in 0..sites {
+                    let x0: T = self.c[ix_j_0];
+                    let x1: [T; N] = ::frechet::SlotRows::<T, N>::at(&r0, i);
+                    let x2: T = ::frechet::kernel::norm(x1);
+                    let x3: T = cs0[i];
+                    let x4: T = x2 - x3;
+                    let x5: T = x0 * x4;
+                    let x6: T = T::TWO * x5;
+                    let x7: [T; N] = ::frechet::kernel::scaled_unit(x6, x1, x2);
+                    let x8: [T; N] = ::frechet::SlotRows::<T, N>::at(&d0, i);
+                    let x9: T = ::frechet::kernel::dot(x7, x8);
+                    let mut a0: [T; N] = ::core::array::from_fn(|c| flux[f0[c] + i]);
+                    let x10: T = ::frechet::kernel::recip_or_zero(x2);
+                    ::frechet::kernel::axpy(
+                        &mut a0,
+                        ((((sc0 * T::TWO) * x0) * x4) * x10),
+                        x8,
+                    );
+                    let x11: T = ::frechet::kernel::dot(x1, x8);
+                    let x12: T = x10 * x11;
+                    let x13: T = x0 * x12;
+                    let x14: T = T::TWO * x13;
+                    let x15: T = x10 * x10;
+                    let x16: T = x6 * x15;
+                    let x17: T = x11 * x16;
+                    let x18: T = x14 - x17;
+                    ::frechet::kernel::axpy_unit(&mut a0, sc0 * x18, x1, x2);
+                    for c in 0..N {
+                        flux[f0[c] + i] = a0[c];
+                    }
+                    densities[i] = x9;
+                }
+                ::core::option::Option::Some(())
+            }
+            _ => {
+                ::core::panic!(
+                    "potential `{}` has {} terms, but term {} was asked for", "Bending",
+                    1usize, term
+                )
+            }
+        }
+    }
 }

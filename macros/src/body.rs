@@ -45,7 +45,8 @@ pub struct Gen<'a> {
 }
 
 /// The per-site body of a block kernel, at site `i`: component `c` of body slot `k` is
-/// `r{k}[c][i]`, of rest slot `k` `s{k}[c][i]`; the flux of body slot `k` is added into the
+/// `r{k}[c][i]`, of its direction (in a linearised kernel) `d{k}[c][i]`, of rest slot `k`
+/// `s{k}[c][i]`; the flux of body slot `k` is added into the
 /// local `a{k}`, which the kernel loads from and stores to the flux rows `f{k}`.
 struct Block {
     reads: Vec<SlotKey>,
@@ -61,8 +62,9 @@ pub fn index_ident(names: &[String], var: u8) -> Ident {
     format_ident!("ix_{}_{}", name, var)
 }
 
-/// The identifier of slot `k`'s rows in a block kernel: `r` body values, `s` rest values, `f`
-/// fluxes, `a` the flux accumulator at one site, `cs` cached scalars, `cv` cached vectors.
+/// The identifier of slot `k`'s rows in a block kernel: `r` body values, `d` directions, `s`
+/// rest values, `f` fluxes, `a` the flux accumulator at one site, `cs` cached scalars, `cv`
+/// cached vectors.
 pub fn block_row(kind: &str, k: usize) -> Ident {
     format_ident!("{}{}", kind, k)
 }
@@ -178,7 +180,7 @@ impl<'a> Gen<'a> {
     /// Slot `slot` of the body (`R`) or rest shape (`S`), or its flux (`flux`).
     fn slot_of(&self, body: Body, slot: SlotKey, flux: bool) -> TokenStream {
         if let Some(b) = &self.block {
-            let list = if body == Body::R { &b.reads } else { &b.rest };
+            let list = if body == Body::S { &b.rest } else { &b.reads };
             // The lists are the term's own slots, so every slot is found; an unknown one
             // would be a defect of the generator, reported rather than panicked on.
             let Some(k) = list.iter().position(|x| *x == slot) else {
@@ -196,9 +198,11 @@ impl<'a> Gen<'a> {
                     let row = block_row("s", k);
                     quote!(::core::array::from_fn(|c| #row[c][i]))
                 }
-                (Body::D, false) => quote!(::core::compile_error!(
-                    "frechet: a block kernel reads a direction slot"
-                )),
+                // A direction slot is read `k` of the direction rows (linearised kernels).
+                (Body::D, false) => {
+                    let row = block_row("d", k);
+                    quote!(::frechet::SlotRows::<T, N>::at(&#row, i))
+                }
             };
         }
         let jet = match (body, flux) {

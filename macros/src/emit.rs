@@ -251,6 +251,15 @@ enum Pointwise {
     Linear,
 }
 
+/// Which block kernel a `match term { ... }` is of.
+#[derive(Clone, Copy, PartialEq)]
+enum BlockKernel {
+    /// `term_flux_block`.
+    Flux,
+    /// `term_flux_linear_block`.
+    Linear,
+}
+
 /// The `match term { ... }` of one pointwise kernel.
 fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: Pointwise) -> TokenStream {
     let arms = c.terms.iter().enumerate().map(|(i, ct)| {
@@ -409,9 +418,20 @@ fn rest_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
 /// adds them into a `Flux`, and stored back component by component. Nothing in the site loop
 /// carries from one site to the next, so after monomorphisation it is straight-line code that
 /// the optimiser can vectorise across sites.
-fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
+///
+/// The linearised kernel (`term_flux_linear_block`) is the same loop over the linearised
+/// flux plan, with the direction slots read from rows of their own (`dirs`, read `k` as
+/// `d{k}`), always adding into the flux rows and never paired; its density row takes the
+/// first variation `⟨flux, δJ⟩`.
+fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) -> TokenStream {
+    let linear = kernel == BlockKernel::Linear;
     block_arms(c, |i, ct, cache| {
         let t: &Term = &ct.term;
+        let (value_node, plan) = if linear {
+            (ct.variation, &ct.linear)
+        } else {
+            (ct.density, &ct.plan)
+        };
         let reads = t.reads(Body::R);
         let nr = reads.len();
         let (r, f, sc, r_at) = (rows("r", nr), rows("f", nr), rows("sc", nr), literals(nr));
@@ -426,7 +446,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let first_vector = Literal::usize_unsuffixed(cache.scalars.len());
         // The slots the plan adds into, in order, each once.
         let mut written: Vec<usize> = Vec::new();
-        for a in &ct.plan {
+        for a in plan {
             if let Accum::Slot { slot, .. } = a {
                 if let Some(k) = reads.iter().position(|x| x == slot) {
                     if !written.contains(&k) {
@@ -451,23 +471,32 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             .map(|k| block_row("f", k))
             .collect();
         let mut g = Gen::new_block(&ct.dag, coeffs, t, Some(cache));
-        let value = g.value(ct.density);
-        g.push(quote!(#(
-            // `-0 + x` is `x` for every `x`, so a fresh sum starts from its first term with
-            // no addition; from `+0` it would add, to turn a `-0` term into `+0`. Paired rows
-            // hold sums of both reads, so the site's own fluxes are summed first.
-            let mut #a: [T; N] = if W::FRESH || F::PAIRED {
-                [-T::ZERO; N]
-            } else {
-                ::core::array::from_fn(|c| flux[#fw[c] + i])
-            };
-        )*));
-        g.accumulate(&ct.plan);
+        let value = g.value(value_node);
+        if linear {
+            g.push(quote!(#(
+                let mut #a: [T; N] = ::core::array::from_fn(|c| flux[#fw[c] + i]);
+            )*));
+        } else {
+            g.push(quote!(#(
+                // `-0 + x` is `x` for every `x`, so a fresh sum starts from its first term
+                // with no addition; from `+0` it would add, to turn a `-0` term into `+0`.
+                // Paired rows hold sums of both reads, so the site's own fluxes are summed
+                // first.
+                let mut #a: [T; N] = if W::FRESH || F::PAIRED {
+                    [-T::ZERO; N]
+                } else {
+                    ::core::array::from_fn(|c| flux[#fw[c] + i])
+                };
+            )*));
+        }
+        g.accumulate(plan);
         let plain = quote! {
             #(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*
             #(if W::FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*
         };
-        let store = if nr == 2 {
+        let store = if linear {
+            quote!(#(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*)
+        } else if nr == 2 {
             // Both reads' fluxes, a read without any being zero.
             let site_flux = |k: usize| match written.iter().position(|&w| w == k) {
                 Some(_) => {
@@ -509,8 +538,18 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             }
         };
         let check_cache = row_count(i, "cache", cache_rows(cache));
+        let directions = if linear {
+            let d = rows("d", nr);
+            let check_dirs = row_count_of(i, "dirs", quote!(#nrl * N));
+            quote! {
+                #check_dirs
+                #(let #d = ::frechet::SlotSource::<'a, T, N>::rows(dirs, #r_at, sites);)*
+            }
+        } else {
+            quote!()
+        };
         // Only a term of two reads stores them paired.
-        let check_paired = if nr == 2 {
+        let check_paired = if nr == 2 || linear {
             quote!()
         } else {
             quote! {
@@ -539,6 +578,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
             #check_cache
             #(let #sc: T = flux_scale[#r_at];)*
             #(let #r = ::frechet::SlotSource::<'a, T, N>::rows(reads, #r_at, sites);)*
+            #directions
             #(let #cs: &[T] = &cache[#cs_at][..sites];)*
             #(let #cv: [&[T]; N] = ::frechet::kernel::rows(cache, #first_vector + #cv_at * N, sites);)*
             #(let #f: [usize; N] = ::frechet::kernel::flux_starts(flux.len(), flux_at, #r_at, sites);)*
@@ -602,7 +642,8 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let projected = projection_match(c, &coeffs);
     let (lin, lin_latex) = (&c.linearised, &c.linearised_latex);
     let rest_block = rest_match(c, &coeffs);
-    let block = block_match(c, &coeffs);
+    let block = block_match(c, &coeffs, BlockKernel::Flux);
+    let linear_block = block_match(c, &coeffs, BlockKernel::Linear);
     let check = check_coefficients(p);
     let dimensions = check_dimensions(p);
     let struct_doc = if attrs.iter().any(|a| a.path().is_ident("doc")) {
@@ -767,6 +808,26 @@ pub fn potential(c: &Compiled) -> TokenStream {
                     sites,
                 } = call;
                 #block
+            }
+
+            #[inline]
+            fn term_flux_linear_block<'a, S: ::frechet::SlotSource<'a, T, N>>(
+                &self,
+                call: ::frechet::block::BlockCall<'_, T, S>,
+                dirs: &S,
+            ) -> ::core::option::Option<()> {
+                let ::frechet::block::BlockCall {
+                    term,
+                    index,
+                    reads,
+                    cache,
+                    flux,
+                    flux_at,
+                    flux_scale,
+                    densities,
+                    sites,
+                } = call;
+                #linear_block
             }
         }
     }

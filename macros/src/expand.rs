@@ -57,7 +57,7 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
             let block = term.inner == 0 && !term.uses_q(&p.coeffs) && !term.uses_t();
             let cache = block
                 .then(|| {
-                    rest_cache::rest_cache(&dag, density, &plan, |i| {
+                    rest_cache::rest_cache(&dag, &[(density, &plan), (variation, &linear)], |i| {
                         p.coeffs
                             .get(i as usize)
                             .is_some_and(|c| c.kind == CoefKind::Field)

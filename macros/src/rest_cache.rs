@@ -39,44 +39,55 @@ impl RestCache {
     }
 }
 
-/// The rest cache of a term with density node `density` and flux plan `plan`, or `None` where
-/// the term cannot have block kernels: it has inner sums, reads `q`, `t` or a field coefficient
-/// (`is_field` tells coefficients apart by number), or its cache does not fit the counts of a
-/// `TermInfo`.
+/// The rest cache of a term's block kernels, each given as the node of its value and the
+/// plan of its fluxes (the density and the fluxes; the first variation and the linearised
+/// fluxes): one cache that serves them all. `None` where the term cannot have block kernels:
+/// it has inner sums, reads `q`, `t` or a field coefficient (`is_field` tells coefficients
+/// apart by number), or its cache does not fit the counts of a `TermInfo`.
 pub fn rest_cache(
     dag: &Dag,
-    density: Id,
-    plan: &[Accum],
+    kernels: &[(Id, &[Accum])],
     is_field: impl Fn(u16) -> bool,
 ) -> Option<RestCache> {
-    // The nodes whose values the kernel asks for, exactly as it spells the fluxes.
-    let mut roots = vec![density];
-    for a in plan {
-        let Accum::Slot { adj, .. } = a else {
-            return None;
-        };
-        roots.extend(flux_parts(dag, *adj).into_iter().flat_map(|p| p.operands()));
+    // The nodes whose values the kernels ask for, exactly as they spell the fluxes.
+    let mut roots = Vec::new();
+    for &(value, plan) in kernels {
+        roots.push(value);
+        for a in plan {
+            let Accum::Slot { adj, .. } = a else {
+                return None;
+            };
+            roots.extend(flux_parts(dag, *adj).into_iter().flat_map(|p| p.operands()));
+        }
     }
     let reachable = dag.reachable(&roots);
     let len = reachable.last().map_or(0, |&id| id as usize + 1);
     // Whether a node reads the rest shape; children have smaller ids, so one ascending pass.
     let mut rest = vec![false; len];
-    // Whether a node that reads the body uses it.
+    // Whether a node reads what changes between evaluations: the body, or a direction (which
+    // `Node::dep` does not count, since it is constant for the derivatives in `r`).
+    let mut live = vec![false; len];
+    // Whether a node that is live uses it.
     let mut used_by_body = vec![false; len];
     for &id in &reachable {
         match dag.op(id) {
             Op::Sum(_) | Op::Point | Op::Time => return None,
             Op::Coef(i, _) if is_field(*i) => return None,
             Op::Jet(Body::S, _) => rest[id as usize] = true,
+            Op::Jet(Body::D, _) => live[id as usize] = true,
             _ => {}
         }
-        let body = dag.node(id).dep;
+        live[id as usize] |= dag.node(id).dep;
         for c in dag.children(id) {
             rest[id as usize] |= rest[c as usize];
+            live[id as usize] |= live[c as usize];
+        }
+        let body = live[id as usize];
+        for c in dag.children(id) {
             used_by_body[c as usize] |= body;
         }
     }
-    let rest_only = |id: Id| rest[id as usize] && !dag.node(id).dep;
+    let rest_only = |id: Id| rest[id as usize] && !live[id as usize];
     let frontier: Vec<Id> = reachable
         .iter()
         .copied()
@@ -131,7 +142,7 @@ mod tests {
                 let root = crate::lower::term(&mut dag, term);
                 let plan = crate::diff::flux(&mut dag, root);
                 let (density, plan) = crate::simplify::kernel(&mut dag, root, &plan);
-                let cache = rest_cache(&dag, density, &plan, |i| {
+                let cache = rest_cache(&dag, &[(density, &plan)], |i| {
                     p.coeffs[i as usize].kind == CoefKind::Field
                 });
                 (dag, cache)
@@ -288,7 +299,7 @@ mod tests {
             slot: SlotKey::D1(J),
             adj: r,
         }];
-        let cache = rest_cache(&dag, density, &plan, |_| false).expect("a block kernel");
+        let cache = rest_cache(&dag, &[(density, &plan)], |_| false).expect("a block kernel");
         assert_eq!(
             cache,
             RestCache {

@@ -122,6 +122,23 @@ pub trait BlockKernels<T: Real, const M: usize, const N: usize>: Potential<T, M,
         &self,
         call: BlockCall<'_, T, S>,
     ) -> Option<()>;
+
+    /// The linearised fluxes of one term at a block of sites
+    /// ([`Potential::term_flux_linear`] there): the body slots from `call.reads`, the
+    /// direction's slots (the same reads) from `dirs`, the rest cache as for
+    /// [`BlockKernels::term_flux_block`] (one cache serves both). The fluxes are **added** to
+    /// the rows, times `flux_scale` as there, never paired; each site's first variation
+    /// `⟨flux, δJ⟩` is written to `densities`. Each site's fluxes equal
+    /// [`Potential::term_flux_linear`]'s bit for bit. `None` (the provided answer) where the
+    /// potential has no such kernel for the term; a discretisation then runs it site by site.
+    fn term_flux_linear_block<'a, S: SlotSource<'a, T, N>>(
+        &self,
+        call: BlockCall<'_, T, S>,
+        dirs: &S,
+    ) -> Option<()> {
+        let _ = (call, dirs);
+        None
+    }
 }
 
 /// [`BlockKernels::term_flux_block`] on separate coordinate-major rows of slot values,

@@ -4,8 +4,9 @@
 //! `flux_block` on coordinate-major body rows and that cache adds bitwise the same fluxes
 //! as `term_flux` site by site and returns the same density as their sum, up to the order of
 //! summation; `term_flux_block` with `Overwrite` writes every flux row instead (what it held
-//! is never read), and scales each read's fluxes by its `flux_scale`; terms with inner sums or
-//! reading `q` or `t` are not offered and have no rest cache.
+//! is never read), and scales each read's fluxes by its `flux_scale`; `term_flux_linear_block`
+//! on the same rows and cache, with rows of directions, adds bitwise what `term_flux_linear`
+//! adds; terms with inner sums or reading `q` or `t` are not offered and have no rest cache.
 
 use crate::common::custom::{
     assorted, attractor, graded, laplacian_bending, membrane, opening, twist,
@@ -212,6 +213,52 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                 let what = format!("{}: term {term} {index:?}, site {i}", p.name());
                 rows_equal_flux(&what, &fluxes, i, &flux, info.reads, &index, false);
             }
+            // The linearised kernel, on directions of their own, adds into what the rows hold
+            // bitwise what `term_flux_linear` adds into a `Flux`, and writes each site's first
+            // variation.
+            let dirs: Vec<Jet<f64, M, N>> = (0..SITES)
+                .map(|i| jet_pair::<M, N>(SHAPES[(i + 1) % SHAPES.len()], seed * 7919 + i as u64).0)
+                .collect();
+            let dir_refs: Vec<&Jet<f64, M, N>> = dirs.iter().collect();
+            let dir_rows = soa_rows(&dir_refs, info.reads, &index);
+            let dir_row_refs: Vec<&[f64]> = dir_rows.iter().map(Vec::as_slice).collect();
+            let (source, dir_source) = (RowSlots::new(&read_refs), RowSlots::new(&dir_row_refs));
+            let rows = info.reads.len() * N;
+            let mut buffer: Vec<f64> = prior.concat();
+            let flux_at: Vec<usize> = (0..rows).map(|k| k * SITES).collect();
+            let mut variations = vec![f64::NAN; SITES];
+            let call = BlockCall {
+                term,
+                index: &index,
+                reads: &source,
+                cache: &cache_refs,
+                flux: &mut buffer,
+                flux_at: &flux_at,
+                flux_scale: &vec![1.0; info.reads.len()],
+                densities: &mut variations,
+                sites: SITES,
+            };
+            p.term_flux_linear_block(call, &dir_source)
+                .unwrap_or_else(|| panic!("{}: term {term} offers no linearised block", p.name()));
+            let linear: Vec<Vec<f64>> = buffer.chunks(SITES).map(<[f64]>::to_vec).collect();
+            for (i, (jet, rest)) in pairs.iter().enumerate() {
+                let mut flux = Flux::<f64, M, N>::zero();
+                for (k, &s) in info.reads.iter().enumerate() {
+                    let at = flux_of_mut(&mut flux, s, &index);
+                    for c in 0..N {
+                        at[c] = prior[k * N + c][i];
+                    }
+                }
+                let g = p.term_flux_linear(term, &index, jet, rest, &dirs[i], &mut flux);
+                let what = format!("{}: term {term} {index:?}, site {i}, linearised", p.name());
+                rows_equal_flux(&what, &linear, i, &flux, info.reads, &index, false);
+                assert_eq!(
+                    variations[i].to_bits(),
+                    g.to_bits(),
+                    "{what}: first variation"
+                );
+            }
+
             // The block sums its sites in a fixed order of its own: the two sums agree to a
             // few roundings of the sum of magnitudes.
             assert!(

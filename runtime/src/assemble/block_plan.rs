@@ -52,24 +52,26 @@ pub(super) fn batch_evals<T: Real, const M: usize, const N: usize>(
         let cache = vec![empty; cache_rows];
         let flux_at = vec![0; b.len() * N];
         let mut cache_out: Vec<&mut [T]> = (0..cache_rows).map(|_| Default::default()).collect();
-        let probe = BlockCall {
+        let ones = vec![T::ONE; b.len()];
+        let probe = || BlockCall {
             term: *term,
             index,
             reads: &reads,
             cache: &cache,
             flux: &mut [],
             flux_at: &flux_at,
-            flux_scale: &vec![T::ONE; b.len()],
+            flux_scale: &ones,
             densities: &mut [],
             sites: 0,
         };
         let offered = kernels
             .rest_block(*term, index, &rests, &mut cache_out, 0)
             .is_some()
-            && kernels.values(probe, false).is_some();
+            && kernels.values(probe(), false).is_some();
         if !offered {
             return Vec::new();
         }
+        let linear = kernels.linear_values(probe(), &reads).is_some();
         let fresh = !out
             .iter()
             .any(|e: &BatchEval| e.body.iter().any(|s| b.contains(s)));
@@ -81,6 +83,7 @@ pub(super) fn batch_evals<T: Real, const M: usize, const N: usize>(
             cache_rows,
             fresh,
             orders: SlotOrders::of_reads(info.reads),
+            linear,
         });
         cache_at += cache_rows;
     }

@@ -36,6 +36,8 @@ macro_rules! erased_kernels {
             $(
                 fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool) -> Option<()>;
             )*
+            /// [`BlockKernels::term_flux_linear_block`] on rows of slot values.
+            fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>) -> Option<()>;
         }
 
         impl<T: Real, const M: usize, const N: usize, P: BlockKernels<T, M, N>> ErasedKernels<T, M, N>
@@ -58,6 +60,10 @@ macro_rules! erased_kernels {
 
             fn flux_sites(&self, term: usize, index: &[usize], block: SiteBlock<'_, T, M, N>, density: &mut T) {
                 flux_sites(&self.0, term, index, block, density)
+            }
+
+            fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>) -> Option<()> {
+                self.0.term_flux_linear_block(call, dirs)
             }
 
             $(
@@ -98,6 +104,10 @@ macro_rules! erased_kernels {
                     None
                 }
             )*
+
+            fn linear_values<'a>(&self, _: BlockCall<'_, T, ValueRows<'a, T>>, _: &ValueRows<'a, T>) -> Option<()> {
+                None
+            }
         }
 
         $(

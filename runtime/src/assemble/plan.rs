@@ -62,6 +62,9 @@ pub(super) struct BatchEval {
     /// The orders of the term's body reads: a slot source that stands for fewer has no
     /// kernel for it ([`SlotSource::ORDERS`]).
     pub(super) orders: SlotOrders,
+    /// Whether the potential offers the term's linearised block kernel
+    /// ([`crate::block::BlockKernels::term_flux_linear_block`]).
+    pub(super) linear: bool,
 }
 
 /// The most rows (body slots times `N`, or rest-cache rows) one evaluation may pass to a

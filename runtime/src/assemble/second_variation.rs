@@ -221,7 +221,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     }
 
     /// Phase 1 for one kind: every site's linearised slot fluxes into `buf`, row by row in
-    /// parallel.
+    /// parallel: by block kernels where every evaluation of the kind has one
+    /// ([`Plan::linearise_blocks`]), otherwise site by site.
     fn linearise_kind(
         &self,
         p: &dyn ErasedKernels<T, M, N>,
@@ -233,13 +234,24 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ) {
         let lay = &self.layout;
         let slots = kind.body.len();
+        let blocked = !kind.batch.is_empty()
+            && kind.batch.iter().all(|be| be.linear)
+            && slots * N <= MAX_ROWS;
         let potential = p.potential();
-        buf.par_chunks_mut(lay.row_len * slots)
+        // A task takes several rows, so that its scratch (on the stack) is set up once for
+        // them; nothing computed depends on how rows are split into tasks.
+        let rows_per_task = lay.rows.div_ceil(TASKS).max(1);
+        buf.par_chunks_mut(rows_per_task * lay.row_len * slots)
             .enumerate()
-            .for_each(|(r, rows)| {
-                let lines = r * lay.lines_per_row..(r + 1) * lay.lines_per_row;
+            .for_each(|(task, rows)| {
+                let own = task * rows_per_task..((task + 1) * rows_per_task).min(lay.rows);
+                let lines = own.start * lay.lines_per_row..own.end * lay.lines_per_row;
                 let runs = &kind.runs[kind.line_runs[lines.start]..kind.line_runs[lines.end]];
-                let first = r * lay.row_len;
+                let first = own.start * lay.row_len;
+                if blocked {
+                    self.linearise_blocks(p, kind, runs, first, x, v, rows);
+                    return;
+                }
                 let (mut jet, mut rest, mut dir) = (Jet::zero(), Jet::zero(), Jet::zero());
                 jet.t = t;
                 for run in runs {
@@ -262,7 +274,197 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             });
     }
+
+    /// The runs `runs` of a kind whose evaluations all have linearised block kernels, in
+    /// blocks of [`LINEAR_BLOCK`] sites: the body slots of `x` and of `v` into rows of values
+    /// ([`slot_rows`]), every evaluation's kernel adding into cleared flux rows, then the
+    /// rows into `out` (from the site based at node `first` on, slot after slot). Scratch
+    /// lives on the stack, so a product allocates nothing.
+    #[allow(clippy::too_many_arguments)]
+    fn linearise_blocks(
+        &self,
+        p: &dyn ErasedKernels<T, M, N>,
+        kind: &Kind<T, M, N>,
+        runs: &[Run],
+        first: usize,
+        x: &[[T; N]],
+        v: &[[T; N]],
+        out: &mut [[T; N]],
+    ) {
+        const ROWS: usize = MAX_ROWS * LINEAR_BLOCK;
+        let (mut xs, mut vs, mut fs) = ([T::ZERO; ROWS], [T::ZERO; ROWS], [T::ZERO; ROWS]);
+        let mut densities = [T::ZERO; LINEAR_BLOCK];
+        let slots = kind.body.len();
+        let cache_len = self.layout.cache_len();
+        let empty: &[T] = &[];
+        for (run, b0) in runs
+            .iter()
+            .flat_map(|run| (0..run.len).step_by(LINEAR_BLOCK).map(move |b0| (run, b0)))
+        {
+            let len = LINEAR_BLOCK.min(run.len - b0);
+            let g0 = run.start + b0;
+            for (s, sp) in kind.body.iter().enumerate() {
+                let at = s * N * LINEAR_BLOCK;
+                slot_rows(&sp.points, x, g0, len, &mut xs[at..], LINEAR_BLOCK);
+                slot_rows(&sp.points, v, g0, len, &mut vs[at..], LINEAR_BLOCK);
+            }
+            fs[..slots * N * LINEAR_BLOCK].fill(T::ZERO);
+            let place = self.layout.cache_place(g0);
+            for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
+                let (mut reads, mut dirs) = (
+                    ValueRows {
+                        rows: [empty; MAX_ROWS],
+                        count: be.body.len() * N,
+                    },
+                    ValueRows {
+                        rows: [empty; MAX_ROWS],
+                        count: be.body.len() * N,
+                    },
+                );
+                let mut flux_at = [0usize; MAX_ROWS];
+                for (k, &s) in be.body.iter().enumerate() {
+                    for c in 0..N {
+                        let at = (s * N + c) * LINEAR_BLOCK;
+                        reads.rows[k * N + c] = &xs[at..at + len];
+                        dirs.rows[k * N + c] = &vs[at..at + len];
+                        flux_at[k * N + c] = at;
+                    }
+                }
+                let mut cache = [empty; MAX_ROWS];
+                for (k, row) in cache.iter_mut().take(be.cache_rows).enumerate() {
+                    *row = &kind.cache_data[(be.cache_at + k) * cache_len + place..][..len];
+                }
+                let call = BlockCall {
+                    term: *term,
+                    index: &kind.indices[range.clone()],
+                    reads: &reads,
+                    cache: &cache[..be.cache_rows],
+                    flux: &mut fs[..],
+                    flux_at: &flux_at[..be.body.len() * N],
+                    flux_scale: &ones::<T>()[..be.body.len()],
+                    densities: &mut densities,
+                    sites: len,
+                };
+                p.linear_values(call, &dirs)
+                    .expect("a linearised block kernel offered at set-up");
+            }
+            let at = (g0 - first) * slots;
+            for (j, site) in out[at..at + len * slots]
+                .chunks_exact_mut(slots)
+                .enumerate()
+            {
+                for (s, o) in site.iter_mut().enumerate() {
+                    *o = core::array::from_fn(|c| fs[(s * N + c) * LINEAR_BLOCK + j]);
+                }
+            }
+        }
+    }
 }
+
+/// Sites a linearised block kernel call covers: its scratch rows live on the stack.
+const LINEAR_BLOCK: usize = 64;
+
+/// Tasks a kind's rows are split into for phase 1 (enough to balance a few threads).
+const TASKS: usize = 32;
+
+/// The flux scales of a linearised block call: none (the gather applies the stencils'
+/// weights).
+fn ones<T: Real>() -> [T; MAX_ROWS] {
+    [T::ONE; MAX_ROWS]
+}
+
+/// [`gather_slot`] at `len` consecutive sites from the one based at node `g0`, component `c`
+/// into `out[c * stride..][..len]`: the same operations in the same order at each site, so
+/// both agree bit for bit, as straight passes over the sites where a group has at most
+/// [`MAX_SOURCES`] points.
+fn slot_rows<T: Real, const N: usize>(
+    points: &SignedSum<T, isize>,
+    x: &[[T; N]],
+    g0: usize,
+    len: usize,
+    out: &mut [T],
+    stride: usize,
+) {
+    if points.groups.iter().any(|g| g.pos + g.neg > MAX_SOURCES) {
+        for j in 0..len {
+            let value = gather_slot(points, x, g0 + j);
+            for c in 0..N {
+                out[c * stride + j] = value[c];
+            }
+        }
+        return;
+    }
+    if points.groups.is_empty() {
+        for c in 0..N {
+            out[c * stride..][..len].fill(T::ZERO);
+        }
+    }
+    let (mut p, mut q) = ([T::ZERO; LINEAR_BLOCK], [T::ZERO; LINEAR_BLOCK]);
+    let mut at = 0;
+    for (gi, group) in points.groups.iter().enumerate() {
+        let k = group.pos + group.neg;
+        let mut rows: [&[[T; N]]; MAX_SOURCES] = [&[]; MAX_SOURCES];
+        for (row, &o) in rows.iter_mut().zip(&points.sources[at..at + k]) {
+            let from = g0.wrapping_add_signed(o);
+            *row = &x[from..from + len];
+        }
+        at += k;
+        let (pos, neg) = rows[..k].split_at(group.pos);
+        // Source by source over all sites (each a straight, vectorisable pass), each site's
+        // sums in the order `gather_slot` adds them.
+        let sum = |rows: &[&[[T; N]]], c: usize, acc: &mut [T; LINEAR_BLOCK]| {
+            let Some((first, rest)) = rows.split_first() else {
+                return false;
+            };
+            for (a, x) in acc.iter_mut().zip(&first[..len]) {
+                *a = x[c];
+            }
+            for r in rest {
+                for (a, x) in acc.iter_mut().zip(&r[..len]) {
+                    *a += x[c];
+                }
+            }
+            true
+        };
+        for c in 0..N {
+            let row = &mut out[c * stride..][..len];
+            let value = match (sum(pos, c, &mut p), sum(neg, c, &mut q)) {
+                (true, true) => {
+                    for (a, b) in p.iter_mut().zip(&q) {
+                        *a = group.scale * (*a - *b);
+                    }
+                    &p
+                }
+                (true, false) => {
+                    for a in p.iter_mut() {
+                        *a = group.scale * *a;
+                    }
+                    &p
+                }
+                (false, true) => {
+                    for a in q.iter_mut() {
+                        *a = group.scale * -*a;
+                    }
+                    &q
+                }
+                (false, false) => {
+                    p.fill(T::ZERO);
+                    &p
+                }
+            };
+            if gi == 0 {
+                row.copy_from_slice(&value[..len]);
+            } else {
+                for (o, v) in row.iter_mut().zip(value) {
+                    *o += *v;
+                }
+            }
+        }
+    }
+}
+
+/// The most points of one group of a stencil [`slot_rows`] reads in straight passes.
+const MAX_SOURCES: usize = 8;
 
 /// The checks of a product's inputs: `t` finite, one entry per node in `x`, `v` and `out`,
 /// `x` and `v` finite at every node of Q.

@@ -31,6 +31,7 @@ fn eval_of(body: Vec<usize>, orders: SlotOrders) -> BatchEval {
         cache_rows: 0,
         fresh: true,
         orders,
+        linear: false,
     }
 }
 
