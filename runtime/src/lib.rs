@@ -51,7 +51,7 @@ pub use io::{obj_string, write_obj, FrameWriter};
 pub use jet::{Flux, Jet};
 pub use measure::{IntegratorKind, ModelFactory, Precision, Run, Sweep, WorkPrecision};
 pub use model::{Model, ModelBuilder, State};
-pub use newton::{NewtonOptions, NewtonReport};
+pub use newton::{Fallback, NewtonOptions, NewtonReport};
 pub use potential::{
     Axis, CoefficientError, Constraint, DimensionError, DimensionUse, Potential, Relation, Slot,
     TermInfo,

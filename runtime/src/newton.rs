@@ -5,11 +5,13 @@
 //! over the free nodes: backward Euler's step is its minimiser with `a = 1/h²`, `x̂ = x_n + h v_n`
 //! and `b = γ/h` (velocity damping `γ` with `v = (x − x_n)/h`); BDF2's with `h = 2 dt / 3`
 //! and its own `x̂`; statics' with `a = b = 0`. Each iteration solves
-//! `(H⁺ + (a + b + μ) M) Δ = −∇Φ` with `H⁺` the second variation projected site by site onto
-//! positive semi-definite matrices, so the direction descends, and backtracks along it until
-//! `Φ` decreases enough (Armijo). `μ ≥ 0` is a Levenberg–Marquardt shift for statics, where
-//! `a = b = 0` leaves `H⁺` singular along slack directions: it grows where a step fails and
-//! shrinks where one succeeds.
+//! `(H + (a + b) M + μ s M) Δ = −∇Φ` with `H` the exact second variation, and backtracks along
+//! `Δ` until `Φ` decreases enough (Armijo). Where that system is not positive definite or `Δ`
+//! does not descend (a buckled or folded body), [`Fallback`] decides: by default the
+//! Levenberg–Marquardt shift `μ ≥ 0` (`s` the mean stiffness per unit mass) grows until it is,
+//! and shrinks after every full step; or `H` is projected site by site onto positive
+//! semi-definite matrices from then on. Statics, where `a = b = 0` leaves `H` singular along
+//! slack directions, always shifts.
 //!
 //! Convergence is on the residual in force units: `max_i |∇Φ_i|_∞ ≤ atol + rtol · scale`, with
 //! `scale` the largest of the forces balanced in `∇Φ` (internal, gravity, inertia, damping).
@@ -41,9 +43,26 @@ pub struct NewtonOptions {
     /// of stretch 1e4 at 1/60 s) reach it long before their residual meets a tolerance
     /// relative to the small forces that remain.
     pub step_relative: f64,
-    /// The projection of the second variation where the exact one does not give a descent
-    /// direction ([`Projection::PerSite`] or [`Projection::Absolute`]).
-    pub projection: Projection,
+    /// What a solve does where the exact second variation gives no descent direction.
+    pub fallback: Fallback,
+}
+
+/// What Newton's method does where the exact second variation of the incremental potential
+/// is not positive definite or its direction does not descend (a buckling or folded body).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fallback {
+    /// Shift the exact second variation by `μ s M` (`s` its mean diagonal stiffness per unit
+    /// mass, `M` the masses), `μ` from 1e-6 up tenfold until the shifted system is positive
+    /// definite and descends, and down tenfold after every full step (Levenberg–Marquardt).
+    /// The curvature that is positive stays exact, so a buckled cloth converges in a few
+    /// iterations where a projection, which discards the curvature of every compressed site,
+    /// converges linearly (hundreds of iterations at a rate near 1). The linearised
+    /// (one-step) solve projects instead ([`Projection::Absolute`]): it takes no second try.
+    Shift,
+    /// Project the second variation site by site from the first failure on
+    /// ([`Projection::PerSite`] or [`Projection::Absolute`]): every step a descent direction,
+    /// at the price of a slower, linear convergence where many sites are compressed.
+    Project(Projection),
 }
 
 impl Default for NewtonOptions {
@@ -55,7 +74,7 @@ impl Default for NewtonOptions {
             max_halvings: 30,
             solver: LinearSolver::Auto,
             step_relative: 1e-9,
-            projection: Projection::Absolute,
+            fallback: Fallback::Shift,
         }
     }
 }
@@ -103,6 +122,10 @@ pub struct NewtonReport {
     /// the tolerance).
     pub at_rounding: bool,
 }
+
+/// The largest Levenberg–Marquardt shift `μ`: a system still singular there (the shift then
+/// dwarfs every stiffness) is reported rather than shifted further.
+const MAX_SHIFT: f64 = 1e30;
 
 /// The coefficients of one incremental potential (see the module docs).
 pub(crate) struct Increment<'a, T, const N: usize> {
@@ -212,10 +235,15 @@ impl<T: Real, const N: usize> Newton<T, N> {
             evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
         let mut mu = if inc.regularise { 1e-6 } else { 0.0 };
         // The exact second variation while the system it gives is positive definite and its
-        // direction descends (quadratic convergence), the projected one from the first time
-        // either fails (a descent direction always).
+        // direction descends (quadratic convergence); from the first time either fails, the
+        // fallback: a shift (statics always shifts), or the projected second variation (a
+        // descent direction always).
+        let mut shifting = inc.regularise;
+        let (shift_on_failure, fallback) = match options.fallback {
+            Fallback::Shift => (!inc.single_step, Projection::Absolute),
+            Fallback::Project(p) => (false, p),
+        };
         let mut projection = Projection::None;
-        let fallback = options.projection;
         loop {
             let residual = self.residual(model);
             report.residual = residual;
@@ -237,7 +265,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
             let masses = model.masses();
             let shift = inc.a + inc.b;
             // The shift's scale is a pass over the diagonal blocks: only statics pays for it.
-            let lm = if inc.regularise {
+            let lm = if shifting {
                 T::from_f64(mu * stiffness_per_mass(model, &h))
             } else {
                 T::ZERO
@@ -266,12 +294,18 @@ impl<T: Real, const N: usize> Newton<T, N> {
             };
             let linear = match solved {
                 Ok(r) => r,
+                Err(LinearError::NotPositiveDefinite) if shift_on_failure && mu < MAX_SHIFT => {
+                    shifting = true;
+                    mu = (mu * 10.0).max(1e-6);
+                    report.iterations -= 1;
+                    continue;
+                }
                 Err(LinearError::NotPositiveDefinite) if projection == Projection::None => {
                     projection = fallback;
                     report.iterations -= 1;
                     continue;
                 }
-                Err(_) if inc.regularise => {
+                Err(_) if shifting && mu < MAX_SHIFT => {
                     // A singular direction of statics: shift more and try again.
                     mu = (mu * 10.0).max(1e-6);
                     continue;
@@ -295,7 +329,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                     x_max = x_max.max(x[i][d].to_f64().abs());
                 }
             }
-            let newton_like = !inc.regularise || mu <= 1e-8;
+            let newton_like = !shifting || mu <= 1e-8;
             let smallest = (64.0 * T::EPSILON.to_f64()).max(options.step_relative);
             if newton_like && step_max <= smallest * x_max {
                 for i in 0..n {
@@ -313,6 +347,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 .zip(&self.step)
                 .flat_map(|(g, s)| g.iter().zip(s).map(|(g, s)| (*g * *s).to_f64()))
                 .sum();
+            if slope >= 0.0 && shift_on_failure && mu < MAX_SHIFT {
+                shifting = true;
+                mu = (mu * 10.0).max(1e-6);
+                report.iterations -= 1;
+                continue;
+            }
             if slope >= 0.0 && projection == Projection::None && !inc.single_step {
                 projection = fallback;
                 report.iterations -= 1;
@@ -375,7 +415,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 report.halvings += 1;
             }
             if !accepted {
-                if inc.regularise {
+                if shifting {
                     mu = (mu * 10.0).max(1e-6);
                     continue;
                 }
@@ -386,6 +426,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             x.copy_from_slice(&self.trial);
+            if std::env::var("NEWTON_DEBUG").is_ok() { eprintln!("  it {} res {:.3e} alpha {alpha} step_max {step_max:.3e} proj {:?} slope {slope:.3e}", report.iterations, self.residual(model), projection); }
             let before = phi;
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
             if !inc.single_step && before - phi <= noise && mu <= 1e-8 {
@@ -393,7 +434,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 report.at_rounding = true;
                 return Ok(report);
             }
-            if inc.regularise {
+            if shifting {
                 // A full step trusts the model: shift less. A shortened one: more.
                 mu = if alpha == 1.0 {
                     mu * 0.1
