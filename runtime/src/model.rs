@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use crate::assemble::{
-    check_matrix, check_positions, check_product, matrix_result, product_result, Assembly,
-    PotentialSet, Projection, Workspace, WorkspacePool,
+    check_finite, check_matrix, check_positions, check_product, matrix_result, product_result,
+    Assembly, PotentialSet, Projection, Workspace, WorkspacePool,
 };
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
@@ -532,10 +532,31 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     ) -> Result<SparseHessian<T, N>> {
         check_matrix(&self.grid, x, t)?;
         let free = (!self.pinned.is_empty()).then_some(&self.free[..]);
-        let h = self
-            .potentials
-            .hessian(self.grid.len(), x, t, projection, free);
-        matrix_result(h, t)
+        let h = self.workspaces.with(|ws| {
+            self.potentials
+                .hessian(ws, self.grid.len(), x, t, projection, free, None)
+        });
+        matrix_result(h.expect("a new matrix"), t)
+    }
+
+    /// [`Model::hessian`] written into `out`: where `out` came from this model (an earlier
+    /// call of either), its pattern and storage are reused and only its values rewritten,
+    /// so a Newton loop allocates its matrix once; any other `out` is replaced. On an error
+    /// `out` holds the non-finite matrix, or what it held if the inputs were refused.
+    pub fn hessian_into(
+        &self,
+        x: &[[T; N]],
+        t: T,
+        projection: Projection,
+        out: &mut SparseHessian<T, N>,
+    ) -> Result<()> {
+        check_matrix(&self.grid, x, t)?;
+        let free = (!self.pinned.is_empty()).then_some(&self.free[..]);
+        self.workspaces.with(|ws| {
+            self.potentials
+                .hessian(ws, self.grid.len(), x, t, projection, free, Some(&mut *out))
+        });
+        check_finite(out, t)
     }
 
     /// The largest squared angular frequency of small oscillations about `state.x`:

@@ -1,6 +1,8 @@
 //! The assembled second variation of a discrete energy as a sparse symmetric matrix of
 //! `N × N` blocks, one block per pair of nodes that share a site's stencil.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use crate::real::Real;
@@ -13,11 +15,14 @@ use crate::real::Real;
 /// occupies `values()[b * N * N ..][.. N * N]`, row-major: entry `(c1, c2)` is
 /// `∂²E/∂x_{n,c1}∂x_{m,c2}`. Rows of nodes outside Q and of pinned nodes (for a model's
 /// Hessian) are empty, and so are their columns.
+///
+/// The pattern (`row_ptr`, `cols`) is shared between the matrices of one model: cloning a
+/// matrix, or assembling another, copies only its values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SparseHessian<T, const N: usize> {
     nodes: usize,
-    row_ptr: Vec<usize>,
-    cols: Vec<usize>,
+    row_ptr: Arc<[usize]>,
+    cols: Arc<[usize]>,
     values: Vec<T>,
 }
 
@@ -30,6 +35,16 @@ impl<T: Real, const N: usize> SparseHessian<T, N> {
         cols: Vec<usize>,
         values: Vec<T>,
     ) -> Self {
+        Self::from_shared(nodes, row_ptr.into(), cols.into(), values)
+    }
+
+    /// [`SparseHessian::from_parts`] with a pattern other matrices share.
+    pub(crate) fn from_shared(
+        nodes: usize,
+        row_ptr: Arc<[usize]>,
+        cols: Arc<[usize]>,
+        values: Vec<T>,
+    ) -> Self {
         debug_assert_eq!(row_ptr.len(), nodes + 1);
         debug_assert_eq!(values.len(), cols.len() * N * N);
         Self {
@@ -38,6 +53,16 @@ impl<T: Real, const N: usize> SparseHessian<T, N> {
             cols,
             values,
         }
+    }
+
+    /// Whether this matrix's pattern is this one (the same shared parts, not only equal).
+    pub(crate) fn has_pattern(&self, row_ptr: &Arc<[usize]>, cols: &Arc<[usize]>) -> bool {
+        Arc::ptr_eq(&self.row_ptr, row_ptr) && Arc::ptr_eq(&self.cols, cols)
+    }
+
+    /// The entries, to be overwritten in place by an assembly with the same pattern.
+    pub(crate) fn values_mut(&mut self) -> &mut [T] {
+        &mut self.values
     }
 
     /// Number of block rows (the grid's nodes); the matrix is `nodes·N` square.

@@ -1,17 +1,35 @@
 //! Executor: the second variation of `E_h` assembled as a sparse symmetric matrix
 //! ([`SparseHessian`]), for one potential or all of a model's at once.
 //!
-//! For every kind, each site's local Hessian over the kind's body slots (`S·N` square) comes
-//! from `S·N` calls of [`Potential::term_flux_linear`] per evaluation with unit directions,
-//! all evaluations of the kind summed; it is symmetrised, `(A + Aᵀ)/2` (the provided central
-//! differences are symmetric only to their accuracy), and optionally projected onto the
-//! positive semi-definite matrices. Then `H[g+o1, g+o2] += V w1 w2 H_site[s1, s2]` over the
-//! stencil points `o1` of slot `s1` and `o2` of slot `s2`.
+//! Every site of every kind has a local Hessian over the kind's body slots (`S·N` square),
+//! all evaluations of the kind summed; it becomes `H[g+o1, g+o2] += V w1 w2 H_site[s1, s2]`
+//! over the stencil points `o1` of slot `s1` and `o2` of slot `s2`. How the local Hessian is
+//! formed depends on the projection and on what the potential offers:
 //!
-//! The matrix is assembled as a gather, row by row in parallel: each block row lists the
-//! sites whose stencils reach its node and adds their contributions in a fixed order
-//! (potential, kind, point of the row's node, point of the column's node), so the matrix is
-//! bitwise the same for any number of threads.
+//! - exact: `S·N` calls of [`Potential::term_flux_linear`] with unit directions, symmetrised
+//!   `(A + Aᵀ)/2` (the provided central differences are symmetric only to their accuracy);
+//! - [`Projection::PerSite`] where every evaluation of the kind has a closed form
+//!   ([`Potential::term_hessian_projected`]) over slots no other evaluation reads: the local
+//!   Hessian is then block diagonal over evaluations, and its projection is the closed forms
+//!   side by side, one call a site and evaluation, no unit directions and no eigensolver;
+//! - [`Projection::Absolute`] there: `V|Λ|Vᵀ = 2 V max(Λ, 0) Vᵀ − VΛVᵀ`, twice the closed form
+//!   minus the exact Hessian, again without an eigensolver;
+//! - otherwise the exact local Hessian projected by the Jacobi eigensolver.
+//!
+//! The sparsity pattern and, for every block row, which (kind, stencil point) pairs reach
+//! it and where each of their blocks lands in the row are computed once per model (or
+//! assembly) and kept in the [`Workspace`] ([`HessianPattern`]); rows with the same such
+//! recipe share it, so the recipe of a whole sheet is a few dozen entries. An assembly is
+//! then one pass over chunks of block rows: each chunk walks its rows in order, computes the
+//! local Hessians of the sites its next row reaches into a ring per kind (sites a few rows
+//! ahead and behind stay in cache; a chunk's first rows recompute the sites of its
+//! neighbour's last), and sums each row's blocks in the recipe's fixed order (kind, point of
+//! the row's node, point of the column's node, slot pair). Every site's local Hessian is
+//! the same computation whichever chunk makes it, so the matrix is bitwise the same for any
+//! number of threads and any cut into chunks.
+
+use std::collections::HashMap;
+use std::sync::Arc;
 
 use super::*;
 use crate::sparse::SparseHessian;
@@ -26,42 +44,193 @@ pub enum Projection {
     /// Each site's local Hessian (every evaluation of its kind together) replaced by its
     /// nearest positive semi-definite matrix, negative eigenvalues clamped to zero: a sum of
     /// such is positive semi-definite, as Newton-type solvers need. A site whose Hessian has
-    /// no negative eigenvalue is left exactly as it was.
+    /// no negative eigenvalue is left as it was: exactly where the eigensolver projects it,
+    /// up to rounding where the potential's closed form
+    /// ([`Potential::term_hessian_projected`]) gives it.
     PerSite,
     /// Each site's local Hessian with its negative eigenvalues replaced by their absolute
     /// values, `V |Λ| Vᵀ`: positive semi-definite too, and stiffer than [`Projection::PerSite`]
     /// against the buckling directions of compressed elements, where Newton's steps converge
     /// much faster from far away (a slack cable, a crumpled sheet). Equal to the exact Hessian
-    /// where that is already PSD.
+    /// (up to rounding) where that is already PSD.
     Absolute,
 }
 
-/// One kind of one potential, ready to be gathered: its stencil points, each body slot's
-/// weight at each point, which site (if any) is based at each node, and every site's local
-/// Hessian.
-struct KindHessian<T> {
-    volume: T,
+/// No column: the block's column node is not free.
+const NONE: u32 = u32::MAX;
+
+/// One kind as the assembly sees it: its stencil points, the slot pairs each pair of points
+/// sums, which site is based at each node, and whether closed forms cover its sites.
+struct KindPattern<T> {
     /// Every body slot's stencil points as linear node offsets, sorted, each once.
     points: Vec<isize>,
-    /// `weights[s * points + p]`: slot `s`'s stencil weight at point `p` (zero if none).
-    weights: Vec<T>,
+    /// `(s1, s2, V w1 w2)` for the slot pairs with both weights nonzero, for each pair of
+    /// points `(p1, p2)` at `pairs[p1 * points + p2]`.
+    pairs: Vec<Range<usize>>,
+    terms: Vec<(usize, usize, T)>,
     slots: usize,
-    /// The site based at each node, `usize::MAX` where none is.
-    site_of: Vec<usize>,
-    /// Site `i`'s symmetric local Hessian at `i * d * d`, `d = slots * N`, row-major over
-    /// (slot, component).
-    local: Vec<T>,
+    /// The site based at each node (its index in the kind's rest data), [`NONE`] where none is.
+    site_of: Vec<u32>,
+    /// For every evaluation, the kind's body slot of each of its term's reads, where every
+    /// evaluation's reads are single slots that no other read of the kind names; empty
+    /// otherwise (no closed form can stand for the local Hessian).
+    closed: Vec<Vec<usize>>,
 }
 
-impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
-    fn kind_hessian(
-        &self,
+/// Row `n`'s recipe: for each (kind, point `p1` of `n`) whose site exists, the place in the
+/// row of each column block `p2` ([`NONE`] where that column is dropped).
+struct Item {
+    kind: usize,
+    p1: usize,
+    /// Into [`HessianPattern::ranks`]: `points` entries, one per `p2`.
+    ranks: usize,
+}
+
+/// The set-up of one model's (or assembly's) Hessian: the matrix's pattern and the recipe of
+/// every row, shared by every assembly with the same owner and free nodes.
+pub(super) struct HessianPattern<T> {
+    owner: u64,
+    masked: bool,
+    nodes: usize,
+    row_ptr: Arc<[usize]>,
+    cols: Arc<[usize]>,
+    kinds: Vec<KindPattern<T>>,
+    /// Every row's recipe, an index into `recipes`.
+    recipe_of: Vec<u32>,
+    recipes: Vec<Range<usize>>,
+    items: Vec<Item>,
+    ranks: Vec<u32>,
+    /// Smallest and largest stencil offset of any kind: a row reaches sites this far away.
+    reach: (isize, isize),
+}
+
+/// What a workspace keeps for assembled Hessians: the pattern of its owner and the chunks'
+/// site rings (taken by a chunk and put back, so they are allocated once per worker).
+#[derive(Default)]
+pub(super) struct HessianBuffers<T: Real, const N: usize> {
+    pattern: Option<Arc<HessianPattern<T>>>,
+    rings: Mutex<Vec<Rings<T>>>,
+}
+
+/// One chunk's local Hessians of the sites near its current row: kind `k`'s site based at
+/// node `g` at `local[k][(g mod len) * d * d ..]`, `len` covering the kind's reach.
+#[derive(Default)]
+struct Rings<T> {
+    local: Vec<Vec<T>>,
+    site: SiteScratch<T>,
+}
+
+/// What one site's local Hessian needs besides its place in a ring.
+#[derive(Default)]
+struct SiteScratch<T> {
+    /// The closed form's block of one evaluation.
+    block: Vec<T>,
+    /// The closed forms of every evaluation side by side (the projected local Hessian).
+    closed: Vec<T>,
+    project: ProjectScratch<T>,
+}
+
+fn ring_len(k: &KindPattern<impl Real>) -> usize {
+    let (lo, hi) = (k.points[0], k.points[k.points.len() - 1]);
+    (hi - lo + 1) as usize
+}
+
+impl<T: Real> HessianPattern<T> {
+    fn new<const M: usize, const N: usize>(
+        assemblies: &[Assembly<T, M, N>],
+        owner: u64,
+        free: Free<'_>,
+    ) -> Self {
+        let nodes = assemblies.first().map_or(0, |a| a.plan.grid.len());
+        let kinds: Vec<KindPattern<T>> = assemblies
+            .iter()
+            .flat_map(|a| a.plan.kinds.iter().map(move |k| (a, k)))
+            .map(|(a, k)| KindPattern::new(&*a.kernels.inner, k, a.plan.volume, nodes))
+            .collect();
+        let keep = |n: usize| free.is_none_or(|f| f[n]);
+        let reach = kinds.iter().fold((0, 0), |(lo, hi), k| {
+            (lo.min(k.points[0]), hi.max(k.points[k.points.len() - 1]))
+        });
+        let mut row_ptr = Vec::with_capacity(nodes + 1);
+        row_ptr.push(0);
+        let mut cols = Vec::new();
+        let (mut recipe_of, mut recipes, mut items, mut ranks) = (
+            Vec::with_capacity(nodes),
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+        );
+        // A recipe by its content: (kind, p1, ranks...) for each item, flattened.
+        let mut known: HashMap<Vec<u32>, u32> = HashMap::new();
+        let (mut row_cols, mut key) = (Vec::new(), Vec::new());
+        for n in 0..nodes {
+            row_cols.clear();
+            key.clear();
+            if keep(n) {
+                for k in &kinds {
+                    for (_, g) in k.reaching(n) {
+                        let of = k.points.iter().map(|&o| g.wrapping_add_signed(o));
+                        row_cols.extend(of.filter(|&m| keep(m)));
+                    }
+                }
+                row_cols.sort_unstable();
+                row_cols.dedup();
+                for (ki, k) in kinds.iter().enumerate() {
+                    for (p1, g) in k.reaching(n) {
+                        key.extend([ki as u32, p1 as u32]);
+                        key.extend(k.points.iter().map(|&o| {
+                            row_cols
+                                .binary_search(&g.wrapping_add_signed(o))
+                                .map_or(NONE, |r| r as u32)
+                        }));
+                    }
+                }
+            }
+            cols.extend_from_slice(&row_cols);
+            row_ptr.push(cols.len());
+            let next = recipes.len() as u32;
+            let id = *known.entry(key.clone()).or_insert(next);
+            if id == next {
+                let first = items.len();
+                let mut at = 0;
+                while at < key.len() {
+                    let (kind, p1) = (key[at] as usize, key[at + 1] as usize);
+                    let p = kinds[kind].points.len();
+                    items.push(Item {
+                        kind,
+                        p1,
+                        ranks: ranks.len(),
+                    });
+                    ranks.extend_from_slice(&key[at + 2..at + 2 + p]);
+                    at += 2 + p;
+                }
+                recipes.push(first..items.len());
+            }
+            recipe_of.push(id);
+        }
+        Self {
+            owner,
+            masked: free.is_some(),
+            nodes,
+            row_ptr: row_ptr.into(),
+            cols: cols.into(),
+            kinds,
+            recipe_of,
+            recipes,
+            items,
+            ranks,
+            reach,
+        }
+    }
+}
+
+impl<T: Real> KindPattern<T> {
+    fn new<const M: usize, const N: usize>(
         p: &dyn ErasedKernels<T, M, N>,
         kind: &Kind<T, M, N>,
-        x: &[[T; N]],
-        t: T,
-        projection: Projection,
-    ) -> KindHessian<T> {
+        volume: T,
+        nodes: usize,
+    ) -> Self {
         let slots = kind.body.len();
         let mut points: Vec<isize> = kind
             .body
@@ -70,7 +239,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             .collect();
         points.sort_unstable();
         points.dedup();
-        let mut weights = vec![T::ZERO; slots * points.len()];
+        if points.is_empty() {
+            points.push(0);
+        }
+        let np = points.len();
+        let mut weights = vec![T::ZERO; slots * np];
         for (s, sp) in kind.body.iter().enumerate() {
             let mut at = 0;
             for group in &sp.points.groups {
@@ -78,7 +251,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     .iter()
                     .enumerate()
                 {
-                    let w = &mut weights[s * points.len() + points.binary_search(o).unwrap()];
+                    let w = &mut weights[s * np + points.binary_search(o).unwrap()];
                     *w = if k < group.pos {
                         *w + group.scale
                     } else {
@@ -88,107 +261,220 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 at += group.pos + group.neg;
             }
         }
-        let mut site_of = vec![usize::MAX; self.grid.len()];
-        let mut bases = Vec::with_capacity(kind.sites);
-        for run in &kind.runs {
-            for j in 0..run.len {
-                site_of[run.start + j] = run.rest_at + j;
-                bases.push(run.start + j);
+        let (mut pairs, mut terms) = (Vec::with_capacity(np * np), Vec::new());
+        for p1 in 0..np {
+            for p2 in 0..np {
+                let first = terms.len();
+                for s1 in 0..slots {
+                    let w1 = weights[s1 * np + p1];
+                    if w1 == T::ZERO {
+                        continue;
+                    }
+                    for s2 in 0..slots {
+                        let w2 = weights[s2 * np + p2];
+                        if w2 != T::ZERO {
+                            terms.push((s1, s2, volume * w1 * w2));
+                        }
+                    }
+                }
+                pairs.push(first..terms.len());
             }
         }
-        let d = slots * N;
-        let mut local = vec![T::ZERO; kind.sites * d * d];
-        let potential = p.potential();
-        if d > 0 {
-            local
-                .par_chunks_mut(d * d)
-                .with_min_len(64)
-                .enumerate()
-                .for_each_init(ProjectScratch::default, |scratch, (i, h)| {
-                    let (mut jet, mut rest) = (Jet::zero(), Jet::zero());
-                    jet.t = t;
-                    self.site_jets(kind, x, bases[i], i, &mut jet, &mut rest);
-                    for (s, sp) in kind.body.iter().enumerate() {
-                        for c in 0..N {
-                            let mut dir = Jet::zero();
-                            let mut unit = [T::ZERO; N];
-                            unit[c] = T::ONE;
-                            put(&mut dir, sp.key, unit);
-                            let mut dflux = Flux::zero();
-                            for (term, range) in &kind.evals {
-                                let index = &kind.indices[range.clone()];
-                                potential
-                                    .term_flux_linear(*term, index, &jet, &rest, &dir, &mut dflux);
-                            }
-                            // Column (s, c) of the local Hessian.
-                            for (s2, sp2) in kind.body.iter().enumerate() {
-                                let f = take(&dflux, sp2.key);
-                                for c2 in 0..N {
-                                    h[(s2 * N + c2) * d + s * N + c] = f[c2];
-                                }
-                            }
-                        }
-                    }
-                    for a in 0..d {
-                        for b in a + 1..d {
-                            let m = T::HALF * (h[a * d + b] + h[b * d + a]);
-                            h[a * d + b] = m;
-                            h[b * d + a] = m;
-                        }
-                    }
-                    match projection {
-                        Projection::None => {}
-                        Projection::PerSite => project(h, d, scratch, false),
-                        Projection::Absolute => project(h, d, scratch, true),
-                    }
-                });
+        let mut site_of = vec![NONE; nodes];
+        for run in &kind.runs {
+            for j in 0..run.len {
+                site_of[run.start + j] = (run.rest_at + j) as u32;
+            }
         }
-        KindHessian {
-            volume: self.volume,
+        let closed = closed_reads::<T, M, N>(p.potential(), kind);
+        Self {
             points,
-            weights,
+            pairs,
+            terms,
             slots,
             site_of,
-            local,
+            closed,
+        }
+    }
+
+    /// The sites that reach node `n`: (the point of `n` in the site's stencil, base node),
+    /// in the order of the points.
+    fn reaching(&self, n: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let nodes = self.site_of.len() as isize;
+        self.points.iter().enumerate().filter_map(move |(p, &o)| {
+            let g = n as isize - o;
+            ((0..nodes).contains(&g) && self.site_of[g as usize] != NONE).then_some((p, g as usize))
+        })
+    }
+}
+
+/// For every evaluation of `kind`, the body slot of each read of its term, where each read
+/// is one slot and no two reads of the kind's evaluations name the same slot: then the
+/// local Hessian is block diagonal over evaluations, and each block is what
+/// [`Potential::term_hessian_projected`] describes. Empty otherwise.
+fn closed_reads<T: Real, const M: usize, const N: usize>(
+    potential: &dyn Potential<T, M, N>,
+    kind: &Kind<T, M, N>,
+) -> Vec<Vec<usize>> {
+    let mut used = vec![false; kind.body.len()];
+    let mut out = Vec::with_capacity(kind.evals.len());
+    for (term, range) in &kind.evals {
+        let info = &potential.terms()[*term];
+        let index = &kind.indices[range.clone()];
+        let mut slots = Vec::with_capacity(info.reads.len());
+        for &read in info.reads {
+            let [at] = resolve_slot(read, info.outer as usize, index, M)[..] else {
+                return Vec::new();
+            };
+            let Some(s) = kind.body.iter().position(|sp| sp.key == at) else {
+                return Vec::new();
+            };
+            if std::mem::replace(&mut used[s], true) {
+                return Vec::new();
+            }
+            slots.push(s);
+        }
+        out.push(slots);
+    }
+    out
+}
+
+impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
+    /// The local Hessian of the site `i` of `kind` (based at node `g`) into `h` (`d × d`,
+    /// `d = S·N`, row-major over (slot, component)), projected as `projection` says.
+    #[allow(clippy::too_many_arguments)]
+    fn site_hessian(
+        &self,
+        potential: &dyn Potential<T, M, N>,
+        kind: &Kind<T, M, N>,
+        kp: &KindPattern<T>,
+        x: &[[T; N]],
+        g: usize,
+        i: usize,
+        projection: Projection,
+        jets: &mut (Jet<T, M, N>, Jet<T, M, N>),
+        h: &mut [T],
+        scratch: &mut SiteScratch<T>,
+    ) {
+        let (jet, rest) = jets;
+        self.site_jets(kind, x, g, i, jet, rest);
+        let d = kp.slots * N;
+        scratch.closed.resize(d * d, T::ZERO);
+        let closed = !kp.closed.is_empty()
+            && projection != Projection::None
+            && closed_form(potential, kind, kp, jet, rest, scratch, d);
+        if closed && projection == Projection::PerSite {
+            h.copy_from_slice(&scratch.closed);
+            return;
+        }
+        exact(potential, kind, jet, rest, h, d);
+        match projection {
+            Projection::None => {}
+            Projection::Absolute if closed => {
+                for (e, &p) in h.iter_mut().zip(&scratch.closed) {
+                    *e = p + p - *e;
+                }
+            }
+            Projection::PerSite => project(h, d, &mut scratch.project, false),
+            Projection::Absolute => project(h, d, &mut scratch.project, true),
         }
     }
 }
 
-impl<T: Real> KindHessian<T> {
-    /// The sites that reach node `n`: (site, the point of `n` in its stencil, base node).
-    fn reaching(&self, n: usize) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
-        let nodes = self.site_of.len() as isize;
-        self.points.iter().enumerate().filter_map(move |(p, &o)| {
-            let g = n as isize - o;
-            if !(0..nodes).contains(&g) {
-                return None;
+/// The exact local Hessian from unit directions, symmetrised.
+fn exact<T: Real, const M: usize, const N: usize>(
+    potential: &dyn Potential<T, M, N>,
+    kind: &Kind<T, M, N>,
+    jet: &Jet<T, M, N>,
+    rest: &Jet<T, M, N>,
+    h: &mut [T],
+    d: usize,
+) {
+    let mut dir = Jet::zero();
+    for (s, sp) in kind.body.iter().enumerate() {
+        for c in 0..N {
+            let mut unit = [T::ZERO; N];
+            unit[c] = T::ONE;
+            put(&mut dir, sp.key, unit);
+            let mut dflux = Flux::zero();
+            for (term, range) in &kind.evals {
+                let index = &kind.indices[range.clone()];
+                potential.term_flux_linear(*term, index, jet, rest, &dir, &mut dflux);
             }
-            let site = self.site_of[g as usize];
-            (site != usize::MAX).then_some((site, p, g as usize))
-        })
+            // Column (s, c) of the local Hessian.
+            for (s2, sp2) in kind.body.iter().enumerate() {
+                let f = take(&dflux, sp2.key);
+                for c2 in 0..N {
+                    h[(s2 * N + c2) * d + s * N + c] = f[c2];
+                }
+            }
+        }
+        put(&mut dir, sp.key, [T::ZERO; N]);
     }
+    for a in 0..d {
+        for b in a + 1..d {
+            let m = T::HALF * (h[a * d + b] + h[b * d + a]);
+            h[a * d + b] = m;
+            h[b * d + a] = m;
+        }
+    }
+}
 
-    /// Adds `V Σ_{s1,s2} w(s1,p1) w(s2,p2) H_site[s1, s2]`, the site's block for its points
-    /// `p1` (row) and `p2` (column), to `out` (`N × N`, row-major).
-    fn add_block<const N: usize>(&self, site: usize, p1: usize, p2: usize, out: &mut [T]) {
-        let (np, d) = (self.points.len(), self.slots * N);
-        let h = &self.local[site * d * d..][..d * d];
-        for s1 in 0..self.slots {
-            let w1 = self.weights[s1 * np + p1];
-            if w1 == T::ZERO {
-                continue;
+/// The projected local Hessian from every evaluation's closed form, side by side, into
+/// `scratch.closed` (`d × d`); false where some evaluation has none at this site.
+fn closed_form<T: Real, const M: usize, const N: usize>(
+    potential: &dyn Potential<T, M, N>,
+    kind: &Kind<T, M, N>,
+    kp: &KindPattern<T>,
+    jet: &Jet<T, M, N>,
+    rest: &Jet<T, M, N>,
+    scratch: &mut SiteScratch<T>,
+    d: usize,
+) -> bool {
+    let SiteScratch {
+        block, closed: out, ..
+    } = scratch;
+    out.fill(T::ZERO);
+    for ((term, range), slots) in kind.evals.iter().zip(&kp.closed) {
+        let r = slots.len() * N;
+        block.resize(r * r, T::ZERO);
+        let index = &kind.indices[range.clone()];
+        if potential
+            .term_hessian_projected(*term, index, jet, rest, &mut block[..r * r])
+            .is_none()
+        {
+            return false;
+        }
+        for (a, &sa) in slots.iter().enumerate() {
+            for (b, &sb) in slots.iter().enumerate() {
+                for i in 0..N {
+                    let from = &block[(a * N + i) * r + b * N..][..N];
+                    out[(sa * N + i) * d + sb * N..][..N].copy_from_slice(from);
+                }
             }
-            for s2 in 0..self.slots {
-                let w2 = self.weights[s2 * np + p2];
-                if w2 == T::ZERO {
-                    continue;
-                }
-                let w = self.volume * w1 * w2;
-                for c1 in 0..N {
-                    for c2 in 0..N {
-                        out[c1 * N + c2] += w * h[(s1 * N + c1) * d + s2 * N + c2];
-                    }
-                }
+        }
+    }
+    true
+}
+
+impl<T: Real, const N: usize> HessianBuffers<T, N> {
+    /// The pattern of `owner`'s Hessian, made on first use.
+    fn pattern<const M: usize>(
+        &mut self,
+        assemblies: &[Assembly<T, M, N>],
+        owner: u64,
+        free: Free<'_>,
+    ) -> Arc<HessianPattern<T>> {
+        match &self.pattern {
+            Some(p) if p.owner == owner && p.masked == free.is_some() => p.clone(),
+            _ => {
+                let p = Arc::new(HessianPattern::new(assemblies, owner, free));
+                self.pattern = Some(p.clone());
+                self.rings
+                    .get_mut()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .clear();
+                p
             }
         }
     }
@@ -196,68 +482,161 @@ impl<T: Real> KindHessian<T> {
 
 /// The summed Hessian of every potential of `assemblies` (one grid) at `x`, `t`; rows and
 /// columns of nodes that `free` says are not free are left out (zero). Lengths have been
-/// checked.
+/// checked. `out`, where it has this owner's pattern, is overwritten in place.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn hessian<T: Real, const M: usize, const N: usize>(
     assemblies: &[Assembly<T, M, N>],
+    owner: u64,
+    ws: &mut Workspace<T, M, N>,
     x: &[[T; N]],
     t: T,
     projection: Projection,
     free: Free<'_>,
-) -> SparseHessian<T, N> {
-    let keep = |n: usize| free.is_none_or(|f| f[n]);
-    let kinds: Vec<KindHessian<T>> = assemblies
+    out: Option<&mut SparseHessian<T, N>>,
+) -> Option<SparseHessian<T, N>> {
+    let buffers = &mut ws.hessian;
+    let pattern = buffers.pattern(assemblies, owner, free);
+    let pat = &*pattern;
+    let mut fresh = None;
+    let values = match out {
+        Some(h) if h.has_pattern(&pat.row_ptr, &pat.cols) => h.values_mut(),
+        Some(h) => {
+            *h = SparseHessian::from_shared(
+                pat.nodes,
+                pat.row_ptr.clone(),
+                pat.cols.clone(),
+                vec![T::ZERO; pat.cols.len() * N * N],
+            );
+            h.values_mut()
+        }
+        None => fresh.insert(vec![T::ZERO; pat.cols.len() * N * N]),
+    };
+    // Every site's computation is the same whichever chunk makes it, so the cut may follow
+    // the pool: one chunk on one thread, four per thread otherwise, none much shorter than
+    // the reach (whose sites a chunk recomputes).
+    let threads = rayon::current_num_threads();
+    let span = (pat.reach.1 - pat.reach.0) as usize + 1;
+    let chunks = match threads {
+        1 => 1,
+        _ => (4 * threads).min(pat.nodes / (8 * span)).max(1),
+    };
+    let mut parts = Vec::with_capacity(chunks);
+    let mut rest = &mut values[..];
+    let mut done = 0;
+    for c in 0..chunks {
+        let end = pat.nodes * (c + 1) / chunks;
+        let len = (pat.row_ptr[end] - pat.row_ptr[done]) * N * N;
+        let (part, tail) = rest.split_at_mut(len);
+        parts.push((done..end, part));
+        rest = tail;
+        done = end;
+    }
+    let kinds: Vec<(&Plan<T, M, N>, &dyn ErasedKernels<T, M, N>, &Kind<T, M, N>)> = assemblies
         .iter()
         .flat_map(|a| {
             a.plan
                 .kinds
                 .iter()
-                .map(move |k| a.plan.kind_hessian(&*a.kernels.inner, k, x, t, projection))
+                .map(move |k| (&a.plan, &*a.kernels.inner, k))
         })
         .collect();
-    let nodes = assemblies.first().map_or(0, |a| a.plan.grid.len());
-    let rows: Vec<(Vec<usize>, Vec<T>)> = (0..nodes)
-        .into_par_iter()
-        .with_min_len(64)
-        .map(|n1| {
-            let (mut cols, mut values) = (Vec::new(), Vec::new());
-            if !keep(n1) {
-                return (cols, values);
+    let rings = &buffers.rings;
+    parts.into_par_iter().for_each(|(rows, values)| {
+        let lock = || rings.lock().unwrap_or_else(|e| e.into_inner());
+        let mut ring = lock().pop().unwrap_or_default();
+        chunk(pat, &kinds, x, t, projection, rows, values, &mut ring);
+        lock().push(ring);
+    });
+    fresh.map(|v| SparseHessian::from_shared(pat.nodes, pat.row_ptr.clone(), pat.cols.clone(), v))
+}
+
+/// The block rows `rows` into `values` (theirs only), in order: before each row, the local
+/// Hessians of the sites it reaches that are not in the rings yet.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn chunk<T: Real, const M: usize, const N: usize>(
+    pat: &HessianPattern<T>,
+    kinds: &[(&Plan<T, M, N>, &dyn ErasedKernels<T, M, N>, &Kind<T, M, N>)],
+    x: &[[T; N]],
+    t: T,
+    projection: Projection,
+    rows: Range<usize>,
+    values: &mut [T],
+    ring: &mut Rings<T>,
+) {
+    let nn = N * N;
+    ring.local.resize_with(pat.kinds.len(), Vec::new);
+    for (local, kp) in ring.local.iter_mut().zip(&pat.kinds) {
+        let d = kp.slots * N;
+        local.resize(ring_len(kp) * d * d, T::ZERO);
+    }
+    let Rings {
+        local,
+        site: scratch,
+    } = ring;
+    let mut jets = (Jet::zero(), Jet::zero());
+    jets.0.t = t;
+    // The next base node whose site each kind has not computed yet.
+    let mut next: Vec<usize> = pat
+        .kinds
+        .iter()
+        .map(|kp| (rows.start as isize - kp.points[kp.points.len() - 1]).max(0) as usize)
+        .collect();
+    let first = pat.row_ptr[rows.start];
+    for n in rows {
+        for (k, kp) in pat.kinds.iter().enumerate() {
+            let last = n as isize - kp.points[0];
+            let upto = (last + 1).clamp(0, pat.nodes as isize) as usize;
+            let (plan, kernels, kind) = kinds[k];
+            let (d, len) = (kp.slots * N, ring_len(kp));
+            if next[k] < upto {
+                // Jets of another kind's sites may hold slots this kind's terms do not read.
+                jets = (Jet::zero(), Jet::zero());
+                jets.0.t = t;
             }
-            for k in &kinds {
-                for (_, _, g) in k.reaching(n1) {
-                    let cols_of = k.points.iter().map(|&o| g.wrapping_add_signed(o));
-                    cols.extend(cols_of.filter(|&n2| keep(n2)));
+            for g in next[k]..upto {
+                let i = kp.site_of[g];
+                if i != NONE {
+                    let h = &mut local[k][(g % len) * d * d..][..d * d];
+                    plan.site_hessian(
+                        kernels.potential(),
+                        kind,
+                        kp,
+                        x,
+                        g,
+                        i as usize,
+                        projection,
+                        &mut jets,
+                        h,
+                        scratch,
+                    );
                 }
             }
-            cols.sort_unstable();
-            cols.dedup();
-            values.resize(cols.len() * N * N, T::ZERO);
-            for k in &kinds {
-                for (site, p1, g) in k.reaching(n1) {
-                    for (p2, &o) in k.points.iter().enumerate() {
-                        let n2 = g.wrapping_add_signed(o);
-                        if let Ok(b) = cols.binary_search(&n2) {
-                            k.add_block::<N>(site, p1, p2, &mut values[b * N * N..][..N * N]);
+            next[k] = next[k].max(upto);
+        }
+        let row = &mut values[(pat.row_ptr[n] - first) * nn..(pat.row_ptr[n + 1] - first) * nn];
+        row.fill(T::ZERO);
+        for item in &pat.items[pat.recipes[pat.recipe_of[n] as usize].clone()] {
+            let kp = &pat.kinds[item.kind];
+            let (np, d, len) = (kp.points.len(), kp.slots * N, ring_len(kp));
+            let g = n.wrapping_add_signed(-kp.points[item.p1]);
+            let h = &local[item.kind][(g % len) * d * d..][..d * d];
+            let ranks = &pat.ranks[item.ranks..][..np];
+            for (p2, &rank) in ranks.iter().enumerate() {
+                if rank == NONE {
+                    continue;
+                }
+                let out = &mut row[rank as usize * nn..][..nn];
+                for &(s1, s2, w) in &kp.terms[kp.pairs[item.p1 * np + p2].clone()] {
+                    for c1 in 0..N {
+                        let from = &h[(s1 * N + c1) * d + s2 * N..][..N];
+                        for c2 in 0..N {
+                            out[c1 * N + c2] += w * from[c2];
                         }
                     }
                 }
             }
-            (cols, values)
-        })
-        .collect();
-    let mut row_ptr = Vec::with_capacity(nodes + 1);
-    row_ptr.push(0);
-    let blocks: usize = rows.iter().map(|r| r.0.len()).sum();
-    let (mut cols, mut values) = (
-        Vec::with_capacity(blocks),
-        Vec::with_capacity(blocks * N * N),
-    );
-    for (c, v) in rows {
-        cols.extend(c);
-        values.extend(v);
-        row_ptr.push(cols.len());
+        }
     }
-    SparseHessian::from_parts(nodes, row_ptr, cols, values)
 }
 
 /// The checks of an assembled Hessian's inputs: `t` finite, `x` of one entry per node and
@@ -276,8 +655,13 @@ pub(crate) fn matrix_result<T: Real, const N: usize>(
     h: SparseHessian<T, N>,
     t: T,
 ) -> Result<SparseHessian<T, N>> {
+    check_finite(&h, t).map(|()| h)
+}
+
+/// `Ok` where every entry of `h` is finite, otherwise the first block row where one is not.
+pub(crate) fn check_finite<T: Real, const N: usize>(h: &SparseHessian<T, N>, t: T) -> Result<()> {
     match h.first_non_finite() {
-        None => Ok(h),
+        None => Ok(()),
         Some((node, component)) => Err(Error::NonFiniteHessian {
             t: t.to_f64(),
             node,

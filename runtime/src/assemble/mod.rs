@@ -115,8 +115,9 @@ use block_kernel::*;
 use block_plan::*;
 pub(crate) use fused::Fused;
 use gather::*;
+use hessian::HessianBuffers;
 pub use hessian::Projection;
-pub(crate) use hessian::{check_matrix, matrix_result};
+pub(crate) use hessian::{check_finite, check_matrix, matrix_result};
 use kernels::*;
 pub(crate) use kernels::{Blocked, ErasedKernels, Pointwise};
 use layout::*;
@@ -320,8 +321,19 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         projection: Projection,
     ) -> Result<SparseHessian<T, N>> {
         check_matrix(&self.plan.grid, x, t)?;
-        let h = hessian::hessian(std::slice::from_ref(self), x, t, projection, None);
-        matrix_result(h, t)
+        let h = self.pool.with(|ws| {
+            hessian::hessian(
+                std::slice::from_ref(self),
+                self.id,
+                ws,
+                x,
+                t,
+                projection,
+                None,
+                None,
+            )
+        });
+        matrix_result(h.expect("a new matrix"), t)
     }
 
     /// `E_h` of potential `k` of the workspace's potentials.

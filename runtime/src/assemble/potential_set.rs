@@ -96,18 +96,30 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
     }
 
     /// The summed Hessian of every potential, free nodes only ([`hessian::hessian`]), on
-    /// a grid of `nodes` nodes. Inputs have been checked.
+    /// a grid of `nodes` nodes: a new matrix, or written into `out` (which keeps its storage
+    /// where it has this set's pattern). Inputs have been checked.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn hessian(
         &self,
+        ws: &mut Workspace<T, M, N>,
         nodes: usize,
         x: &[[T; N]],
         t: T,
         projection: Projection,
         free: Free<'_>,
-    ) -> SparseHessian<T, N> {
+        out: Option<&mut SparseHessian<T, N>>,
+    ) -> Option<SparseHessian<T, N>> {
         if self.assemblies.is_empty() {
-            return SparseHessian::from_parts(nodes, vec![0; nodes + 1], Vec::new(), Vec::new());
+            let empty =
+                SparseHessian::from_parts(nodes, vec![0; nodes + 1], Vec::new(), Vec::new());
+            return match out {
+                Some(h) => {
+                    *h = empty;
+                    None
+                }
+                None => Some(empty),
+            };
         }
-        hessian::hessian(&self.assemblies, x, t, projection, free)
+        hessian::hessian(&self.assemblies, self.id, ws, x, t, projection, free, out)
     }
 }

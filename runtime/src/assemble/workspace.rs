@@ -26,6 +26,9 @@ pub struct Workspace<T: Real, const M: usize, const N: usize> {
     /// The linearised fluxes of second-variation products ([`SecondBuffers`]), laid out
     /// for their own owner.
     pub(super) second: SecondBuffers<T, N>,
+    /// The pattern of assembled Hessians and the rings of their chunks
+    /// ([`HessianBuffers`]), laid out for their own owner.
+    pub(super) hessian: HessianBuffers<T, N>,
 }
 
 impl<T: Real, const M: usize, const N: usize> Default for Workspace<T, M, N> {
@@ -52,6 +55,7 @@ impl<T: Real, const M: usize, const N: usize> Workspace<T, M, N> {
             potentials: 0,
             workers: Mutex::new(Vec::new()),
             second: SecondBuffers::default(),
+            hessian: HessianBuffers::default(),
         }
     }
 

@@ -8,8 +8,8 @@
 use crate::common::Rng;
 use crate::common::*;
 use frechet_runtime::{
-    Assembly, Error, Field, Grid, Integrator, Model, Potential, Projection, SparseHessian,
-    StatePart, VelocityVerlet, Workspace,
+    Assembly, Error, Field, Flux, Grid, Integrator, Jet, Model, Potential, Projection,
+    SparseHessian, StatePart, VelocityVerlet, Workspace,
 };
 use nalgebra::{DMatrix, SymmetricEigen as NaEigen};
 
@@ -568,4 +568,197 @@ fn stable_time_step_matches_dense_and_verlet() {
     let rest = loose.rest_state();
     assert_eq!(loose.max_frequency_squared(&rest).unwrap(), 0.0);
     assert_eq!(loose.stable_time_step(&rest).unwrap(), f64::INFINITY);
+}
+
+/// A potential with the closed-form projection of `c (|v| − S)²` terms
+/// (`Potential::term_hessian_projected`), as `potential!` generates it, around a
+/// hand-written one whose only term reads one slot `v` with rest slot `S`.
+#[derive(Clone)]
+struct Closed<P> {
+    inner: P,
+    c: [f64; 2],
+    /// The term's slot at a jet (`d1[j]` or `d2[j][j]`).
+    slot: fn(&Jet<f64, 2, 3>, usize) -> [f64; 3],
+}
+
+impl<P: Potential<f64, 2, 3>> Potential<f64, 2, 3> for Closed<P> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn terms(&self) -> &'static [frechet_runtime::TermInfo] {
+        self.inner.terms()
+    }
+    fn term_density(&self, t: usize, i: &[usize], j: &Jet<f64, 2, 3>, r: &Jet<f64, 2, 3>) -> f64 {
+        self.inner.term_density(t, i, j, r)
+    }
+    fn term_flux(
+        &self,
+        t: usize,
+        i: &[usize],
+        j: &Jet<f64, 2, 3>,
+        r: &Jet<f64, 2, 3>,
+        f: &mut Flux<f64, 2, 3>,
+    ) -> f64 {
+        self.inner.term_flux(t, i, j, r, f)
+    }
+    fn term_flux_linear(
+        &self,
+        t: usize,
+        i: &[usize],
+        j: &Jet<f64, 2, 3>,
+        r: &Jet<f64, 2, 3>,
+        d: &Jet<f64, 2, 3>,
+        f: &mut Flux<f64, 2, 3>,
+    ) -> f64 {
+        self.inner.term_flux_linear(t, i, j, r, d, f)
+    }
+    fn term_hessian_projected(
+        &self,
+        _: usize,
+        i: &[usize],
+        j: &Jet<f64, 2, 3>,
+        r: &Jet<f64, 2, 3>,
+        block: &mut [f64],
+    ) -> Option<()> {
+        let s = frechet_runtime::kernel::norm((self.slot)(r, i[0]));
+        frechet_runtime::kernel::projected_norm_penalty_hessian(
+            block,
+            self.c[i[0]],
+            (self.slot)(j, i[0]),
+            s,
+        )
+    }
+    fn euler_lagrange(&self) -> &'static str {
+        self.inner.euler_lagrange()
+    }
+    fn euler_lagrange_latex(&self) -> &'static str {
+        self.inner.euler_lagrange_latex()
+    }
+    fn check_coefficients(&self) -> Result<(), frechet_runtime::CoefficientError> {
+        self.inner.check_coefficients()
+    }
+}
+
+/// The sheet of [`pinned_sheet`], with or without closed forms for stretch and bending, on
+/// `cells × cells` cells.
+fn sheet(cells: usize, closed: bool, pin: bool) -> Model<f64, 2, 3> {
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [cells, cells]).unwrap();
+    let (stretch, bending) = ([1.0, 1.2], [0.01, 0.02]);
+    let builder = Model::builder(grid).potential(Shear {
+        c: [[0.0, 0.5], [0.5, 0.0]],
+    });
+    let builder = if closed {
+        builder
+            .potential(Closed {
+                inner: Stretch { c: stretch },
+                c: stretch,
+                slot: |j, a| j.d1[a],
+            })
+            .potential(Closed {
+                inner: Bending { c: bending },
+                c: bending,
+                slot: |j, a| j.d2[a][a],
+            })
+    } else {
+        builder
+            .potential(Stretch { c: stretch })
+            .potential(Bending { c: bending })
+    };
+    let builder = builder.rest_shape(|q| [q[0], q[1], 0.3 * q[0] * q[1]]);
+    let builder = if pin {
+        builder.pin_where(|q| q[0] < 1e-9 || (q[1] - 0.5).abs() < 1e-9)
+    } else {
+        builder
+    };
+    builder.build().unwrap()
+}
+
+/// Compressed along one axis and stretched along the other, with noise: every kind of site
+/// has indefinite local Hessians somewhere.
+fn squeezed(model: &Model<f64, 2, 3>, seed: u64) -> Vec<[f64; 3]> {
+    near_rest(model, seed)
+        .iter()
+        .map(|p| [0.7 * p[0], 1.2 * p[1], p[2]])
+        .collect()
+}
+
+fn value_bits(h: &SparseHessian<f64, 3>) -> Vec<u64> {
+    h.values().iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn closed_form_projection_equals_the_eigensolvers() {
+    let (closed, numeric) = (sheet(6, true, false), sheet(6, false, false));
+    let x = squeezed(&closed, 11);
+    let exact = closed.hessian(&x, 0.0, Projection::None).unwrap();
+    assert_eq!(
+        value_bits(&exact),
+        value_bits(&numeric.hessian(&x, 0.0, Projection::None).unwrap()),
+        "the exact Hessian does not use the closed forms"
+    );
+    let dim = closed.grid().len() * 3;
+    let (min, norm) = extreme_eigenvalues(&exact.to_dense(), dim);
+    assert!(min < -1e-6 * norm, "the state should be indefinite: {min}");
+    for projection in [Projection::PerSite, Projection::Absolute] {
+        let a = closed.hessian(&x, 0.0, projection).unwrap();
+        let b = numeric.hessian(&x, 0.0, projection).unwrap();
+        assert_eq!(a.cols(), b.cols());
+        let scale = b.values().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (k, (p, q)) in a.values().iter().zip(b.values()).enumerate() {
+            assert!(
+                (p - q).abs() <= 1e-12 * scale,
+                "{projection:?} entry {k}: closed form {p} vs eigensolver {q}"
+            );
+        }
+        let (min, norm) = extreme_eigenvalues(&a.to_dense(), dim);
+        assert!(min >= -1e-12 * norm, "{projection:?}: eigenvalue {min}");
+    }
+}
+
+#[test]
+fn cached_pattern_and_reused_matrix_match_a_fresh_assembly() {
+    for pin in [false, true] {
+        let model = sheet(12, true, pin);
+        let (x1, x2) = (squeezed(&model, 1), squeezed(&model, 2));
+        for projection in [Projection::None, Projection::PerSite, Projection::Absolute] {
+            // A fresh model has no pattern yet; `model` keeps the one of its first call.
+            let fresh = sheet(12, true, pin).hessian(&x2, 0.0, projection).unwrap();
+            let first = model.hessian(&x1, 0.0, projection).unwrap();
+            let again = model.hessian(&x2, 0.0, projection).unwrap();
+            assert_eq!(again.cols(), fresh.cols());
+            assert_eq!(again.row_ptr(), fresh.row_ptr());
+            assert_eq!(value_bits(&again), value_bits(&fresh), "{projection:?}");
+            let mut into = first.clone();
+            model.hessian_into(&x2, 0.0, projection, &mut into).unwrap();
+            assert_eq!(value_bits(&into), value_bits(&fresh), "{projection:?} into");
+            // A matrix of another model is replaced, not written into.
+            let small = sheet(5, true, pin);
+            let mut other = small.hessian(small.rest_shape(), 0.0, projection).unwrap();
+            model
+                .hessian_into(&x2, 0.0, projection, &mut other)
+                .unwrap();
+            assert_eq!(other.cols(), fresh.cols());
+            assert_eq!(
+                value_bits(&other),
+                value_bits(&fresh),
+                "{projection:?} other"
+            );
+        }
+    }
+}
+
+#[test]
+fn assembled_matrix_is_the_same_on_one_and_two_threads() {
+    // Large enough that two threads cut the rows into several chunks.
+    for closed in [false, true] {
+        let model = sheet(40, closed, true);
+        let x = squeezed(&model, 5);
+        for projection in [Projection::None, Projection::PerSite, Projection::Absolute] {
+            let one = in_pool(1, || model.hessian(&x, 0.0, projection).unwrap());
+            let two = in_pool(2, || model.hessian(&x, 0.0, projection).unwrap());
+            let three = in_pool(3, || model.hessian(&x, 0.0, projection).unwrap());
+            assert_eq!(value_bits(&one), value_bits(&two), "{projection:?}");
+            assert_eq!(value_bits(&one), value_bits(&three), "{projection:?}");
+        }
+    }
 }
