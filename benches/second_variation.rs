@@ -1,6 +1,7 @@
 //! The second variation on the grid against a force evaluation of the same model in the same
 //! run: stretch + shear + bending on an `N × N` sheet (`M = 2`, `N = 3`), one `H·v`
-//! (matrix-free), one assembled Hessian (exact, and projected site by site), and one
+//! (matrix-free), one assembled Hessian (exact, and projected site by site; the projected one
+//! also rewritten into the matrix of the previous call, `hessian_into`), and one
 //! `internal_force`, for `N ∈ {64, 256}`, f64 and f32, in pools of one and two threads.
 //!
 //! Run with `cargo bench --bench second_variation`. Each case is `<N>_<what>`; the ratio of a
@@ -101,6 +102,21 @@ fn hessian<T: Real>(b: Bencher, n: usize, threads: usize, projection: Projection
     });
 }
 
+/// The projected Hessian rewritten into one matrix, as a Newton loop would: no allocation
+/// of the values (and none of their pages faulted in) per call.
+fn hessian_into<T: Real>(b: Bencher, n: usize, threads: usize, projection: Projection) {
+    let s = Sheet::<T>::new(n);
+    let p = pool(threads);
+    let mut h = s.model.hessian(&s.x, T::ZERO, projection).unwrap();
+    b.bench_local(|| {
+        p.install(|| {
+            s.model
+                .hessian_into(black_box(&s.x), T::ZERO, projection, &mut h)
+                .unwrap()
+        })
+    });
+}
+
 macro_rules! cases {
     ($modname:ident, $t:ty, $threads:expr) => {
         mod $modname {
@@ -124,6 +140,11 @@ macro_rules! cases {
             #[divan::bench(args = [64, 256], sample_count = 10)]
             fn d_hessian_projected(b: Bencher, n: usize) {
                 hessian::<$t>(b, n, $threads, Projection::PerSite);
+            }
+
+            #[divan::bench(args = [64, 256], sample_count = 10)]
+            fn e_hessian_projected_into(b: Bencher, n: usize) {
+                hessian_into::<$t>(b, n, $threads, Projection::PerSite);
             }
         }
     };
