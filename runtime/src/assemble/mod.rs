@@ -38,7 +38,8 @@
 //! the plan (kinds, the slots' stencils, runs, the rest slots) but not the banded walk: they
 //! work on node arrays, site by site through [`Potential::term_flux_linear`], and each node
 //! gathers what the sites around it computed in a fixed order, so they too are bitwise the
-//! same for any number of threads.
+//! same for any number of threads. A projected Hessian takes the potential's closed forms
+//! ([`Potential::term_hessian_projected`]) where they cover a kind.
 //!
 //! # Performance design
 //!
