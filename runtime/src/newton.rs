@@ -11,7 +11,7 @@
 //! Levenberg–Marquardt shift `μ ≥ 0` (`s` the mean stiffness per unit mass) grows until it is,
 //! and shrinks after every full step; or `H` is projected site by site onto positive
 //! semi-definite matrices from then on. Statics, where `a = b = 0` leaves `H` singular along
-//! slack directions, always shifts.
+//! slack directions, always shifts, and projects from the first failure.
 //!
 //! Convergence is on the residual in force units: `max_i |∇Φ_i|_∞ ≤ atol + rtol · scale`, with
 //! `scale` the largest of the forces balanced in `∇Φ` (internal, gravity, inertia, damping).
@@ -57,7 +57,8 @@ pub enum Fallback {
     /// The curvature that is positive stays exact, so a buckled cloth converges in a few
     /// iterations where a projection, which discards the curvature of every compressed site,
     /// converges linearly (hundreds of iterations at a rate near 1). The linearised
-    /// (one-step) solve projects instead ([`Projection::Absolute`]): it takes no second try.
+    /// (one-step) solve projects instead ([`Projection::Absolute`]): it takes no second try;
+    /// so does statics, which shifts always.
     Shift,
     /// Project the second variation site by site from the first failure on
     /// ([`Projection::PerSite`] or [`Projection::Absolute`]): every step a descent direction,
@@ -240,7 +241,9 @@ impl<T: Real, const N: usize> Newton<T, N> {
         // descent direction always).
         let mut shifting = inc.regularise;
         let (shift_on_failure, fallback) = match options.fallback {
-            Fallback::Shift => (!inc.single_step, Projection::Absolute),
+            // Statics already shifts, and projects besides: from a slack start (a cable
+            // laid straight) the exact curvature is too far from its minimiser's to trust.
+            Fallback::Shift => (!inc.single_step && !inc.regularise, Projection::Absolute),
             Fallback::Project(p) => (false, p),
         };
         let mut projection = Projection::None;
@@ -426,7 +429,9 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             x.copy_from_slice(&self.trial);
-            if std::env::var("NEWTON_DEBUG").is_ok() { eprintln!("  it {} res {:.3e} alpha {alpha} step_max {step_max:.3e} proj {:?} slope {slope:.3e}", report.iterations, self.residual(model), projection); }
+            if std::env::var("NEWTON_DEBUG").is_ok() {
+                eprintln!("  it {} res {:.3e} alpha {alpha} step_max {step_max:.3e} proj {:?} slope {slope:.3e}", report.iterations, self.residual(model), projection);
+            }
             let before = phi;
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
             if !inc.single_step && before - phi <= noise && mu <= 1e-8 {

@@ -276,3 +276,48 @@ fn direct_and_iterative_solvers_agree() {
         }
     }
 }
+
+/// A sheet squeezed to 70% of its width with a small ripple, so that its stretch is in
+/// compression and it buckles: the exact second variation of the step's potential is
+/// indefinite there. Both fallbacks converge to the tolerance; the shift keeps the exact
+/// curvature where it is positive and needs fewer iterations than the projection, which
+/// discards the curvature of every compressed site.
+#[test]
+fn a_buckling_sheet_converges_with_either_fallback_and_the_shift_is_faster() {
+    use frechet::{Fallback, Projection};
+    let run = |fallback: Fallback| {
+        let (model, mut state) = sheet::<f64>(1e4, 12);
+        for i in model.grid().nodes() {
+            if model.pinned().contains(&i) {
+                continue;
+            }
+            let q = model.grid().q(i);
+            state.x[i] = [0.7 * q[0], 0.01 * (9.0 * q[0]).sin() * q[1], q[1]];
+            state.v[i] = [0.0; 3];
+        }
+        let options = NewtonOptions {
+            fallback,
+            ..NewtonOptions::default()
+        };
+        let mut be = Implicit::backward_euler(&model).with_options(options);
+        let mut iterations = 0;
+        for step in 0..3 {
+            be.step(&model, &mut state, 1.0 / 60.0)
+                .unwrap_or_else(|e| panic!("{fallback:?}, step {step}: {e}"));
+            let report = be.last_report().expect("a Newton solve");
+            assert!(
+                report.at_rounding || report.residual <= 1e-12 + 1e-6 * report.scale,
+                "{fallback:?}: {report:?}"
+            );
+            iterations += report.iterations;
+        }
+        iterations
+    };
+    let shift = run(Fallback::Shift);
+    let project = run(Fallback::Project(Projection::Absolute));
+    assert!(
+        shift < project,
+        "shift: {shift} iterations, projection: {project}"
+    );
+    eprintln!("buckling sheet, 3 steps: shift {shift} iterations, projection {project}");
+}
