@@ -3,7 +3,10 @@
 //! A [`Sweep`] runs one body, built afresh in each precision by a [`ModelFactory`], with every
 //! chosen integrator, time step and precision to the same final time, and compares the final
 //! positions with a reference solution (f64 RK4 at a much smaller step). The result is a
-//! [`WorkPrecision`] table: cost (steps, force evaluations, wall time) against error.
+//! [`WorkPrecision`] table: cost (steps, force evaluations, Hessian assemblies, wall time)
+//! against error. Explicit and implicit integrators may run at steps of their own
+//! ([`Sweep::dts_for`]): a stiff body's explicit steps are bounded by its stability limit,
+//! its implicit ones by the accuracy wanted.
 
 use std::fmt;
 use std::io::Write;
@@ -11,8 +14,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use crate::assemble::Projection;
 use crate::error::{Error, Result};
-use crate::integrate::{Integrator, Rk4, SymplecticEuler, VelocityVerlet};
+use crate::integrate::{Implicit, Integrator, Rk4, SymplecticEuler, VelocityVerlet};
 use crate::jet::{Flux, Jet};
 use crate::model::{Model, ModelBuilder, State};
 use crate::potential::{CoefficientError, Potential, Slot, TermInfo};
@@ -36,17 +40,41 @@ pub enum IntegratorKind {
     SymplecticEuler,
     VelocityVerlet,
     Rk4,
+    /// [`Implicit::backward_euler`]: Newton's method to its default tolerance each step.
+    BackwardEuler,
+    /// [`Implicit::linearised`] (Baraff–Witkin): one Newton step a step.
+    LinearisedBackwardEuler,
+    /// [`Implicit::bdf2`].
+    Bdf2,
 }
 
 impl IntegratorKind {
-    /// Every kind, cheapest step first.
-    pub const ALL: [IntegratorKind; 3] = [
+    /// The explicit kinds, cheapest step first.
+    pub const EXPLICIT: [IntegratorKind; 3] = [
         IntegratorKind::SymplecticEuler,
         IntegratorKind::VelocityVerlet,
         IntegratorKind::Rk4,
     ];
 
-    /// The integrator of this kind, with buffers sized for `model`.
+    /// The implicit kinds, each step a minimisation by Newton's method ([`Implicit`]).
+    pub const IMPLICIT: [IntegratorKind; 3] = [
+        IntegratorKind::BackwardEuler,
+        IntegratorKind::LinearisedBackwardEuler,
+        IntegratorKind::Bdf2,
+    ];
+
+    /// Every kind, the explicit ones first.
+    pub const ALL: [IntegratorKind; 6] = [
+        IntegratorKind::SymplecticEuler,
+        IntegratorKind::VelocityVerlet,
+        IntegratorKind::Rk4,
+        IntegratorKind::BackwardEuler,
+        IntegratorKind::LinearisedBackwardEuler,
+        IntegratorKind::Bdf2,
+    ];
+
+    /// The integrator of this kind, with buffers sized for `model` (implicit ones with the
+    /// default [`crate::NewtonOptions`] and step halving).
     pub fn build<T: Real, const M: usize, const N: usize>(
         self,
         model: &Model<T, M, N>,
@@ -55,6 +83,9 @@ impl IntegratorKind {
             IntegratorKind::SymplecticEuler => Box::new(SymplecticEuler::new(model)),
             IntegratorKind::VelocityVerlet => Box::new(VelocityVerlet::new(model)),
             IntegratorKind::Rk4 => Box::new(Rk4::new(model)),
+            IntegratorKind::BackwardEuler => Box::new(Implicit::backward_euler(model)),
+            IntegratorKind::LinearisedBackwardEuler => Box::new(Implicit::linearised(model)),
+            IntegratorKind::Bdf2 => Box::new(Implicit::bdf2(model)),
         }
     }
 
@@ -64,7 +95,15 @@ impl IntegratorKind {
             IntegratorKind::SymplecticEuler => 1,
             IntegratorKind::VelocityVerlet => 2,
             IntegratorKind::Rk4 => 4,
+            IntegratorKind::BackwardEuler => 1,
+            IntegratorKind::LinearisedBackwardEuler => 1,
+            IntegratorKind::Bdf2 => 2,
         }
+    }
+
+    /// Whether each step solves a nonlinear system (and so assembles Hessians).
+    pub fn is_implicit(self) -> bool {
+        Self::IMPLICIT.contains(&self)
     }
 
     /// A short name for tables and plots.
@@ -73,6 +112,9 @@ impl IntegratorKind {
             IntegratorKind::SymplecticEuler => "symplectic Euler",
             IntegratorKind::VelocityVerlet => "velocity Verlet",
             IntegratorKind::Rk4 => "RK4",
+            IntegratorKind::BackwardEuler => "backward Euler",
+            IntegratorKind::LinearisedBackwardEuler => "linearised backward Euler",
+            IntegratorKind::Bdf2 => "BDF2",
         }
     }
 }
@@ -104,6 +146,8 @@ impl fmt::Display for Precision {
 pub struct Sweep {
     pub final_time: f64,
     pub dts: Vec<f64>,
+    /// Steps of their own for some integrators, in place of `dts` (see [`Sweep::dts_for`]).
+    pub dts_by_integrator: Vec<(IntegratorKind, Vec<f64>)>,
     pub integrators: Vec<IntegratorKind>,
     pub precisions: Vec<Precision>,
     /// The reference step is the smallest of `dts` divided by this.
@@ -112,12 +156,13 @@ pub struct Sweep {
 
 impl Sweep {
     /// Every integrator in f64 and f32 at each of `dts`, with a reference step 8 times smaller
-    /// than the smallest: RK4's own error at that step is then 8⁴ ≈ 4000 times below the
+    /// than the smallest of the sweep: RK4's own error at that step is then 8⁴ ≈ 4000 times below the
     /// smallest RK4 error in the table.
     pub fn new(final_time: f64, dts: impl Into<Vec<f64>>) -> Self {
         Self {
             final_time,
             dts: dts.into(),
+            dts_by_integrator: Vec::new(),
             integrators: IntegratorKind::ALL.to_vec(),
             precisions: vec![Precision::F64, Precision::F32],
             reference_refinement: 8,
@@ -128,6 +173,30 @@ impl Sweep {
     pub fn integrators(mut self, kinds: impl Into<Vec<IntegratorKind>>) -> Self {
         self.integrators = kinds.into();
         self
+    }
+
+    /// These time steps for `kinds` instead of the sweep's `dts` (a later call for a kind
+    /// replaces an earlier one): implicit integrators at frame-rate steps, say, where the
+    /// explicit ones need steps below the stability limit.
+    pub fn dts_for(
+        mut self,
+        kinds: impl IntoIterator<Item = IntegratorKind>,
+        dts: impl Into<Vec<f64>>,
+    ) -> Self {
+        let dts = dts.into();
+        for kind in kinds {
+            self.dts_by_integrator.retain(|(k, _)| *k != kind);
+            self.dts_by_integrator.push((kind, dts.clone()));
+        }
+        self
+    }
+
+    /// The time steps `kind` runs at.
+    pub fn dts_of(&self, kind: IntegratorKind) -> &[f64] {
+        self.dts_by_integrator
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .map_or(&self.dts, |(_, dts)| dts)
     }
 
     /// Only these precisions.
@@ -151,8 +220,15 @@ impl Sweep {
                 extra: " and positive",
             });
         }
+        let dts = self.integrators.iter().map(|&k| self.dts_of(k));
         for (what, len) in [
-            ("number of time steps to try", self.dts.len()),
+            (
+                "number of time steps to try",
+                dts.clone()
+                    .map(<[f64]>::len)
+                    .min()
+                    .unwrap_or(self.dts.len()),
+            ),
             ("number of integrators to try", self.integrators.len()),
             ("number of precisions to try", self.precisions.len()),
             ("reference refinement", self.reference_refinement),
@@ -165,10 +241,19 @@ impl Sweep {
                 });
             }
         }
-        if let Some(&dt) = self.dts.iter().find(|dt| !(dt.is_finite() && **dt > 0.0)) {
+        if let Some(&dt) = dts.flatten().find(|dt| !(dt.is_finite() && **dt > 0.0)) {
             return Err(Error::BadTimeStep { dt });
         }
         Ok(())
+    }
+
+    /// The smallest time step of any run of the sweep.
+    fn smallest_dt(&self) -> f64 {
+        self.integrators
+            .iter()
+            .flat_map(|&k| self.dts_of(k))
+            .copied()
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Makes every run and the reference, and tabulates them.
@@ -177,8 +262,7 @@ impl Sweep {
         factory: &impl ModelFactory<M, N>,
     ) -> Result<WorkPrecision> {
         self.check()?;
-        let dt_min = self.dts.iter().copied().fold(f64::INFINITY, f64::min);
-        let reference_dt = dt_min / self.reference_refinement as f64;
+        let reference_dt = self.smallest_dt() / self.reference_refinement as f64;
 
         // The reference, and a Richardson check of it: RK4's error at `h` is about
         // |x(h) - x(2h)| / (2⁴ - 1).
@@ -236,10 +320,21 @@ impl Sweep {
         let probe = Probe::default();
         let counted = factory.builder::<T>()?.potential(probe.clone()).build()?;
         for &integrator in &self.integrators {
-            for &dt in &self.dts {
-                let run = Trajectory::run(&model, factory, integrator, self, dt)?;
-                let force_evaluations =
-                    probe.evaluations(&counted, factory, integrator, dt, run.steps)?;
+            for &dt in self.dts_of(integrator) {
+                // An implicit step's cost depends on its Newton iterations, so its run is
+                // counted as it goes, on the model with the probe: the probe adds exact zeros
+                // to forces, energies and Hessians (the same iterations), and its cost, a few
+                // per cent of a Newton iteration's, is in the wall time. An explicit run is
+                // timed without it and counted over two steps.
+                let (run, work) = if integrator.is_implicit() {
+                    probe.counting(&counted, factory, |m| {
+                        Trajectory::run(m, factory, integrator, self, dt)
+                    })?
+                } else {
+                    let run = Trajectory::run(&model, factory, integrator, self, dt)?;
+                    let work = probe.explicit(&counted, factory, integrator, dt, run.steps)?;
+                    (run, work)
+                };
                 let d: Vec<f64> = distances(&reference.model, &run.x, &reference.x).collect();
                 let scale = if reference.energy_scale > 0.0 {
                     reference.energy_scale
@@ -251,11 +346,13 @@ impl Sweep {
                     precision,
                     dt: run.dt,
                     steps: run.steps,
-                    force_evaluations,
+                    force_evaluations: work.forces,
+                    hessian_evaluations: work.hessians,
                     wall: run.wall,
                     max_error: d.iter().copied().fold(0.0, f64::max),
                     rms_error: (d.iter().map(|e| e * e).sum::<f64>() / d.len() as f64).sqrt(),
                     energy_drift: (run.energy_end - run.energy_start).abs() / scale,
+                    failure: run.failure.as_ref().and_then(Failure::of),
                 });
             }
         }
@@ -310,9 +407,10 @@ impl<const N: usize> Trajectory<N> {
         for _ in 0..steps {
             match integrator.step(model, &mut state, h) {
                 Ok(()) => {}
-                // The step blew up: the run is unstable at this dt, which is a result, not a
-                // failure of the sweep.
-                Err(e @ (Error::NonFiniteStep { .. } | Error::StepEnergy { .. })) => {
+                // The step blew up, or its Newton solve failed even on halved steps: the
+                // integrator cannot run at this dt, which is a result, not a failure of the
+                // sweep.
+                Err(e) if Failure::of(&e).is_some() => {
                     failure = Some(e);
                     break;
                 }
@@ -382,9 +480,17 @@ fn distances<'a, const M: usize, const N: usize>(
 
 /// A potential of zero energy whose only effect is to count how often its kernel runs: the
 /// count of one force evaluation, taken once, turns kernel calls into force evaluations.
+/// Its second variation, zero as well, counts the kernel calls of Hessian assemblies apart.
 #[derive(Clone, Default)]
 struct Probe {
     calls: Arc<AtomicUsize>,
+    linear_calls: Arc<AtomicUsize>,
+}
+
+/// What one run cost in evaluations.
+struct Work {
+    forces: usize,
+    hessians: usize,
 }
 
 static PROBE_TERMS: [TermInfo; 1] = [TermInfo {
@@ -421,6 +527,20 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Probe {
         self.calls.fetch_add(1, Ordering::Relaxed);
         T::ZERO
     }
+    // The provided central differences would call `term_flux` and count a Hessian's kernel
+    // calls as force evaluations; the second variation of zero is zero.
+    fn term_flux_linear(
+        &self,
+        _: usize,
+        _: &[usize],
+        _: &Jet<T, M, N>,
+        _: &Jet<T, M, N>,
+        _: &Jet<T, M, N>,
+        _: &mut Flux<T, M, N>,
+    ) -> T {
+        self.linear_calls.fetch_add(1, Ordering::Relaxed);
+        T::ZERO
+    }
     fn euler_lagrange(&self) -> &'static str {
         "0"
     }
@@ -433,33 +553,111 @@ impl<T: Real, const M: usize, const N: usize> Potential<T, M, N> for Probe {
 }
 
 impl Probe {
-    /// Force evaluations `kind` makes in `steps` steps of `dt` on `model` (which holds this
-    /// probe), counted over its first two steps: the first may pay for a start-up evaluation
-    /// (Verlet's), every later one costs what the second did. Counting only two steps keeps
-    /// the probe, and its atomic counter, out of the timed runs.
-    fn evaluations<T: Real, const M: usize, const N: usize>(
+    /// Kernel calls of one force evaluation and of one Hessian assembly on `model` (which
+    /// holds this probe), to turn counts of calls into counts of evaluations.
+    fn calls_per_evaluation<T: Real, const M: usize, const N: usize>(
+        &self,
+        model: &Model<T, M, N>,
+        state: &State<T, N>,
+    ) -> Result<(usize, usize)> {
+        let mut force = vec![[T::ZERO; N]; state.x.len()];
+        let (calls, linear) = self.counts();
+        model.internal_force(&state.x, state.t, &mut force)?;
+        model.hessian(&state.x, state.t, Projection::None)?;
+        let (after, linear_after) = self.counts();
+        Ok(((after - calls).max(1), (linear_after - linear).max(1)))
+    }
+
+    fn counts(&self) -> (usize, usize) {
+        (
+            self.calls.load(Ordering::Relaxed),
+            self.linear_calls.load(Ordering::Relaxed),
+        )
+    }
+
+    /// Force evaluations an explicit integrator of `kind` makes in `steps` steps of `dt`,
+    /// counted over its first two steps on `model`: the first may pay for a start-up
+    /// evaluation (Verlet's), every later one costs what the second did. Counting only two
+    /// keeps the probe, and its atomic counter, out of the timed runs.
+    fn explicit<T: Real, const M: usize, const N: usize>(
         &self,
         model: &Model<T, M, N>,
         factory: &impl ModelFactory<M, N>,
         kind: IntegratorKind,
         dt: f64,
         steps: usize,
-    ) -> Result<usize> {
-        let calls = || self.calls.load(Ordering::Relaxed);
+    ) -> Result<Work> {
         let mut state = factory.initial_state(model);
-        let mut force = vec![[T::ZERO; N]; state.x.len()];
-        let before = calls();
-        model.internal_force(&state.x, state.t, &mut force)?;
-        let per_evaluation = (calls() - before).max(1);
-
+        let (per_evaluation, _) = self.calls_per_evaluation(model, &state)?;
         let mut integrator = kind.build(model);
         let h = T::from_f64(dt);
-        let start = calls();
+        let (start, _) = self.counts();
         integrator.step(model, &mut state, h)?;
-        let first = calls() - start;
+        let first = self.counts().0 - start;
         integrator.step(model, &mut state, h)?;
-        let second = calls() - start - first;
-        Ok((first + second * (steps - 1)) / per_evaluation)
+        let second = self.counts().0 - start - first;
+        Ok(Work {
+            forces: (first + second * (steps - 1)) / per_evaluation,
+            hessians: 0,
+        })
+    }
+
+    /// `run` on `model`, with the force evaluations and Hessian assemblies it made.
+    fn counting<T: Real, const M: usize, const N: usize, R>(
+        &self,
+        model: &Model<T, M, N>,
+        factory: &impl ModelFactory<M, N>,
+        run: impl FnOnce(&Model<T, M, N>) -> Result<R>,
+    ) -> Result<(R, Work)> {
+        let state = factory.initial_state(model);
+        let (per_evaluation, per_assembly) = self.calls_per_evaluation(model, &state)?;
+        let (calls, linear) = self.counts();
+        let result = run(model)?;
+        let (after, linear_after) = self.counts();
+        Ok((
+            result,
+            Work {
+                forces: (after - calls) / per_evaluation,
+                hessians: (linear_after - linear) / per_assembly,
+            },
+        ))
+    }
+}
+
+/// Why a run stopped short of the final time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Failure {
+    /// A step gave a non-finite state or energy: past the stability limit.
+    BlewUp,
+    /// An implicit step's Newton solve failed (no convergence, no descent, or a failed
+    /// linear solve) even on halved steps.
+    NotConverged,
+}
+
+impl Failure {
+    /// The failure a step's error means, or `None` for an error that is not a result of the
+    /// run (a bad input, say), which the sweep passes on.
+    pub fn of(e: &Error) -> Option<Self> {
+        match e {
+            Error::NonFiniteStep { .. }
+            | Error::StepEnergy { .. }
+            | Error::NonFiniteState { .. }
+            | Error::NonFiniteEnergy { .. }
+            | Error::NonFiniteHessian { .. } => Some(Failure::BlewUp),
+            Error::NewtonNotConverged { .. }
+            | Error::LineSearchFailed { .. }
+            | Error::LinearSolve { .. } => Some(Failure::NotConverged),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Failure::BlewUp => "blew up",
+            Failure::NotConverged => "Newton failed",
+        })
     }
 }
 
@@ -471,9 +669,16 @@ pub struct Run {
     /// The step used: the requested one, shortened so that whole steps reach the final time.
     pub dt: f64,
     pub steps: usize,
-    /// Evaluations of the model's accelerations, counted from what the integrator does.
+    /// Evaluations of the model's accelerations (internal forces), counted from what the
+    /// integrator does; an implicit step's line-search trials evaluate energies only, which
+    /// are not counted here (their time is in `wall`).
     pub force_evaluations: usize,
-    /// Time spent stepping (not building the model or measuring errors).
+    /// Assemblies of the second variation (implicit steps: one or more a Newton iteration;
+    /// 0 for explicit integrators).
+    pub hessian_evaluations: usize,
+    /// Time spent stepping (not building the model or measuring errors). An implicit run's
+    /// includes the zero potential that counts its work (evaluated site by site, a small
+    /// share of a Newton iteration, which assembles and factors a Hessian).
     pub wall: Duration,
     /// Largest and root-mean-square distance of a node of Q from the reference at the final
     /// time; infinite if the run blew up.
@@ -482,6 +687,8 @@ pub struct Run {
     /// `|E(T) - E(0)|` over the larger of `|E(0)|` and the reference's kinetic energy at `T`
     /// (a body starting at rest has `E(0) = 0`, so `|E(0)|` alone is no scale).
     pub energy_drift: f64,
+    /// Why the run stopped early, if it did (its errors and drift are then infinite).
+    pub failure: Option<Failure>,
 }
 
 /// Every run of a sweep, with the reference they were measured against.
@@ -496,7 +703,7 @@ pub struct WorkPrecision {
 }
 
 impl WorkPrecision {
-    /// The runs of one integrator in one precision, in the order of the sweep's `dts`.
+    /// The runs of one integrator in one precision, in the order of its time steps.
     pub fn series(
         &self,
         integrator: IntegratorKind,
@@ -518,12 +725,13 @@ impl WorkPrecision {
     fn csv_lines(&self, w: &mut impl Write) -> std::io::Result<()> {
         writeln!(
             w,
-            "integrator,precision,dt,steps,force_evaluations,wall_s,max_error,rms_error,energy_drift"
+            "integrator,precision,dt,steps,force_evaluations,wall_s,max_error,rms_error,\
+             energy_drift,hessian_evaluations,failure"
         )?;
         for r in &self.runs {
             writeln!(
                 w,
-                "{},{},{:e},{},{},{:e},{:e},{:e},{:e}",
+                "{},{},{:e},{},{},{:e},{:e},{:e},{:e},{},{}",
                 r.integrator,
                 r.precision,
                 r.dt,
@@ -532,7 +740,9 @@ impl WorkPrecision {
                 r.wall.as_secs_f64(),
                 r.max_error,
                 r.rms_error,
-                r.energy_drift
+                r.energy_drift,
+                r.hessian_evaluations,
+                r.failure.map_or(String::new(), |f| f.to_string())
             )?;
         }
         Ok(())
@@ -544,23 +754,29 @@ impl fmt::Display for WorkPrecision {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "| integrator | precision | dt | steps | force evals | wall | max error | RMS error | energy drift |"
+            "| integrator | precision | dt | steps | force evals | Hessians | wall | max error | RMS error | energy drift |"
         )?;
-        writeln!(f, "|---|---|---|---|---|---|---|---|---|")?;
+        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|")?;
         for r in &self.runs {
-            writeln!(
+            write!(
                 f,
-                "| {} | {} | {:.3e} | {} | {} | {:.2} ms | {:.2e} | {:.2e} | {:.2e} |",
+                "| {} | {} | {:.3e} | {} | {} | {} | {:.2} ms | ",
                 r.integrator,
                 r.precision,
                 r.dt,
                 r.steps,
                 r.force_evaluations,
+                r.hessian_evaluations,
                 r.wall.as_secs_f64() * 1e3,
-                r.max_error,
-                r.rms_error,
-                r.energy_drift
             )?;
+            match r.failure {
+                Some(failure) => writeln!(f, "{failure} | | |")?,
+                None => writeln!(
+                    f,
+                    "{:.2e} | {:.2e} | {:.2e} |",
+                    r.max_error, r.rms_error, r.energy_drift
+                )?,
+            }
         }
         write!(
             f,

@@ -1,11 +1,14 @@
 //! Work–precision measurement on a tiny problem: errors shrink at each integrator's order,
-//! f32 stops short of f64, and force evaluations are what the integrators do.
+//! explicit and implicit, f32 stops short of f64, force evaluations and Hessian assemblies are
+//! what the integrators do, and implicit steps stay finite far past the explicit limit.
 
 // The shared hand-written potentials index small const dimensions like the formulas do.
 #![allow(clippy::needless_range_loop)]
 
 use crate::common::Stretch;
-use frechet_runtime::measure::{IntegratorKind, ModelFactory, Precision, Sweep, WorkPrecision};
+use frechet_runtime::measure::{
+    Failure, IntegratorKind, ModelFactory, Precision, Sweep, WorkPrecision,
+};
 use frechet_runtime::{Error, Grid, Model, ModelBuilder, Real, Result};
 
 /// A chain of six nodes in the plane, held at one end, falling from the horizontal: smooth,
@@ -43,12 +46,39 @@ fn orders(table: &WorkPrecision, kind: IntegratorKind, precision: Precision) -> 
 fn errors_shrink_at_each_integrators_order() {
     let table = sweep();
     assert!(table.reference_error < 1e-12, "{}", table.reference_error);
-    for kind in IntegratorKind::ALL {
+    for kind in IntegratorKind::EXPLICIT {
         let orders = orders(&table, kind, Precision::F64);
         println!("{kind}: orders {orders:.2?}");
         let nominal = kind.order() as f64;
         for p in orders {
             assert!(p > 0.8 * nominal, "{kind}: order {p:.2} < 0.8 × {nominal}");
+        }
+    }
+}
+
+#[test]
+fn implicit_errors_shrink_at_their_order() {
+    // The smooth chain at the same steps: far below its oscillation period, where the
+    // asymptotic order shows; the Newton tolerance (1e-6 of the forces) is far below the
+    // smallest error here.
+    let table = Sweep::new(0.5, DTS)
+        .integrators(IntegratorKind::IMPLICIT)
+        .precisions([Precision::F64])
+        .run(&Chain)
+        .unwrap();
+    println!("{table}");
+    for kind in IntegratorKind::IMPLICIT {
+        assert!(table
+            .series(kind, Precision::F64)
+            .all(|r| r.failure.is_none()));
+        let orders = orders(&table, kind, Precision::F64);
+        println!("{kind}: orders {orders:.3?}");
+        let nominal = kind.order() as f64;
+        for p in orders {
+            assert!(
+                (p - nominal).abs() < 0.2,
+                "{kind}: order {p:.3}, nominal {nominal}"
+            );
         }
     }
 }
@@ -81,13 +111,29 @@ fn f32_error_floors_above_f64() {
 fn force_evaluations_follow_the_integrator() {
     let table = sweep();
     for r in &table.runs {
-        let expected = match r.integrator {
-            IntegratorKind::SymplecticEuler => r.steps,
+        let (forces, hessians) = (r.force_evaluations, r.hessian_evaluations);
+        match r.integrator {
+            IntegratorKind::SymplecticEuler => assert_eq!(forces, r.steps),
             // One per step, plus the evaluation at the start that every later step reuses.
-            IntegratorKind::VelocityVerlet => r.steps + 1,
-            IntegratorKind::Rk4 => 4 * r.steps,
-        };
-        assert_eq!(r.force_evaluations, expected, "{r:?}");
+            IntegratorKind::VelocityVerlet => assert_eq!(forces, r.steps + 1),
+            IntegratorKind::Rk4 => assert_eq!(forces, 4 * r.steps),
+            // One Newton step: the force at the start, one assembly, the force at the end.
+            IntegratorKind::LinearisedBackwardEuler => {
+                assert_eq!((forces, hessians), (2 * r.steps, r.steps), "{r:?}")
+            }
+            // The force at the start of each solve and at most two per assembly (one after a
+            // line search; two where the decrease is below rounding and the residual judges).
+            IntegratorKind::BackwardEuler | IntegratorKind::Bdf2 => {
+                assert!(hessians >= r.steps, "{r:?}");
+                assert!(
+                    forces > r.steps && forces <= r.steps + 2 * hessians,
+                    "{r:?}"
+                );
+            }
+        }
+        if !r.integrator.is_implicit() {
+            assert_eq!(hessians, 0, "{r:?}");
+        }
         assert_eq!(r.steps, (0.5 / r.dt).round() as usize);
     }
 }
@@ -102,7 +148,7 @@ fn csv_has_a_line_per_run() {
     table.write_csv(&mut csv).unwrap();
     let csv = String::from_utf8(csv).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 1 + 3 * 2);
+    assert_eq!(lines.len(), 1 + IntegratorKind::ALL.len() * 2);
     assert!(lines[0].starts_with("integrator,precision,dt,steps,force_evaluations,wall_s"));
     assert!(lines[1].starts_with("symplectic Euler,f64,1e-2,10,10,"));
 }
@@ -149,15 +195,61 @@ fn a_run_that_blows_up_is_a_result() {
     // Far past the stability limit (about 0.03 here), f32 overflows within the run.
     // Each integrator, whichever way its step fails (a non-finite value or energy).
     let table = Sweep::new(5.0, [0.1])
+        .integrators(IntegratorKind::EXPLICIT)
         .precisions([Precision::F32])
         .run(&Chain)
         .unwrap();
-    assert_eq!(table.runs.len(), IntegratorKind::ALL.len());
+    assert_eq!(table.runs.len(), IntegratorKind::EXPLICIT.len());
     for run in &table.runs {
         assert!(
             run.max_error.is_infinite() && run.rms_error.is_infinite(),
             "{run:?}"
         );
         assert!(!run.energy_drift.is_finite());
+        assert_eq!(run.failure, Some(Failure::BlewUp));
     }
+}
+
+#[test]
+fn implicit_steps_stay_finite_past_the_explicit_limit() {
+    // The step that blows every explicit integrator up above, in both precisions: L-stable
+    // steps damp the chain's fast modes instead, so every run ends finite, with a Newton solve
+    // (an assembly at least) every step.
+    let table = Sweep::new(5.0, [0.1])
+        .integrators(IntegratorKind::IMPLICIT)
+        .run(&Chain)
+        .unwrap();
+    assert_eq!(table.runs.len(), 2 * IntegratorKind::IMPLICIT.len());
+    for run in &table.runs {
+        assert_eq!(run.failure, None, "{run:?}");
+        assert!(
+            run.max_error.is_finite() && run.energy_drift.is_finite(),
+            "{run:?}"
+        );
+        assert!(run.hessian_evaluations >= run.steps, "{run:?}");
+    }
+}
+
+#[test]
+fn per_integrator_steps_replace_the_sweeps() {
+    let implicit = [0.05, 0.025];
+    let table = Sweep::new(0.1, [1e-2])
+        .dts_for([IntegratorKind::Bdf2], implicit)
+        .integrators([IntegratorKind::VelocityVerlet, IntegratorKind::Bdf2])
+        .precisions([Precision::F64])
+        .reference_refinement(4)
+        .run(&Chain)
+        .unwrap();
+    let dts = |kind| -> Vec<f64> { table.series(kind, Precision::F64).map(|r| r.dt).collect() };
+    assert_eq!(dts(IntegratorKind::VelocityVerlet), [1e-2]);
+    assert_eq!(dts(IntegratorKind::Bdf2), implicit);
+    // The reference's step is the sweep's smallest over every integrator, refined.
+    assert!((table.reference_dt - 1e-2 / 4.0).abs() < 1e-15);
+    assert!(matches!(
+        Sweep::new(0.1, [1e-2])
+            .dts_for([IntegratorKind::Bdf2], [0.0])
+            .run(&Chain)
+            .unwrap_err(),
+        Error::BadTimeStep { .. }
+    ));
 }
