@@ -140,7 +140,8 @@ fn short_and_empty_states_are_length_errors() {
 fn every_integrator_far_above_the_stability_limit_fails_at_the_step_that_blows_up() {
     let model = stiff_sheet();
     let dt = 0.05;
-    for kind in IntegratorKind::ALL {
+    // Implicit steps are stable at any step: they never blow up.
+    for kind in IntegratorKind::EXPLICIT {
         let mut integrator = kind.build(&model);
         let mut state = model.rest_state();
         let mut steps = 0;
@@ -379,18 +380,40 @@ fn bad_times_and_time_steps() {
             integrator.step(&model, &mut s, 1e-3),
             Err(Error::NonFiniteTime { .. })
         ));
-        // dt = 1e300 sends the sheet to infinity in one step.
+        // dt = 1e300 sends the sheet to infinity in one explicit step.
         let mut s = model.rest_state();
         let before = s.clone();
         let r = integrator.step(&model, &mut s, 1e300);
-        assert!(
-            matches!(
-                r,
-                Err(Error::NonFiniteStep { dt, .. } | Error::StepEnergy { dt, .. }) if dt == 1e300
-            ),
-            "{kind}: {r:?}"
-        );
-        assert_eq!(s, before);
+        if kind.is_implicit() {
+            // Stable at any step: it commits a finite state (the linearised step, one solve),
+            // or its Newton solve from a guess 1e300 away fails, typed, leaving the state.
+            match r {
+                Ok(()) => model.check_state(&s).unwrap(),
+                Err(e) => {
+                    assert!(
+                        matches!(
+                            e,
+                            Error::LineSearchFailed { .. }
+                                | Error::NewtonNotConverged { .. }
+                                | Error::LinearSolve { .. }
+                                | Error::NonFiniteStep { .. }
+                                | Error::StepEnergy { .. }
+                        ),
+                        "{kind}: {e:?}"
+                    );
+                    assert_eq!(s, before);
+                }
+            }
+        } else {
+            assert!(
+                matches!(
+                    r,
+                    Err(Error::NonFiniteStep { dt, .. } | Error::StepEnergy { dt, .. }) if dt == 1e300
+                ),
+                "{kind}: {r:?}"
+            );
+            assert_eq!(s, before);
+        }
         // A subnormal step advances t = 0, but no step advances t = 1 by 1e-300.
         let mut s = model.rest_state();
         integrator.step(&model, &mut s, 5e-324).unwrap();
