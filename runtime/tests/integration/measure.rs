@@ -253,3 +253,41 @@ fn per_integrator_steps_replace_the_sweeps() {
         Error::BadTimeStep { .. }
     ));
 }
+
+#[test]
+fn step_failures_are_results_and_other_errors_are_not() {
+    // What a sweep records as a failed run (and goes on) and what it passes on: a Newton
+    // solve that fails even on halved steps is the integrator failing at that dt, like a
+    // blow-up; a bad input is the caller's.
+    use frechet_runtime::solve::LinearError;
+    use frechet_runtime::StatePart;
+    let not_converged = [
+        Error::NewtonNotConverged {
+            t: 0.1,
+            iterations: 100,
+            residual: 1.0,
+            tolerance: 1e-6,
+        },
+        Error::LineSearchFailed {
+            t: 0.1,
+            iterations: 3,
+            residual: 1.0,
+        },
+        Error::LinearSolve {
+            t: 0.1,
+            source: LinearError::NotPositiveDefinite,
+        },
+    ];
+    for e in &not_converged {
+        assert_eq!(Failure::of(e), Some(Failure::NotConverged), "{e}");
+    }
+    let blown_up = Error::NonFiniteStep {
+        t: 0.1,
+        dt: 0.1,
+        part: StatePart::Position,
+        node: 3,
+        component: 1,
+    };
+    assert_eq!(Failure::of(&blown_up), Some(Failure::BlewUp));
+    assert_eq!(Failure::of(&Error::BadTimeStep { dt: -1.0 }), None);
+}
