@@ -156,8 +156,8 @@ pub struct Sweep {
 
 impl Sweep {
     /// Every integrator in f64 and f32 at each of `dts`, with a reference step 8 times smaller
-    /// than the smallest of the sweep: RK4's own error at that step is then 8⁴ ≈ 4000 times below the
-    /// smallest RK4 error in the table.
+    /// than the smallest of the sweep: RK4's own error at that step is then 8⁴ ≈ 4000 times
+    /// below the smallest RK4 error in the table.
     pub fn new(final_time: f64, dts: impl Into<Vec<f64>>) -> Self {
         Self {
             final_time,
