@@ -23,6 +23,7 @@ use crate::real::Real;
 use crate::solve::cg::ConjugateGradient;
 use crate::solve::cholesky::Cholesky;
 use crate::solve::{FreeSystem, LinearError, LinearSolver};
+use crate::sparse::SparseHessian;
 
 /// When Newton's method stops, and how it searches.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,6 +156,8 @@ pub(crate) struct Newton<T, const N: usize> {
     rhs: Vec<f64>,
     solution: Vec<f64>,
     system: Option<FreeSystem>,
+    /// The last iteration's second variation: later ones rewrite its values in place.
+    hessian: Option<SparseHessian<T, N>>,
     cg: ConjugateGradient,
     cholesky: Cholesky,
 }
@@ -264,12 +267,18 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             report.iterations += 1;
-            let h = model.hessian(x, inc.t, projection)?;
+            let h = match &mut self.hessian {
+                Some(h) => {
+                    model.hessian_into(x, inc.t, projection, h)?;
+                    &*h
+                }
+                slot => &*slot.insert(model.hessian(x, inc.t, projection)?),
+            };
             let masses = model.masses();
             let shift = inc.a + inc.b;
             // The shift's scale is a pass over the diagonal blocks: only statics pays for it.
             let lm = if shifting {
-                T::from_f64(mu * stiffness_per_mass(model, &h))
+                T::from_f64(mu * stiffness_per_mass(model, h))
             } else {
                 T::ZERO
             };
@@ -277,7 +286,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 self.diagonal[i] = (shift + lm) * masses[i];
             }
             let system = self.system.as_mut().expect("sized above");
-            system.assemble(&h, &self.diagonal);
+            system.assemble(h, &self.diagonal);
             system.gather(&self.gradient, &mut self.rhs);
             self.rhs.iter_mut().for_each(|r| *r = -*r);
             self.solution.resize(self.rhs.len(), 0.0);

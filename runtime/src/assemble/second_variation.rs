@@ -1,46 +1,68 @@
 //! Executor: the second variation of `E_h` applied to a vector, matrix-free,
 //! `H v = V Σ_sites Sᵀ (∂²ℓ/∂J²) (S v)`, for one potential or all of a model's at once.
 //!
-//! Two phases, each parallel over rows and each writing disjoint places:
+//! The grid's node rows are split into bands (about [`BAND_BYTES`] of fluxes each), run in
+//! parallel; each band in two phases:
 //!
-//! 1. *Linearise*: at every site of every kind, the jet of `x`, the direction jet of `v`
-//!    (the same stencils, [`gather_slot`]), the rest jet and `q`; every evaluation's
-//!    [`Potential::term_flux_linear`] into one flux; each body slot's linearised flux
-//!    (`d2[a][b] + d2[b][a]` for a mixed slot, as [`take_block`] combines them) into a dense
-//!    per-kind buffer indexed by base node, slot after slot, zero where no site is.
+//! 1. *Linearise*: at every site of every kind in the site rows the band's gather reads
+//!    (its own rows and the few beyond, which the neighbouring band computes too), the body
+//!    slots of `x` and of `v` (the same stencils). Where every evaluation of the kind has a
+//!    linearised block kernel ([`crate::block::BlockKernels::term_flux_linear_block`], which
+//!    `potential!` generates), blocks of sites at once: the slots of both into rows of values
+//!    in straight passes ([`slot_rows`]), the kernel vectorised across the sites over the
+//!    force's rest cache. Otherwise site by site: jets, and every evaluation's
+//!    [`Potential::term_flux_linear`] into one flux, each mixed slot's two entries added
+//!    ([`take`]). Either way each body slot's linearised flux goes into the band's buffer of
+//!    the kind, indexed by base node, slot after slot, zero where no site is.
 //! 2. *Gather*: each node's result is a fixed-order sum over (potential, kind, slot, stencil
-//!    point) of `V · w · buf[n − offset]`, the transposed stencils as in the force; so the
-//!    result is bitwise the same for any number of threads. A row of nodes takes one pass
-//!    per stencil point over the row (a straight loop over consecutive sites), not one
-//!    signed sum per node.
+//!    point) of `V · w · buf[n − offset]`, the transposed stencils as in the force. A site's
+//!    fluxes do not depend on the band that computes them, so the result is bitwise the same
+//!    for any number of threads. A row of nodes takes one pass per stencil point over the row
+//!    (a straight loop over consecutive sites), not one signed sum per node.
 //!
 //! The buffers live in the caller's [`Workspace`] (sized once per model or assembly, then
-//! rewritten in place: places without a site stay zero), so an evaluation allocates nothing.
-//! Unlike the force path, this works on node arrays directly (no windows of transposed
-//! rows, no block kernels): a product costs a few force evaluations.
+//! rewritten in place: places without a site stay zero), and a band's scratch on the stack,
+//! so an evaluation allocates nothing. Unlike the force path, slots are formed from node
+//! arrays directly (no windows of transposed rows, no slots formed inside the kernel, no
+//! fused gather): a product costs five to seven force evaluations (`BENCHMARKS.md`).
 
 use super::*;
 
-/// The linearised fluxes of every kind of every potential of one model or assembly, with
-/// the transposed stencils that gather them, and a copy of the direction with pinned nodes
-/// zeroed.
+/// The linearised fluxes of every kind of every potential of one model or assembly, band by
+/// band, with the transposed stencils that gather them, and a copy of the direction with
+/// pinned nodes zeroed.
 #[derive(Default)]
 pub(super) struct SecondBuffers<T, const N: usize> {
     /// Which model or assembly the buffers are laid out for ([`owner_id`]).
     owner: u64,
-    kinds: Vec<KindBuffer<T, N>>,
+    /// Node rows a band owns (the last band may own fewer).
+    band_rows: usize,
+    kinds: Vec<KindTaps<T>>,
+    bands: Vec<Vec<BandBuffer<T, N>>>,
     direction: Vec<[T; N]>,
 }
 
-/// One kind's linearised fluxes: body slot `s` of the site based at node `g` at
-/// `fluxes[g * slots + s]`, zero where no site is; and its transposed stencils as taps.
-struct KindBuffer<T, const N: usize> {
-    fluxes: Vec<[T; N]>,
+/// One kind's transposed stencils as taps.
+struct KindTaps<T> {
     slots: usize,
-    /// `(slot, offset, weight)`: node `n` adds `weight · fluxes[(n − offset) * slots + slot]`;
-    /// the weight is the stencil's times `V`, a point listed twice in a signed sum once.
+    /// `(slot, offset, weight)`: node `n` adds `weight · flux(slot, site n − offset)`; the
+    /// weight is the stencil's times `V`, a point listed twice in a signed sum once.
     taps: Vec<(usize, isize, T)>,
+    /// The smallest and largest offset of `taps`.
+    reach: (isize, isize),
 }
+
+/// One kind's linearised fluxes at the site rows one band's gather reads: body slot `s` of
+/// the site based at node `g` at `fluxes[(g − rows.start · row_len) · slots + s]`, zero where
+/// no site is.
+struct BandBuffer<T, const N: usize> {
+    rows: Range<usize>,
+    fluxes: Vec<[T; N]>,
+}
+
+/// About this many bytes of linearised fluxes a band holds, so that they are still in cache
+/// when its gather reads them (a band recomputes the few site rows its neighbours share).
+const BAND_BYTES: usize = 1 << 20;
 
 impl<T: Real, const N: usize> SecondBuffers<T, N> {
     /// Makes the buffers fit `owner`'s kinds: zeros everywhere on first use, kept as they
@@ -59,10 +81,45 @@ impl<T: Real, const N: usize> SecondBuffers<T, N> {
         self.kinds = assemblies
             .iter()
             .flat_map(|a| a.plan.kinds.iter().map(move |k| (a, k)))
-            .map(|(a, kind)| KindBuffer {
-                fluxes: vec![[T::ZERO; N]; a.plan.grid.len() * kind.body.len()],
-                slots: kind.body.len(),
-                taps: taps(kind, a.plan.volume),
+            .map(|(a, kind)| {
+                let taps = taps(kind, a.plan.volume);
+                let offsets = || taps.iter().map(|t| t.1);
+                let reach = (offsets().min().unwrap_or(0), offsets().max().unwrap_or(0));
+                KindTaps {
+                    slots: kind.body.len(),
+                    taps,
+                    reach,
+                }
+            })
+            .collect();
+        let Some(first) = assemblies.first() else {
+            self.bands.clear();
+            return;
+        };
+        let lay = &first.plan.layout;
+        let slots: usize = self.kinds.iter().map(|k| k.slots).sum();
+        let row_bytes = lay.row_len * slots.max(1) * core::mem::size_of::<[T; N]>();
+        self.band_rows = (BAND_BYTES / row_bytes.max(1)).max(4).min(lay.rows.max(1));
+        let (rows, row_len) = (lay.rows as isize, lay.row_len as isize);
+        self.bands = (0..lay.rows.div_ceil(self.band_rows))
+            .map(|b| {
+                let own = b * self.band_rows..((b + 1) * self.band_rows).min(lay.rows);
+                self.kinds
+                    .iter()
+                    .map(|k| {
+                        // Node `n` reads the site `n − o`: the band's nodes, the sites from
+                        // its first node minus the largest offset to its last minus the
+                        // smallest, in whole rows.
+                        let lo = own.start as isize * row_len - k.reach.1;
+                        let hi = own.end as isize * row_len - 1 - k.reach.0;
+                        let r0 = lo.div_euclid(row_len).clamp(0, rows) as usize;
+                        let r1 = (hi.div_euclid(row_len) + 1).clamp(0, rows) as usize;
+                        BandBuffer {
+                            rows: r0..r1,
+                            fluxes: vec![[T::ZERO; N]; (r1 - r0) * lay.row_len * k.slots],
+                        }
+                    })
+                    .collect()
             })
             .collect();
     }
@@ -122,7 +179,11 @@ pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
     };
     ws.second.prepare(owner, assemblies);
     let SecondBuffers {
-        kinds, direction, ..
+        band_rows,
+        kinds,
+        bands,
+        direction,
+        ..
     } = &mut ws.second;
     let v = match free {
         None => v,
@@ -136,45 +197,61 @@ pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
             &direction[..]
         }
     };
-    let mut buffers = kinds.iter_mut();
-    for a in assemblies {
-        for (kind, buf) in a.plan.kinds.iter().zip(&mut buffers) {
-            if buf.slots > 0 {
-                a.plan
-                    .linearise_kind(&*a.kernels.inner, kind, x, t, v, &mut buf.fluxes);
-            }
-        }
-    }
     let (grid, row_len) = (&first.plan.grid, first.plan.layout.row_len);
     let nodes = grid.len() as isize;
-    let kinds = &*kinds;
-    out.par_chunks_mut(row_len)
+    let (kinds, band_rows) = (&*kinds, *band_rows);
+    // Band by band: every kind's linearised fluxes at the site rows the band's gather reads,
+    // then the gather of its node rows, while those fluxes are in cache. A site's fluxes do
+    // not depend on the band that computes them, and each node's sum is in a fixed order.
+    out.par_chunks_mut(band_rows * row_len)
+        .zip(bands.par_iter_mut())
         .enumerate()
-        .map(|(r, row)| {
-            let start = (r * row_len) as isize;
-            let len = row.len() as isize;
-            row.fill([T::ZERO; N]);
-            for k in kinds {
-                for &(s, o, w) in &k.taps {
-                    // Node `start + i` reads the site based at `start + i − o`, if any.
-                    let lo = (o - start).clamp(0, len) as usize;
-                    let hi = (nodes + o - start).clamp(0, len) as usize;
-                    let base = start - o;
-                    for (i, out) in row.iter_mut().enumerate().take(hi).skip(lo) {
-                        let f = &k.fluxes[(base + i as isize) as usize * k.slots + s];
-                        for c in 0..N {
-                            out[c] += w * f[c];
+        .map(|(b, (band_out, buffers))| {
+            let plans = assemblies
+                .iter()
+                .flat_map(|a| a.plan.kinds.iter().map(move |kind| (a, kind)));
+            for ((a, kind), buf) in plans.zip(buffers.iter_mut()) {
+                if kind.body.is_empty() || buf.rows.is_empty() {
+                    continue;
+                }
+                a.plan.linearise_rows(
+                    &*a.kernels.inner,
+                    kind,
+                    buf.rows.clone(),
+                    x,
+                    t,
+                    v,
+                    &mut buf.fluxes,
+                );
+            }
+            let mut finite = true;
+            for (i, row) in band_out.chunks_mut(row_len).enumerate() {
+                let r = b * band_rows + i;
+                let start = (r * row_len) as isize;
+                let len = row.len() as isize;
+                row.fill([T::ZERO; N]);
+                for (k, buf) in kinds.iter().zip(buffers.iter()) {
+                    let first_site = (buf.rows.start * row_len) as isize;
+                    for &(s, o, w) in &k.taps {
+                        // Node `start + i` reads the site based at `start + i − o`, if any.
+                        let lo = (o - start).clamp(0, len) as usize;
+                        let hi = (nodes + o - start).clamp(0, len) as usize;
+                        let base = start - o - first_site;
+                        for (i, out) in row.iter_mut().enumerate().take(hi).skip(lo) {
+                            let f = &buf.fluxes[(base + i as isize) as usize * k.slots + s];
+                            for c in 0..N {
+                                out[c] += w * f[c];
+                            }
                         }
                     }
                 }
-            }
-            let mut finite = true;
-            for (i, out) in row.iter_mut().enumerate() {
-                let n = r * row_len + i;
-                if !grid.is_inside(n) || free.is_some_and(|f| !f[n]) {
-                    *out = [T::ZERO; N];
+                for (i, out) in row.iter_mut().enumerate() {
+                    let n = r * row_len + i;
+                    if !grid.is_inside(n) || free.is_some_and(|f| !f[n]) {
+                        *out = [T::ZERO; N];
+                    }
+                    finite &= out.iter().all(|c| c.is_finite());
                 }
-                finite &= out.iter().all(|c| c.is_finite());
             }
             finite
         })
@@ -220,13 +297,15 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         }
     }
 
-    /// Phase 1 for one kind: every site's linearised slot fluxes into `buf`, row by row in
-    /// parallel: by block kernels where every evaluation of the kind has one
+    /// Every site's linearised slot fluxes of `kind` in site rows `rows` into `buf` (from the
+    /// first site of `rows` on): by block kernels where every evaluation of the kind has one
     /// ([`Plan::linearise_blocks`]), otherwise site by site.
-    fn linearise_kind(
+    #[allow(clippy::too_many_arguments)]
+    fn linearise_rows(
         &self,
         p: &dyn ErasedKernels<T, M, N>,
         kind: &Kind<T, M, N>,
+        rows: Range<usize>,
         x: &[[T; N]],
         t: T,
         v: &[[T; N]],
@@ -234,52 +313,44 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ) {
         let lay = &self.layout;
         let slots = kind.body.len();
+        let lines = rows.start * lay.lines_per_row..rows.end * lay.lines_per_row;
+        let runs = &kind.runs[kind.line_runs[lines.start]..kind.line_runs[lines.end]];
+        let first = rows.start * lay.row_len;
         let blocked = !kind.batch.is_empty()
             && kind.batch.iter().all(|be| be.linear)
             && slots * N <= MAX_ROWS;
+        if blocked {
+            self.linearise_blocks(p, kind, runs, first, x, v, buf);
+            return;
+        }
         let potential = p.potential();
-        // A task takes several rows, so that its scratch (on the stack) is set up once for
-        // them; nothing computed depends on how rows are split into tasks.
-        let rows_per_task = lay.rows.div_ceil(TASKS).max(1);
-        buf.par_chunks_mut(rows_per_task * lay.row_len * slots)
-            .enumerate()
-            .for_each(|(task, rows)| {
-                let own = task * rows_per_task..((task + 1) * rows_per_task).min(lay.rows);
-                let lines = own.start * lay.lines_per_row..own.end * lay.lines_per_row;
-                let runs = &kind.runs[kind.line_runs[lines.start]..kind.line_runs[lines.end]];
-                let first = own.start * lay.row_len;
-                if blocked {
-                    self.linearise_blocks(p, kind, runs, first, x, v, rows);
-                    return;
+        let (mut jet, mut rest, mut dir) = (Jet::zero(), Jet::zero(), Jet::zero());
+        jet.t = t;
+        for run in runs {
+            for j in 0..run.len {
+                let g = run.start + j;
+                self.site_jets(kind, x, g, run.rest_at + j, &mut jet, &mut rest);
+                for sp in &kind.body {
+                    put(&mut dir, sp.key, gather_slot(&sp.points, v, g));
                 }
-                let (mut jet, mut rest, mut dir) = (Jet::zero(), Jet::zero(), Jet::zero());
-                jet.t = t;
-                for run in runs {
-                    for j in 0..run.len {
-                        let g = run.start + j;
-                        self.site_jets(kind, x, g, run.rest_at + j, &mut jet, &mut rest);
-                        for sp in &kind.body {
-                            put(&mut dir, sp.key, gather_slot(&sp.points, v, g));
-                        }
-                        let mut dflux = Flux::zero();
-                        for (term, range) in &kind.evals {
-                            let index = &kind.indices[range.clone()];
-                            potential.term_flux_linear(*term, index, &jet, &rest, &dir, &mut dflux);
-                        }
-                        let out = &mut rows[(g - first) * slots..][..slots];
-                        for (o, sp) in out.iter_mut().zip(&kind.body) {
-                            *o = take(&dflux, sp.key);
-                        }
-                    }
+                let mut dflux = Flux::zero();
+                for (term, range) in &kind.evals {
+                    let index = &kind.indices[range.clone()];
+                    potential.term_flux_linear(*term, index, &jet, &rest, &dir, &mut dflux);
                 }
-            });
+                let out = &mut buf[(g - first) * slots..][..slots];
+                for (o, sp) in out.iter_mut().zip(&kind.body) {
+                    *o = take(&dflux, sp.key);
+                }
+            }
+        }
     }
 
     /// The runs `runs` of a kind whose evaluations all have linearised block kernels, in
     /// blocks of [`LINEAR_BLOCK`] sites: the body slots of `x` and of `v` into rows of values
-    /// ([`slot_rows`]), every evaluation's kernel adding into cleared flux rows, then the
-    /// rows into `out` (from the site based at node `first` on, slot after slot). Scratch
-    /// lives on the stack, so a product allocates nothing.
+    /// ([`slot_rows`]), every evaluation's kernel adding into the flux rows, then the rows
+    /// into `out` (from the site based at node `first` on, slot after slot), clearing them
+    /// as they are read. Scratch lives on the stack, so a product allocates nothing.
     #[allow(clippy::too_many_arguments)]
     fn linearise_blocks(
         &self,
@@ -294,6 +365,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         const ROWS: usize = MAX_ROWS * LINEAR_BLOCK;
         let (mut xs, mut vs, mut fs) = ([T::ZERO; ROWS], [T::ZERO; ROWS], [T::ZERO; ROWS]);
         let mut densities = [T::ZERO; LINEAR_BLOCK];
+        // The sums of `slot_rows`, kept here so that no call sets them up.
+        let (mut pos, mut neg) = ([T::ZERO; LINEAR_BLOCK], [T::ZERO; LINEAR_BLOCK]);
         let slots = kind.body.len();
         let cache_len = self.layout.cache_len();
         let empty: &[T] = &[];
@@ -305,10 +378,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             let g0 = run.start + b0;
             for (s, sp) in kind.body.iter().enumerate() {
                 let at = s * N * LINEAR_BLOCK;
-                slot_rows(&sp.points, x, g0, len, &mut xs[at..], LINEAR_BLOCK);
-                slot_rows(&sp.points, v, g0, len, &mut vs[at..], LINEAR_BLOCK);
+                let sums = (&mut pos, &mut neg);
+                slot_rows(&sp.points, x, g0, len, &mut xs[at..], LINEAR_BLOCK, sums);
+                let sums = (&mut pos, &mut neg);
+                slot_rows(&sp.points, v, g0, len, &mut vs[at..], LINEAR_BLOCK, sums);
             }
-            fs[..slots * N * LINEAR_BLOCK].fill(T::ZERO);
             let place = self.layout.cache_place(g0);
             for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
                 let (mut reads, mut dirs) = (
@@ -354,7 +428,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 .enumerate()
             {
                 for (s, o) in site.iter_mut().enumerate() {
-                    *o = core::array::from_fn(|c| fs[(s * N + c) * LINEAR_BLOCK + j]);
+                    // Read, and cleared for the next block (the kernels add into the rows).
+                    *o = core::array::from_fn(|c| {
+                        core::mem::replace(&mut fs[(s * N + c) * LINEAR_BLOCK + j], T::ZERO)
+                    });
                 }
             }
         }
@@ -363,9 +440,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
 
 /// Sites a linearised block kernel call covers: its scratch rows live on the stack.
 const LINEAR_BLOCK: usize = 64;
-
-/// Tasks a kind's rows are split into for phase 1 (enough to balance a few threads).
-const TASKS: usize = 32;
 
 /// The flux scales of a linearised block call: none (the gather applies the stencils'
 /// weights).
@@ -377,6 +451,7 @@ fn ones<T: Real>() -> [T; MAX_ROWS] {
 /// into `out[c * stride..][..len]`: the same operations in the same order at each site, so
 /// both agree bit for bit, as straight passes over the sites where a group has at most
 /// [`MAX_SOURCES`] points.
+#[allow(clippy::too_many_arguments)]
 fn slot_rows<T: Real, const N: usize>(
     points: &SignedSum<T, isize>,
     x: &[[T; N]],
@@ -384,6 +459,7 @@ fn slot_rows<T: Real, const N: usize>(
     len: usize,
     out: &mut [T],
     stride: usize,
+    sums: (&mut [T; LINEAR_BLOCK], &mut [T; LINEAR_BLOCK]),
 ) {
     if points.groups.iter().any(|g| g.pos + g.neg > MAX_SOURCES) {
         for j in 0..len {
@@ -399,7 +475,7 @@ fn slot_rows<T: Real, const N: usize>(
             out[c * stride..][..len].fill(T::ZERO);
         }
     }
-    let (mut p, mut q) = ([T::ZERO; LINEAR_BLOCK], [T::ZERO; LINEAR_BLOCK]);
+    let (p, q) = sums;
     let mut at = 0;
     for (gi, group) in points.groups.iter().enumerate() {
         let k = group.pos + group.neg;
@@ -428,34 +504,34 @@ fn slot_rows<T: Real, const N: usize>(
         };
         for c in 0..N {
             let row = &mut out[c * stride..][..len];
-            let value = match (sum(pos, c, &mut p), sum(neg, c, &mut q)) {
+            let value = match (sum(pos, c, p), sum(neg, c, q)) {
                 (true, true) => {
-                    for (a, b) in p.iter_mut().zip(&q) {
+                    for (a, b) in p.iter_mut().zip(q.iter()) {
                         *a = group.scale * (*a - *b);
                     }
-                    &p
+                    &*p
                 }
                 (true, false) => {
                     for a in p.iter_mut() {
                         *a = group.scale * *a;
                     }
-                    &p
+                    &*p
                 }
                 (false, true) => {
                     for a in q.iter_mut() {
                         *a = group.scale * -*a;
                     }
-                    &q
+                    &*q
                 }
                 (false, false) => {
                     p.fill(T::ZERO);
-                    &p
+                    &*p
                 }
             };
             if gi == 0 {
                 row.copy_from_slice(&value[..len]);
             } else {
-                for (o, v) in row.iter_mut().zip(value) {
+                for (o, v) in row.iter_mut().zip(value.iter()) {
                     *o += *v;
                 }
             }

@@ -762,3 +762,43 @@ fn assembled_matrix_is_the_same_on_one_and_two_threads() {
         }
     }
 }
+
+/// A sheet wide enough that `H v` runs in several bands of rows (each recomputing the site
+/// rows its neighbours share): the product equals differences of the force, is the same bits
+/// on one, two and three threads, and the assembled matrix's product agrees.
+#[test]
+fn products_over_several_bands_match_differences_and_thread_counts() {
+    let model = sheet(200, false, true);
+    let x = squeezed(&model, 11);
+    let v = direction::<2, 3>(model.grid(), &mut Rng::new(12));
+    let product = |threads: usize| {
+        in_pool(threads, || {
+            let mut out = vec![[0.0; 3]; x.len()];
+            model.hessian_vec(&x, 0.0, &v, &mut out).unwrap();
+            out
+        })
+    };
+    let one = product(1);
+    assert_eq!(bits(&one), bits(&product(2)));
+    assert_eq!(bits(&one), bits(&product(3)));
+    let free: Vec<[f64; 3]> = (0..x.len())
+        .map(|i| if model.is_free(i) { v[i] } else { [0.0; 3] })
+        .collect();
+    let mut want = force_difference(
+        |y, f| {
+            model.internal_force(y, 0.0, f).unwrap();
+        },
+        &x,
+        &free,
+    );
+    for (i, w) in want.iter_mut().enumerate() {
+        if !model.is_free(i) {
+            *w = [0.0; 3];
+        }
+    }
+    assert_close("bands vs differences", model.grid(), &one, &want, 1e-6);
+    let h = model.hessian(&x, 0.0, Projection::None).unwrap();
+    let mut matrix = vec![[0.0; 3]; x.len()];
+    h.mul_vec(&free, &mut matrix);
+    assert_close("bands vs matrix", model.grid(), &one, &matrix, 1e-12);
+}
