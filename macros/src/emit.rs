@@ -9,7 +9,7 @@ use quote::{format_ident, quote};
 use crate::body::{block_row, index_ident, Gen};
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
-use crate::projection::NormPenalty;
+use crate::projection::Penalty;
 use crate::rest_cache::RestCache;
 use crate::typed::{Ax, Body, CoefKind, DimUse, Potential, Rel, SlotKey, Term};
 
@@ -24,9 +24,9 @@ pub struct CompiledTerm<'a> {
     /// fluxes ([`crate::linearise`]).
     pub variation: Id,
     pub linear: Vec<Accum>,
-    /// The term's structure where it is `c (|v| − S)²`, whose projected Hessian has a closed
-    /// form ([`crate::projection`]).
-    pub penalty: Option<NormPenalty>,
+    /// The term's structure where it is `c (|v| − S)²` or `c (⟨u, v⟩ − S)²`, whose projected
+    /// Hessian has a closed form ([`crate::projection`]).
+    pub penalty: Option<Penalty>,
     /// The rest cache of the term's block kernels; `None` where it has none.
     pub cache: Option<RestCache>,
 }
@@ -295,14 +295,25 @@ fn projection_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let t: &Term = &ct.term;
         let bind = bind_indices(t);
         let mut g = Gen::new(&ct.dag, coeffs, t);
-        let (scale, v, rest) = (g.value(p.scale), g.value(p.slot), g.value(p.rest));
+        let call = match p {
+            Penalty::Norm { scale, slot, rest } => {
+                let (scale, v, rest) = (g.value(scale), g.value(slot), g.value(rest));
+                quote!(::frechet::kernel::projected_norm_penalty_hessian(block, #scale, #v, #rest))
+            }
+            // `u`, `v` are in the term's read order, the block's.
+            Penalty::Dot { scale, u, v, rest } => {
+                let (scale, u, v) = (g.value(scale), g.value(u), g.value(v));
+                let rest = g.value(rest);
+                quote!(::frechet::kernel::projected_dot_penalty_hessian(block, #scale, #u, #v, #rest))
+            }
+        };
         let stmts = g.finish();
         let i = Literal::usize_unsuffixed(i);
         Some(quote! {
             #i => {
                 #bind
                 #(#stmts)*
-                ::frechet::kernel::projected_norm_penalty_hessian(block, #scale, #v, #rest)
+                #call
             }
         })
     });

@@ -10,8 +10,8 @@ use std::borrow::Cow;
 
 use crate::diff::Accum;
 use crate::ir::{Dag, Id};
-use crate::projection::NormPenalty;
-use crate::typed::{CoefKind, Potential, Term};
+use crate::projection::Penalty;
+use crate::typed::{Body, CoefKind, Potential, Term};
 use crate::{
     check, diff, linearise, lower, parse, projection, rest_cache, simplify, stub, symmetry,
 };
@@ -142,12 +142,12 @@ pub fn compile(p: &Potential) -> Compiled<'_> {
 /// A term as written, differentiated: its DAG, flux plan and linearised flux plan.
 type Written = (Dag, Vec<Accum>, Vec<Accum>);
 
-/// A term's DAG, its density node, its simplified flux plan, and its structure if it is a
-/// norm penalty ([`projection`]).
-fn differentiate(term: &Term) -> (Dag, Id, Vec<Accum>, Option<NormPenalty>) {
+/// A term's DAG, its density node, its simplified flux plan, and its structure if its
+/// projected Hessian has a closed form ([`projection`]).
+fn differentiate(term: &Term) -> (Dag, Id, Vec<Accum>, Option<Penalty>) {
     let mut dag = Dag::new();
     let root = lower::term(&mut dag, term);
-    let penalty = projection::norm_penalty(&mut dag, root);
+    let penalty = projection::penalty(&mut dag, root, &term.reads(Body::R));
     let plan = diff::flux(&mut dag, root);
     let (density, plan) = simplify::kernel(&mut dag, root, &plan);
     (dag, density, plan, penalty)

@@ -117,6 +117,99 @@ pub fn projected_norm_penalty_hessian<T: Real, const N: usize>(
     Some(())
 }
 
+/// `√(x² + y²)` without overflow or underflow of the squares: the 2 × 2 eigenvalue of
+/// [`projected_dot_penalty_hessian`] squares inner products, which are already squares of
+/// the slots' sizes.
+#[inline(always)]
+fn hypot<T: Real>(x: T, y: T) -> T {
+    let (x, y) = (x.abs(), y.abs());
+    let m = x.max(y);
+    if m == T::ZERO {
+        return T::ZERO;
+    }
+    let (x, y) = (x / m, y / m);
+    m * (x * x + y * y).sqrt()
+}
+
+/// The Hessian of `c (⟨u, v⟩ − s)²` in `(u, v)`, projected onto positive semi-definite
+/// matrices, in closed form. Written row-major into `block` (`2N × 2N`, `u`'s rows and
+/// columns first).
+///
+/// With `g = ⟨u, v⟩ − s` the Hessian is `2c (w wᵀ + g K)`, `w = (v; u)`, `K` the swap of the
+/// two slots. In the orthonormal coordinates `p = (δu + δv)/√2`, `m = (δu − δv)/√2` it is
+/// `2c [[a aᵀ + g I, a bᵀ], [b aᵀ, b bᵀ − g I]]` with `a = (u + v)/√2`, `b = (v − u)/√2`:
+/// eigenvalue `2c g` on the `p` orthogonal to `a`, `−2c g` on the `m` orthogonal to `b`
+/// (`N − 1` each), and `2c` times the 2 × 2 block `[[|a|² + g, |a||b|], [|a||b|, |b|² − g]]`
+/// on `(â, 0)`, `(0, b̂)`. Each is clamped at zero; the 2 × 2 block's trace `|u|² + |v|²` is
+/// not negative, so at most one of its eigenvalues is, and its projection is
+/// `λ₊/(λ₊ − λ₋) (B − λ₋ I)` without eigenvectors.
+///
+/// Where `a = 0` (`u = −v`) or `b = 0` (`u = v`) its unit vector is taken as zero (the
+/// [`unit`] convention): the block's off-diagonal `|a||b|` is then zero, the eigenvalue of
+/// that side (`g` or `−g`) covers every direction of it, which is what the clamped `g I` or
+/// `−g I` term then says, and the 2 × 2 block's entry of that side multiplies a zero
+/// vector. So the block is exact there too, zero at `u = v = 0, s = 0`, and finite
+/// everywhere for finite inputs. `None` (and `block` untouched) where `c` is negative or not
+/// finite, or `block` is not `2N × 2N`: no closed form, the caller projects numerically.
+#[inline]
+pub fn projected_dot_penalty_hessian<T: Real, const N: usize>(
+    block: &mut [T],
+    c: T,
+    u: [T; N],
+    v: [T; N],
+    s: T,
+) -> Option<()> {
+    let n2 = 2 * N;
+    // `is_finite` first: a NaN `c` compares false with everything.
+    if block.len() != n2 * n2 || !c.is_finite() || c < T::ZERO {
+        return None;
+    }
+    let d = dot(u, v);
+    let g = d - s;
+    let (sum, diff) = (add(u, v), sub(v, u));
+    let (norm_sum, norm_diff) = (norm(sum), norm(diff));
+    let (a_hat, b_hat) = (unit(sum, norm_sum), unit(diff, norm_diff));
+    // `|a|²`, `|b|²` and `|a||b|` (the √2 of `a` and `b` halves the squares).
+    let half = T::HALF;
+    let (aa, bb) = (half * norm_sum * norm_sum, half * norm_diff * norm_diff);
+    let ab = half * norm_sum * norm_diff;
+    // The 2 × 2 block `[[aa + g, ab], [ab, bb − g]]`: half the difference of its diagonal
+    // is `⟨u, v⟩ + g` (as `aa − bb = 2⟨u, v⟩`), its determinant `−g (2⟨u, v⟩ + g)`, both
+    // without cancellation beyond `g`'s own.
+    let (mut p11, mut p12, mut p22) = (aa + g, ab, bb - g);
+    if g * (d + d + g) > T::ZERO {
+        // A negative determinant: `λ₊ > 0 > λ₋`, `λ₋ = det / λ₊` (no cancellation).
+        let upper = half * (aa + bb) + hypot(d + g, ab);
+        let lower = -g * ((d + d + g) / upper);
+        let k = upper / (upper - lower);
+        p11 = k * (p11 - lower);
+        p12 = k * p12;
+        p22 = k * (p22 - lower);
+    }
+    let (g_plus, g_minus) = (g.max(T::ZERO), (-g).max(T::ZERO));
+    let (p11, p22) = (p11 - g_plus, p22 - g_minus);
+    // `pp`, `mm`, `pm` are the blocks in `(p, m)` over `2c`; back in `(u, v)` the blocks are
+    // `c` times their signed sums.
+    for i in 0..N {
+        for j in 0..N {
+            let identity = if i == j { T::ONE } else { T::ZERO };
+            // Products of two components first, so that the `uu` and `vv` blocks are
+            // symmetric bit for bit.
+            let pp = g_plus * identity + p11 * (a_hat[i] * a_hat[j]);
+            let mm = g_minus * identity + p22 * (b_hat[i] * b_hat[j]);
+            let pm = p12 * (a_hat[i] * b_hat[j]);
+            let mp = p12 * (b_hat[i] * a_hat[j]);
+            block[i * n2 + j] = c * ((pp + mm) + (pm + mp));
+            block[(N + i) * n2 + N + j] = c * ((pp + mm) - (pm + mp));
+            // The `uv` block and its transpose, the same bits.
+            let uv = c * ((pp - mm) + (mp - pm));
+            block[i * n2 + N + j] = uv;
+            block[(N + j) * n2 + i] = uv;
+        }
+    }
+    Some(())
+}
+
 /// The vector with `s` at component `i` and zero elsewhere.
 #[inline(always)]
 pub fn basis<T: Real, const D: usize>(i: usize, s: T) -> [T; D] {
@@ -381,5 +474,161 @@ mod tests {
                 assert_eq!(got.to_bits(), want(r), "len {len}");
             }
         }
+    }
+
+    /// The Hessian of `c (⟨u, v⟩ − s)²` in `(u, v)` as derived: `2c (w wᵀ + g K)`, `w = (v; u)`,
+    /// `K` the swap of the two slots (row-major `2N × 2N`).
+    fn dot_penalty_hessian<const N: usize>(c: f64, u: [f64; N], v: [f64; N], s: f64) -> Vec<f64> {
+        let n2 = 2 * N;
+        let g = dot(u, v) - s;
+        let w: Vec<f64> = v.iter().chain(&u).copied().collect();
+        let mut h = vec![0.0; n2 * n2];
+        for a in 0..n2 {
+            for b in 0..n2 {
+                let swap = if a % N == b % N && a / N != b / N {
+                    g
+                } else {
+                    0.0
+                };
+                h[a * n2 + b] = 2.0 * c * (w[a] * w[b] + swap);
+            }
+        }
+        h
+    }
+
+    /// `V max(Λ, 0) Vᵀ` by the eigensolver.
+    fn eigenvalue_clamp(h: &[f64], n: usize) -> (Vec<f64>, f64) {
+        let e = crate::symmetric_eigen::SymmetricEigen::new(h, n);
+        let mut p = vec![0.0; n * n];
+        for (k, &l) in e.values.iter().enumerate() {
+            for i in 0..n {
+                for j in 0..n {
+                    p[i * n + j] += l.max(0.0) * e.vectors[i * n + k] * e.vectors[j * n + k];
+                }
+            }
+        }
+        (p, e.values[0])
+    }
+
+    fn frobenius(a: &[f64]) -> f64 {
+        a.iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
+
+    fn distance(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// The closed form against the eigenvalue clamp of the derived Hessian, to 1e-12 of the
+    /// Hessian's size; PSD; the Hessian itself where that is PSD; exactly symmetric.
+    fn check_dot_penalty<const N: usize>(c: f64, u: [f64; N], v: [f64; N], s: f64) {
+        let n2 = 2 * N;
+        let h = dot_penalty_hessian(c, u, v, s);
+        let (want, lowest) = eigenvalue_clamp(&h, n2);
+        let mut got = vec![f64::NAN; n2 * n2];
+        assert!(projected_dot_penalty_hessian(&mut got, c, u, v, s).is_some());
+        let size = frobenius(&h).max(f64::MIN_POSITIVE);
+        let case = format!("c {c:e}, u {u:?}, v {v:?}, s {s:e}");
+        assert!(got.iter().all(|x| x.is_finite()), "{case}: {got:?}");
+        let err = distance(&got, &want);
+        assert!(err <= 1e-12 * size, "{case}: {err:e} of {size:e}");
+        for a in 0..n2 {
+            for b in 0..a {
+                assert_eq!(
+                    got[a * n2 + b].to_bits(),
+                    got[b * n2 + a].to_bits(),
+                    "{case}"
+                );
+            }
+        }
+        let (_, lowest_got) = eigenvalue_clamp(&got, n2);
+        assert!(
+            lowest_got >= -1e-12 * size,
+            "{case}: not PSD, {lowest_got:e}"
+        );
+        if lowest >= 0.0 {
+            let err = distance(&got, &h);
+            assert!(
+                err <= 1e-12 * size,
+                "{case}: PSD Hessian changed by {err:e}"
+            );
+        }
+    }
+
+    /// A deterministic stream of numbers in `[-1, 1)`.
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+
+        fn vector<const N: usize>(&mut self, scale: f64) -> [f64; N] {
+            core::array::from_fn(|_| scale * self.next())
+        }
+    }
+
+    fn dot_penalty_cases<const N: usize>(seed: u64) {
+        let mut rng = Lcg(seed);
+        // Tiny and huge slots as far as the reference allows: the eigensolver squares the
+        // Hessian's entries (`|u|²`), which must neither underflow nor overflow.
+        for magnitude in [1.0, 1e-60, 1e60] {
+            for _ in 0..200 {
+                let c = 10f64.powf(2.0 * rng.next());
+                let u: [f64; N] = rng.vector(magnitude);
+                let v: [f64; N] = rng.vector(magnitude);
+                let uv = dot(u, v);
+                let size = norm(u) * norm(v);
+                // The rest product anywhere from far below to far above `⟨u, v⟩`, and at it.
+                let t = rng.next();
+                let parallel = scale(rng.next() * 3.0, u);
+                for s in [2.0 * size * t, uv, uv * (1.0 + 1e-14 * t), -uv, 0.0] {
+                    check_dot_penalty(c, u, v, s);
+                    check_dot_penalty(c, u, parallel, s);
+                    check_dot_penalty(c, u, u, s);
+                    check_dot_penalty(c, u, neg(u), s);
+                    check_dot_penalty(c, [0.0; N], v, s);
+                    check_dot_penalty(c, u, [0.0; N], s);
+                    // Nearly parallel: `v − u` of the size of the rounding of `u + v`.
+                    let near = core::array::from_fn(|i| u[i] * (1.0 + 1e-15 * rng.next()));
+                    check_dot_penalty(c, u, near, s);
+                }
+                check_dot_penalty(c, [0.0; N], [0.0; N], magnitude * magnitude * t);
+            }
+        }
+    }
+
+    #[test]
+    fn dot_penalty_projection_is_the_eigenvalue_clamp() {
+        dot_penalty_cases::<2>(1);
+        dot_penalty_cases::<3>(2);
+        dot_penalty_cases::<4>(3);
+    }
+
+    /// Zero at the origin with zero rest product, `None` where there is no closed form.
+    #[test]
+    fn dot_penalty_projection_edges() {
+        let mut block = [f64::NAN; 16];
+        let (u, v) = ([0.0; 2], [0.0; 2]);
+        assert!(projected_dot_penalty_hessian(&mut block, 1.0, u, v, 0.0).is_some());
+        assert!(block.iter().all(|&x| x == 0.0));
+        let (u, v) = ([1.0, 2.0], [0.5, -1.0]);
+        for c in [-1.0, f64::NAN, f64::INFINITY] {
+            let mut block = [7.0; 16];
+            assert!(projected_dot_penalty_hessian(&mut block, c, u, v, 0.3).is_none());
+            assert!(block.iter().all(|&x| x == 7.0));
+        }
+        let mut small = [0.0; 4];
+        assert!(projected_dot_penalty_hessian(&mut small, 1.0, u, v, 0.3).is_none());
+        let mut zero = [f64::NAN; 16];
+        assert!(projected_dot_penalty_hessian(&mut zero, 0.0, u, v, 0.3).is_some());
+        assert!(zero.iter().all(|&x| x == 0.0));
     }
 }

@@ -426,7 +426,9 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             x.copy_from_slice(&self.trial);
-            if std::env::var("NEWTON_DEBUG").is_ok() { eprintln!("  it {} res {:.3e} alpha {alpha} step_max {step_max:.3e} proj {:?} slope {slope:.3e}", report.iterations, self.residual(model), projection); }
+            if std::env::var("NEWTON_DEBUG").is_ok() {
+                eprintln!("  it {} res {:.3e} alpha {alpha} step_max {step_max:.3e} proj {:?} slope {slope:.3e}", report.iterations, self.residual(model), projection);
+            }
             let before = phi;
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
             if !inc.single_step && before - phi <= noise && mu <= 1e-8 {

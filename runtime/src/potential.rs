@@ -294,8 +294,9 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
     ///
     /// `block` is row-major over the term's [`TermInfo::reads`] (resolved with `index`), `N`
     /// rows a read: entry `(a N + i, b N + j)` is `∂²ℓ/∂(read a)_i ∂(read b)_j`, written, not
-    /// added. `potential!` gives the closed form of every term `c (|v| − S)²` with `c ≥ 0`
-    /// (see `kernel::projected_norm_penalty_hessian`).
+    /// added. `potential!` gives the closed form of every term `c (|v| − S)²` and
+    /// `c (⟨u, v⟩ − S)²` (`u ≠ v`) with `c ≥ 0` (see `kernel::projected_norm_penalty_hessian`
+    /// and `kernel::projected_dot_penalty_hessian`).
     fn term_hessian_projected(
         &self,
         term: usize,
