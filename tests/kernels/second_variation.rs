@@ -438,15 +438,95 @@ proptest! {
     }
 }
 
-/// Shear has no closed form: the numeric projection is the discretisation's.
-#[test]
-fn shear_has_no_closed_form() {
-    let jet = jet_pair::<2, 3>(Shape::Plain, 3).0;
-    let mut block = vec![0.0; 36];
-    let p = Shear::<f64, 2>::new([[1.0; 2]; 2]);
-    assert!(p
-        .term_hessian_projected(0, &[0, 1], &jet, &jet, &mut block)
-        .is_none());
+/// Shear as evaluated, `(c_jk + c_kj) (⟨∂_j r, ∂_k r⟩ − ⟨∂_j s, ∂_k s⟩)²` per unordered pair
+/// `j < k`, is a `c (⟨u, v⟩ − S)²` term with a closed-form projection: its block over
+/// `(∂_j r, ∂_k r)` against the eigenvalue clamp (`frechet::SymmetricEigen`) of the
+/// unprojected block from `term_flux_linear` along unit directions, to 1e-12 of the block's
+/// size; positive semi-definite; the unprojected block where that is PSD.
+fn shear_projection<const M: usize, const N: usize>(
+    shape: Shape,
+    seed: u64,
+) -> Result<(), TestCaseError> {
+    let (jet, rest) = jet_pair::<M, N>(shape, seed);
+    let p = Shear::<f64, M>::new(per_pair(&mut Rng::new(seed)));
+    let d = 2 * N;
+    let clamp = |h: &[f64]| {
+        let e = frechet::SymmetricEigen::new(h, d);
+        let mut out = vec![0.0; d * d];
+        for (k, &l) in e.values.iter().enumerate() {
+            for a in 0..d {
+                for b in 0..d {
+                    out[a * d + b] += l.max(0.0) * e.vectors[a * d + k] * e.vectors[b * d + k];
+                }
+            }
+        }
+        (out, e.values[0])
+    };
+    let distance = |x: &[f64], y: &[f64]| -> f64 {
+        x.iter()
+            .zip(y)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
+    };
+    for j in 0..M {
+        for k in j + 1..M {
+            let slots = [j, k];
+            let mut h = vec![0.0; d * d];
+            for b in 0..d {
+                let mut dir = Jet::zero();
+                dir.d1[slots[b / N]][b % N] = 1.0;
+                let mut lin = Flux::zero();
+                p.term_flux_linear(0, &slots, &jet, &rest, &dir, &mut lin);
+                for a in 0..d {
+                    h[a * d + b] = lin.d1[slots[a / N]][a % N];
+                }
+            }
+            for a in 0..d {
+                for b in 0..a {
+                    let m = 0.5 * (h[a * d + b] + h[b * d + a]);
+                    h[a * d + b] = m;
+                    h[b * d + a] = m;
+                }
+            }
+            let (want, lowest) = clamp(&h);
+            let mut block = vec![f64::NAN; d * d];
+            prop_assert!(p
+                .term_hessian_projected(0, &slots, &jet, &rest, &mut block)
+                .is_some());
+            let size = distance(&h, &vec![0.0; d * d]).max(f64::MIN_POSITIVE);
+            let err = distance(&block, &want);
+            prop_assert!(
+                err <= 1e-12 * size * 10.0,
+                "({j}, {k}): {err:e} of {size:e}"
+            );
+            let (_, lowest_got) = clamp(&block);
+            prop_assert!(lowest_got >= -1e-12 * size, "not PSD: {lowest_got:e}");
+            if lowest >= 0.0 {
+                prop_assert!(distance(&block, &h) <= 1e-12 * size * 10.0);
+            }
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(128))]
+
+    #[test]
+    fn shear_projections_m2_n2(shape in proptest::sample::select(SHAPES.to_vec()), s in any::<u64>()) {
+        shear_projection::<2, 2>(shape, s)?;
+    }
+
+    #[test]
+    fn shear_projections_m2_n3(shape in proptest::sample::select(SHAPES.to_vec()), s in any::<u64>()) {
+        shear_projection::<2, 3>(shape, s)?;
+    }
+
+    #[test]
+    fn shear_projections_m3_n4(shape in proptest::sample::select(SHAPES.to_vec()), s in any::<u64>()) {
+        shear_projection::<3, 4>(shape, s)?;
+    }
 }
 
 /// At a zero slot the closed form is the zero block, as the unprojected block is there.
