@@ -148,9 +148,9 @@ fn hypot<T: Real>(x: T, y: T) -> T {
 /// [`unit`] convention): the block's off-diagonal `|a||b|` is then zero, the eigenvalue of
 /// that side (`g` or `−g`) covers every direction of it, which is what the clamped `g I` or
 /// `−g I` term then says, and the 2 × 2 block's entry of that side multiplies a zero
-/// vector. So the block is exact there too, zero at `u = v = 0, s = 0`, and finite
-/// everywhere for finite inputs. `None` (and `block` untouched) where `c` is negative or not
-/// finite, or `block` is not `2N × 2N`: no closed form, the caller projects numerically.
+/// vector. So the block is exact there too, and zero at `u = v = 0, s = 0`. `None` (and
+/// `block` untouched) where `c` is negative or not finite, or `block` is not `2N × 2N`: no
+/// closed form, the caller projects numerically.
 #[inline]
 pub fn projected_dot_penalty_hessian<T: Real, const N: usize>(
     block: &mut [T],
