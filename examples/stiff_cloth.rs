@@ -14,19 +14,8 @@ mod common;
 use std::path::Path;
 use std::process::ExitCode;
 
-use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{FrameWriter, Grid, Implicit, Integrator, Model};
+use frechet::{FrameWriter, Implicit, Integrator};
 
-const NODES: usize = 64;
-const SIDE: f64 = 1.0;
-/// Mass per area (kg/m²).
-const DENSITY: f64 = 0.2;
-/// Stretch stiffness per axis (N/m): fifty times the `hanging_cloth` example's.
-const STRETCH: f64 = 1e4;
-const SHEAR: f64 = 1e3;
-const BENDING: f64 = 1e-4;
-const DAMPING: f64 = 0.2;
-const GRAVITY: f64 = 9.81;
 const FPS: f64 = 60.0;
 const DURATION: f64 = 2.0;
 
@@ -35,20 +24,7 @@ fn main() -> ExitCode {
 }
 
 fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    let cells = NODES - 1;
-    let grid = Grid::<f64, 2>::from_box_cells([0.0; 2], [SIDE; 2], [cells, cells])?;
-    let tol = 0.25 * grid.spacing()[0];
-    let model = Model::builder(grid)
-        .rest_shape(|q: &[f64; 2]| [q[0], 0.0, q[1]])
-        .potential(Stretch::new([STRETCH; 2]))
-        .potential(Shear::new([[SHEAR; 2]; 2]))
-        .potential(Bending::new([BENDING; 2]))
-        .mass_density(DENSITY)
-        .gravity([0.0, -GRAVITY, 0.0])
-        .damping(DAMPING)
-        .pin_where(move |q: &[f64; 2]| q[1] < tol && (q[0] < tol || q[0] > SIDE - tol))
-        .build()?;
-
+    let model = common::stiff_cloth()?;
     let mut state = model.rest_state();
     let explicit_dt = model.stable_time_step(&state)?;
     let dt = 1.0 / FPS;
@@ -64,8 +40,9 @@ fn run(dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
         frames.write(model.grid(), &state.x, state.t)?;
     }
     let wall = start.elapsed().as_secs_f64();
+    let n = common::STIFF_CLOTH_NODES;
     println!(
-        "stiff_cloth ({NODES}×{NODES} nodes, linearised backward Euler at dt = 1/{FPS} s, \
+        "stiff_cloth ({n}×{n} nodes, linearised backward Euler at dt = 1/{FPS} s, \
          {:.0}× the explicit stable step {explicit_dt:.2e} s): {steps} steps in {wall:.2} s, \
          energy {e0:.4e} -> {:.4e} J",
         dt / explicit_dt,

@@ -91,3 +91,30 @@ pub fn check_frames(dir: &Path, frames: usize, nodes: usize) -> Result<(), Strin
     }
     Ok(())
 }
+
+/// Nodes per side of [`stiff_cloth`].
+#[allow(dead_code)]
+pub const STIFF_CLOTH_NODES: usize = 64;
+
+/// The scene of the `stiff_cloth` example: a square of cloth, 1 m × 1 m on a 64 × 64 grid,
+/// stretch stiffness 1e4 N/m, light damping, held at the two corners at `q_1 = 0`, from the
+/// horizontal.
+#[allow(dead_code)]
+pub fn stiff_cloth() -> frechet::Result<frechet::Model<f64, 2, 3>> {
+    use frechet::potentials::{Bending, Shear, Stretch};
+    const SIDE: f64 = 1.0;
+    let cells = STIFF_CLOTH_NODES - 1;
+    let grid = frechet::Grid::<f64, 2>::from_box_cells([0.0; 2], [SIDE; 2], [cells, cells])?;
+    let tol = 0.25 * grid.spacing()[0];
+    frechet::Model::builder(grid)
+        .rest_shape(|q: &[f64; 2]| [q[0], 0.0, q[1]])
+        // Stretch fifty times the `hanging_cloth` example's; mass per area 0.2 kg/m².
+        .potential(Stretch::new([1e4; 2]))
+        .potential(Shear::new([[1e3; 2]; 2]))
+        .potential(Bending::new([1e-4; 2]))
+        .mass_density(0.2)
+        .gravity([0.0, -9.81, 0.0])
+        .damping(0.2)
+        .pin_where(move |q: &[f64; 2]| q[1] < tol && (q[0] < tol || q[0] > SIDE - tol))
+        .build()
+}
