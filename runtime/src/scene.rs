@@ -91,6 +91,41 @@ impl<T: Real, const M: usize, const N: usize> Scene<T, M, N> {
         }
     }
 
+    /// A scene stepping at `fraction` of the model's stable time step at `state`
+    /// ([`Model::stable_time_step`], from the largest eigenvalue of its second variation):
+    /// the step an explicit integrator takes without a stiffness worked out by hand. 0.9
+    /// leaves a margin for states stiffer than the start; at 1 or above velocity Verlet
+    /// grows its highest mode. `fraction` must be in `(0, 1]`; where nothing is stiff (an
+    /// infinite stable step) the error says so, since no step follows from it.
+    pub fn at_stable_step(
+        model: Model<T, M, N>,
+        state: State<T, N>,
+        integrator: impl Integrator<T, M, N> + 'static,
+        fraction: T,
+    ) -> Result<Self> {
+        if !(fraction > T::ZERO && fraction <= T::ONE) {
+            return Err(Error::BadParameter {
+                what: "fraction of the stable time step",
+                value: fraction.to_f64(),
+                extra: " and in (0, 1]",
+            });
+        }
+        let stable = model.stable_time_step(&state)?;
+        if !stable.is_finite() {
+            return Err(Error::BadParameter {
+                what: "stable time step (no stiff mode: choose the step)",
+                value: stable.to_f64(),
+                extra: "",
+            });
+        }
+        Ok(Self::new(model, state, integrator, fraction * stable))
+    }
+
+    /// The time step.
+    pub fn dt(&self) -> T {
+        self.dt
+    }
+
     /// Writes a frame before the first step and after every `every`-th step (0 counts as 1)
     /// into `dir`, creating it if needed. On an error the scene is unchanged (and still
     /// usable).

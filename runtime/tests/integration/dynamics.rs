@@ -218,3 +218,43 @@ fn damping_removes_energy() {
     let summary = scene.run(2000).unwrap();
     assert!(summary.energy_end < 0.2 * summary.energy_start, "{summary}");
 }
+
+/// A scene at a fraction of the stable step steps at exactly that fraction of
+/// `Model::stable_time_step`, and velocity Verlet there keeps the undamped sheet's energy to
+/// a small, bounded error; fractions outside `(0, 1]` and bodies without a stiff mode are
+/// typed errors.
+#[test]
+fn scenes_at_the_stable_step() {
+    let (model, state) = sheet();
+    let stable = model.stable_time_step(&state).unwrap();
+    let e0 = model.total_energy(&state).unwrap();
+    let verlet = VelocityVerlet::new(&model);
+    let mut scene = Scene::at_stable_step(model, state, verlet, 0.9).unwrap();
+    assert_eq!(scene.dt(), 0.9 * stable);
+    scene.run(5000).unwrap();
+    let e = scene.model().total_energy(scene.state()).unwrap();
+    assert!((e - e0).abs() <= 0.02 * e0.abs(), "energy {e0} -> {e}");
+
+    for fraction in [0.0, -0.5, 1.5, f64::NAN] {
+        let (model, state) = sheet();
+        let verlet = VelocityVerlet::new(&model);
+        let err = Scene::at_stable_step(model, state, verlet, fraction).err();
+        assert!(
+            matches!(err, Some(frechet_runtime::Error::BadParameter { .. })),
+            "fraction {fraction}: {err:?}"
+        );
+    }
+    // Nothing stiff: no step follows from the estimate.
+    let grid: Grid<f64, 1> = Grid::from_box_nodes([0.0], [1.0], [5]).unwrap();
+    let free: Model<f64, 1, 3> = Model::builder(grid)
+        .rest_shape(|q| [q[0], 0.0, 0.0])
+        .build()
+        .unwrap();
+    let state = free.rest_state();
+    let verlet = VelocityVerlet::new(&free);
+    let err = Scene::at_stable_step(free, state, verlet, 0.9).err();
+    assert!(
+        matches!(err, Some(frechet_runtime::Error::BadParameter { .. })),
+        "{err:?}"
+    );
+}
