@@ -1,7 +1,7 @@
 //! A stiff square of cloth, 1 m × 1 m on a 64 × 64 grid (stretch stiffness 1e4 N/m), held at
 //! two corners, falls from the horizontal and swings for two seconds at one implicit step per
 //! frame (dt = 1/60 s): linearised backward Euler (Baraff–Witkin), one sparse Cholesky solve
-//! a step. Velocity Verlet would need steps of about 1e-4 s here.
+//! a step. Velocity Verlet would need steps below 3.5e-5 s here.
 //!
 //! ```text
 //! cargo run --release --example stiff_cloth [OUTPUT_DIR]
