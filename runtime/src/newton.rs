@@ -250,6 +250,9 @@ impl<T: Real, const N: usize> Newton<T, N> {
             Fallback::Project(p) => (false, p),
         };
         let mut projection = Projection::None;
+        // Whether the Hessian held is not that of `x` with `projection`: a retry with a larger
+        // shift solves again with the same one.
+        let mut stale = true;
         loop {
             let residual = self.residual(model);
             report.residual = residual;
@@ -268,15 +271,18 @@ impl<T: Real, const N: usize> Newton<T, N> {
             }
             report.iterations += 1;
             let h = match &mut self.hessian {
+                Some(h) if !stale => &*h,
                 Some(h) => {
                     model.hessian_into(x, inc.t, projection, h)?;
                     &*h
                 }
                 slot => &*slot.insert(model.hessian(x, inc.t, projection)?),
             };
+            stale = false;
             let masses = model.masses();
             let shift = inc.a + inc.b;
-            // The shift's scale is a pass over the diagonal blocks: only statics pays for it.
+            // The shift's scale is a pass over the diagonal blocks: only a shifted solve pays
+            // for it.
             let lm = if shifting {
                 T::from_f64(mu * stiffness_per_mass(model, h))
             } else {
@@ -314,6 +320,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 }
                 Err(LinearError::NotPositiveDefinite) if projection == Projection::None => {
                     projection = fallback;
+                    stale = true;
                     report.iterations -= 1;
                     continue;
                 }
@@ -367,6 +374,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
             }
             if slope >= 0.0 && projection == Projection::None && !inc.single_step {
                 projection = fallback;
+                stale = true;
                 report.iterations -= 1;
                 continue;
             }
@@ -388,6 +396,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 match after {
                     Some(after) if after < before => {
                         x.copy_from_slice(&self.trial);
+                        stale = true;
                         (phi, scale) =
                             evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
                         mu *= 0.1;
@@ -438,9 +447,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             x.copy_from_slice(&self.trial);
-            if std::env::var("NEWTON_DEBUG").is_ok() {
-                eprintln!("  it {} res {:.3e} alpha {alpha} step_max {step_max:.3e} proj {:?} slope {slope:.3e}", report.iterations, self.residual(model), projection);
-            }
+            stale = true;
             let before = phi;
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
             if !inc.single_step && before - phi <= noise && mu <= 1e-8 {
