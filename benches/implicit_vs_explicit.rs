@@ -6,13 +6,15 @@
 //! the largest distance of a node from the reference's at t = 1 s.
 //!
 //! ```text
-//! cargo run --release --example implicit_vs_explicit
+//! cargo bench --bench implicit_vs_explicit
 //! ```
 //!
-//! About a minute on two cores, most of it the explicit runs.
+//! Two and a half minutes on two cores, most of it the explicit runs. A bench target (not an
+//! example) so that the test suite does not build it.
 
-// The scene and the entry point only: this example writes no frames.
+// The examples' scene and entry point; this program writes no frames.
 #[allow(dead_code)]
+#[path = "../examples/common/mod.rs"]
 mod common;
 
 use std::path::Path;
