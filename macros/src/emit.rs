@@ -653,6 +653,20 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let projected = projection_match(c, &coeffs);
     let (lin, lin_latex) = (&c.linearised, &c.linearised_latex);
     let rest_block = rest_match(c, &coeffs);
+    // Both block kernels take their inputs from one `BlockCall`, named alike.
+    let unpack_call = quote! {
+        let ::frechet::block::BlockCall {
+            term,
+            index,
+            reads,
+            cache,
+            flux,
+            flux_at,
+            flux_scale,
+            densities,
+            sites,
+        } = call;
+    };
     let block = block_match(c, &coeffs, BlockKernel::Flux);
     let linear_block = block_match(c, &coeffs, BlockKernel::Linear);
     let check = check_coefficients(p);
@@ -807,17 +821,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 &self,
                 call: ::frechet::block::BlockCall<'_, T, S>,
             ) -> ::core::option::Option<()> {
-                let ::frechet::block::BlockCall {
-                    term,
-                    index,
-                    reads,
-                    cache,
-                    flux,
-                    flux_at,
-                    flux_scale,
-                    densities,
-                    sites,
-                } = call;
+                #unpack_call
                 #block
             }
 
@@ -827,17 +831,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 call: ::frechet::block::BlockCall<'_, T, S>,
                 dirs: &S,
             ) -> ::core::option::Option<()> {
-                let ::frechet::block::BlockCall {
-                    term,
-                    index,
-                    reads,
-                    cache,
-                    flux,
-                    flux_at,
-                    flux_scale,
-                    densities,
-                    sites,
-                } = call;
+                #unpack_call
                 #linear_block
             }
         }

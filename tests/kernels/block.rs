@@ -63,6 +63,24 @@ fn flux_of<const M: usize, const N: usize>(
     }
 }
 
+/// A `Flux` holding site `i` of the coordinate-major `rows` (row `k * N + c`: component `c`
+/// of read `k`) in every read slot, and zero elsewhere: what a block kernel's rows held.
+fn flux_holding<const M: usize, const N: usize>(
+    rows: &[Vec<f64>],
+    i: usize,
+    reads: &[Slot],
+    index: &[usize],
+) -> Flux<f64, M, N> {
+    let mut flux = Flux::zero();
+    for (k, &s) in reads.iter().enumerate() {
+        let at = flux_of_mut(&mut flux, s, index);
+        for c in 0..N {
+            at[c] = rows[k * N + c][i];
+        }
+    }
+    flux
+}
+
 /// Panics unless site `i` of the coordinate-major flux `rows` (row `k * N + c`: component `c`
 /// of read `k`) is bitwise the `flux` of every read slot; with `any_zero`, a zero may carry
 /// either sign (a fresh row starts from no term, `term_flux` from `+0`).
@@ -200,13 +218,7 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
             blocks += 1;
             let (mut want, mut scale) = (0.0, 0.0);
             for (i, (jet, rest)) in pairs.iter().enumerate() {
-                let mut flux = Flux::<f64, M, N>::zero();
-                for (k, &s) in info.reads.iter().enumerate() {
-                    let at = flux_of_mut(&mut flux, s, &index);
-                    for c in 0..N {
-                        at[c] = prior[k * N + c][i];
-                    }
-                }
+                let mut flux = flux_holding::<M, N>(&prior, i, info.reads, &index);
                 let d = p.term_flux(term, &index, jet, rest, &mut flux);
                 want += d;
                 scale += d.abs();
@@ -242,13 +254,7 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                 .unwrap_or_else(|| panic!("{}: term {term} offers no linearised block", p.name()));
             let linear: Vec<Vec<f64>> = buffer.chunks(SITES).map(<[f64]>::to_vec).collect();
             for (i, (jet, rest)) in pairs.iter().enumerate() {
-                let mut flux = Flux::<f64, M, N>::zero();
-                for (k, &s) in info.reads.iter().enumerate() {
-                    let at = flux_of_mut(&mut flux, s, &index);
-                    for c in 0..N {
-                        at[c] = prior[k * N + c][i];
-                    }
-                }
+                let mut flux = flux_holding::<M, N>(&prior, i, info.reads, &index);
                 let g = p.term_flux_linear(term, &index, jet, rest, &dirs[i], &mut flux);
                 let what = format!("{}: term {term} {index:?}, site {i}, linearised", p.name());
                 rows_equal_flux(&what, &linear, i, &flux, info.reads, &index, false);
