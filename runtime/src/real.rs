@@ -36,6 +36,10 @@ pub trait Real:
     const EPSILON: Self;
     /// Largest finite value.
     const MAX: Self;
+    /// The scalar's width in bits where the assembly is compiled for it in advance (`f32`,
+    /// `f64`); 0 for any other scalar, whose assembly is compiled where it is used.
+    #[doc(hidden)]
+    const PRECISION_BITS: u32 = 0;
 
     /// Rounds `x` to this precision.
     fn from_f64(x: f64) -> Self;
@@ -70,6 +74,7 @@ macro_rules! impl_real {
             const HALF: Self = 0.5;
             const EPSILON: Self = $t::EPSILON;
             const MAX: Self = $t::MAX;
+            const PRECISION_BITS: u32 = 8 * std::mem::size_of::<$t>() as u32;
 
             #[inline(always)]
             fn from_f64(x: f64) -> Self {

@@ -96,6 +96,7 @@
 mod band;
 mod block_kernel;
 mod block_plan;
+mod executors;
 mod fused;
 mod gather;
 mod hessian;
@@ -114,6 +115,7 @@ mod workspace;
 use band::*;
 use block_kernel::*;
 use block_plan::*;
+use executors::executors;
 pub(crate) use fused::Fused;
 use gather::*;
 use hessian::HessianBuffers;
@@ -180,8 +182,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     ) -> Result<Self> {
         check_positions(grid, rest)?;
         let kernels = potential.__kernels();
-        let mut plan = Plan::new(grid, &*kernels.inner)?;
-        plan.set_rest(&*kernels.inner, rest);
+        let plan = executors().plan(grid, &*kernels.inner, rest)?;
         Ok(Self {
             kernels,
             plan,
@@ -198,7 +199,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// Replaces the rest shape (recomputing the rest jets at every site).
     pub fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
         check_positions(&self.plan.grid, rest)?;
-        self.plan.set_rest(&*self.kernels.inner, rest);
+        executors().set_rest(&mut self.plan, &*self.kernels.inner, rest);
         Ok(())
     }
 
@@ -234,7 +235,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         check_time(t)?;
         self.plan.grid.check_len(x.len(), StatePart::Position)?;
         let rows = self.plan.layout.rows;
-        let e = self.energy_of(x, t, &mut ws.prepare(self.id, 1, rows), 0);
+        let e = executors().energy(self, x, t, &mut ws.prepare(self.id, 1, rows), 0);
         finite_internal_energy(&self.plan.grid, e, x, t)
     }
 
@@ -273,7 +274,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         self.plan.grid.check_len(force.len(), StatePart::Force)?;
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
-        let e = self.force_of(x, t, force, write, &mut parts, 0);
+        let e = executors().force(self, x, t, force, write, &mut parts, 0);
         finite_internal_energy(&self.plan.grid, e, x, t)
     }
 
@@ -306,7 +307,8 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         out: &mut [[T; N]],
     ) -> Result<()> {
         check_product(&self.plan.grid, x, t, v, out)?;
-        let finite = hessian_vec(std::slice::from_ref(self), self.id, ws, x, t, v, out, None);
+        let finite =
+            executors().hessian_vec(std::slice::from_ref(self), self.id, ws, x, t, v, out, None);
         product_result(&self.plan.grid, finite, out, t)
     }
 
@@ -323,7 +325,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     ) -> Result<SparseHessian<T, N>> {
         check_matrix(&self.plan.grid, x, t)?;
         let h = self.pool.with(|ws| {
-            hessian::hessian(
+            executors().hessian(
                 std::slice::from_ref(self),
                 self.id,
                 ws,

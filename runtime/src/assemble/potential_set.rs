@@ -15,7 +15,7 @@ pub(crate) struct PotentialSet<T: Real, const M: usize, const N: usize> {
 
 impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
     pub(crate) fn new(assemblies: Vec<Assembly<T, M, N>>) -> Self {
-        let fused = Fused::new(&assemblies);
+        let fused = executors().fused(&assemblies);
         let rows = assemblies.first().map_or(0, |a| a.plan.layout.rows);
         Self {
             assemblies,
@@ -42,7 +42,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
-            e += a.energy_of(x, t, &mut parts, k);
+            e += executors().energy(a, x, t, &mut parts, k);
         }
         e
     }
@@ -62,7 +62,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         }
         let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
         if let Some(fused) = &self.fused {
-            return fused.force(&self.assemblies, &mut parts, x, t, force);
+            return executors().fused_force(fused, &self.assemblies, &mut parts, x, t, force);
         }
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
@@ -71,7 +71,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
             } else {
                 ForceWrite::Add
             };
-            e += a.force_of(x, t, force, write, &mut parts, k);
+            e += executors().force(a, x, t, force, write, &mut parts, k);
         }
         e
     }
@@ -92,7 +92,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
             out.fill([T::ZERO; N]);
             return true;
         }
-        hessian_vec(&self.assemblies, self.id, ws, x, t, v, out, free)
+        executors().hessian_vec(&self.assemblies, self.id, ws, x, t, v, out, free)
     }
 
     /// The summed Hessian of every potential, free nodes only ([`hessian::hessian`]), on
@@ -120,6 +120,6 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
                 None => Some(empty),
             };
         }
-        hessian::hessian(&self.assemblies, self.id, ws, x, t, projection, free, out)
+        executors().hessian(&self.assemblies, self.id, ws, x, t, projection, free, out)
     }
 }
