@@ -14,7 +14,7 @@ mod handwritten_grid;
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{Grid, Model, Real};
+use frechet::{Grid, Model, Quadrature, Real};
 use handwritten_grid::{Coefficients, HandGrid};
 
 fn main() {
@@ -87,15 +87,22 @@ impl<T: Real> Body<T> {
             .map(|p| p.map(|c| c + t(amplitude * rng.signed())))
             .collect();
         let c = coefficients::<T>();
-        let model = Self::model(grid.clone(), &rest, Part::All);
+        let model = Self::model(grid.clone(), &rest, Part::All, Quadrature::Reference);
         let hand = HandGrid::new(counts, h, c, &rest);
         Self { model, hand, x }
     }
 
     /// The runtime's model of `part` of the potentials.
-    fn model(grid: Grid<T, 2>, rest: &[[T; 3]], part: Part) -> Model<T, 2, 3> {
+    fn model(
+        grid: Grid<T, 2>,
+        rest: &[[T; 3]],
+        part: Part,
+        quadrature: Quadrature,
+    ) -> Model<T, 2, 3> {
         let c = coefficients::<T>();
-        let mut builder = Model::builder(grid).rest_positions(rest.to_vec());
+        let mut builder = Model::builder(grid)
+            .rest_positions(rest.to_vec())
+            .quadrature(quadrature);
         if matches!(part, Part::All | Part::Stretch) {
             builder = builder.potential(Stretch::new(c.stretch));
         }
@@ -264,7 +271,29 @@ fn two_threads<T: Real>(bencher: Bencher, case: Case) {
 fn generated_part(bencher: Bencher, part: Part) {
     let n = 256;
     let body = Body::<f64>::new([n, n], [1.0, 1.0]);
-    let model = Body::<f64>::model(body.model.grid().clone(), body.model.rest_shape(), part);
+    let (grid, rest) = (body.model.grid().clone(), body.model.rest_shape());
+    let model = Body::<f64>::model(grid, rest, part, Quadrature::Reference);
+    let mut force = vec![[0.0; 3]; n * n];
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    bencher.counter(ItemsCount::new(n * n)).bench_local(|| {
+        pool.install(|| black_box(model.internal_force(&body.x, 0.0, &mut force).unwrap()))
+    });
+}
+
+/// What the second-order boundary weights cost a force evaluation (f64, one thread): the
+/// same model with either quadrature, side by side at each size.
+#[divan::bench(args = [
+    (64, Quadrature::Reference), (64, Quadrature::SecondOrder),
+    (256, Quadrature::Reference), (256, Quadrature::SecondOrder),
+    (1024, Quadrature::Reference), (1024, Quadrature::SecondOrder),
+], sample_count = 30, max_time = 2)]
+fn quadrature(bencher: Bencher, (n, quadrature): (usize, Quadrature)) {
+    let body = Body::<f64>::new([n, n], [1.0, 1.0]);
+    let (grid, rest) = (body.model.grid().clone(), body.model.rest_shape());
+    let model = Body::<f64>::model(grid, rest, Part::All, quadrature);
     let mut force = vec![[0.0; 3]; n * n];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)

@@ -39,7 +39,7 @@ mod statics;
 mod stencil;
 pub mod symmetric_eigen;
 
-pub use assemble::{Assembly, Projection, Workspace};
+pub use assemble::{Assembly, Projection, Quadrature, Workspace};
 pub use error::{Error, Result, StatePart};
 pub use external::{Loads, Pin, PinPath, PinSelection};
 pub use field::Field;

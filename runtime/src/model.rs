@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::assemble::{
     check_finite, check_matrix, check_positions, check_product, matrix_result, product_result,
-    Assembly, PotentialSet, Projection, Workspace, WorkspacePool,
+    Assembly, PotentialSet, Projection, Quadrature, Workspace, WorkspacePool,
 };
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
@@ -28,7 +28,7 @@ pub struct State<T, const N: usize> {
 }
 
 type Deferred<T, const M: usize, const N: usize> =
-    Box<dyn FnOnce(&Grid<T, M>, &[[T; N]]) -> Result<Assembly<T, M, N>>>;
+    Box<dyn FnOnce(&Grid<T, M>, &[[T; N]], Quadrature) -> Result<Assembly<T, M, N>>>;
 
 enum Rest<T, const M: usize, const N: usize> {
     Function(Box<dyn Fn(&[T; M]) -> [T; N]>),
@@ -48,14 +48,24 @@ pub struct ModelBuilder<T: Real, const M: usize, const N: usize> {
     mass: MassDensity<T, M>,
     loads: Loads<T, N>,
     pins: Vec<Pin<T, M, N>>,
+    quadrature: Quadrature,
 }
 
 impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
     /// Adds a potential (any `Potential`, generated or hand-written) with its coefficients.
     pub fn potential<P: Potential<T, M, N> + 'static>(mut self, potential: P) -> Self {
-        self.potentials.push(Box::new(move |grid, rest| {
-            Assembly::new(grid, potential, rest)
-        }));
+        self.potentials
+            .push(Box::new(move |grid, rest, quadrature| {
+                Assembly::with_quadrature(grid, potential, rest, quadrature)
+            }));
+        self
+    }
+
+    /// How every potential's discrete energy weighs its sites (default
+    /// [`Quadrature::Reference`], the paper's scheme; [`Quadrature::SecondOrder`] converges
+    /// at second order where the body has free boundaries).
+    pub fn quadrature(mut self, quadrature: Quadrature) -> Self {
+        self.quadrature = quadrature;
         self
     }
 
@@ -151,7 +161,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         let potentials = self
             .potentials
             .into_iter()
-            .map(|p| p(&grid, &rest))
+            .map(|p| p(&grid, &rest, self.quadrature))
             .collect::<Result<Vec<_>>>()?;
 
         for (what, v) in self.loads.gravity.iter().map(|g| ("gravity", *g)) {
@@ -313,6 +323,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             mass: MassDensity::Scalar(T::ONE),
             loads: Loads::default(),
             pins: Vec::new(),
+            quadrature: Quadrature::Reference,
         }
     }
 

@@ -8,7 +8,7 @@
 
 use crate::common::*;
 use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{Assembly, Grid, Potential, Projection};
+use frechet::{Assembly, Grid, Potential, Projection, Quadrature};
 
 const TIME: f64 = 0.3;
 
@@ -43,11 +43,12 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     grid: &Grid<f64, M>,
     potential: P,
     seed: u64,
+    quadrature: Quadrature,
 ) {
     let mut rng = Rng::new(seed);
     let name = format!("{} on {label} (M={M}, N={N})", potential.name());
     let (rest, x0) = rest_and_state::<M, N>(grid, &mut rng);
-    let asm = Assembly::new(grid, potential, &rest).unwrap();
+    let asm = Assembly::with_quadrature(grid, potential, &rest, quadrature).unwrap();
     let n = grid.len();
     let random = |rng: &mut Rng| -> Vec<[f64; N]> { (0..n).map(|_| rng.vector(1.0)).collect() };
     for (state, x) in [("random", x0.clone()), ("squashed", squashed(&x0))] {
@@ -117,7 +118,7 @@ fn check<const M: usize, const N: usize, P: Potential<f64, M, N> + 'static>(
     }
 }
 
-fn all_potentials<const M: usize, const N: usize>(seed: u64) {
+fn all_potentials<const M: usize, const N: usize>(seed: u64, quadrature: Quadrature) {
     for (g, (label, grid)) in grids::<M>().into_iter().enumerate() {
         let seed = seed + 100 * g as u64;
         let mut rng = Rng::new(seed);
@@ -126,12 +127,14 @@ fn all_potentials<const M: usize, const N: usize>(seed: u64) {
             &grid,
             Stretch::<f64, M>::new(per_axis(&mut rng)),
             seed + 1,
+            quadrature,
         );
         check::<M, N, _>(
             label,
             &grid,
             Bending::<f64, M>::new(per_axis(&mut rng)),
             seed + 2,
+            quadrature,
         );
         if M >= 2 {
             check::<M, N, _>(
@@ -139,11 +142,18 @@ fn all_potentials<const M: usize, const N: usize>(seed: u64) {
                 &grid,
                 Shear::<f64, M>::new(per_pair(&mut rng)),
                 seed + 3,
+                quadrature,
             );
         }
-        check::<M, N, _>(label, &grid, membrane::<M>(&mut rng), seed + 4);
-        check::<M, N, _>(label, &grid, laplacian_bending::<M>(&mut rng), seed + 5);
-        check::<M, N, _>(label, &grid, graded::<M>(&mut rng), seed + 6);
+        check::<M, N, _>(label, &grid, membrane::<M>(&mut rng), seed + 4, quadrature);
+        check::<M, N, _>(
+            label,
+            &grid,
+            laplacian_bending::<M>(&mut rng),
+            seed + 5,
+            quadrature,
+        );
+        check::<M, N, _>(label, &grid, graded::<M>(&mut rng), seed + 6, quadrature);
     }
 }
 
@@ -151,20 +161,28 @@ fn all_potentials<const M: usize, const N: usize>(seed: u64) {
 /// this binary's other tests use `N = 3`, so its assembly is compiled for one `N` fewer).
 #[test]
 fn hessian_vec_m1_n3() {
-    all_potentials::<1, 3>(5_000);
+    all_potentials::<1, 3>(5_000, Quadrature::Reference);
 }
 
 #[test]
 fn hessian_vec_m2_n3() {
-    all_potentials::<2, 3>(6_000);
+    all_potentials::<2, 3>(6_000, Quadrature::Reference);
 }
 
 #[test]
 fn hessian_vec_m2_n4() {
-    all_potentials::<2, 4>(7_000);
+    all_potentials::<2, 4>(7_000, Quadrature::Reference);
 }
 
 #[test]
 fn hessian_vec_m3_n3() {
-    all_potentials::<3, 3>(8_000);
+    all_potentials::<3, 3>(8_000, Quadrature::Reference);
+}
+
+/// The second-order boundary weights scale each site's linearised fluxes (block kernels and
+/// site by site) and local Hessian, and correct the force after its pass: still exact.
+#[test]
+fn hessian_vec_second_order_quadrature() {
+    all_potentials::<2, 3>(9_000, Quadrature::SecondOrder);
+    all_potentials::<3, 3>(9_500, Quadrature::SecondOrder);
 }

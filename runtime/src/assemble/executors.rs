@@ -26,6 +26,7 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         grid: &Grid<T, M>,
         kernels: &dyn ErasedKernels<T, M, N>,
         rest: &[[T; N]],
+        quadrature: Quadrature,
     ) -> Result<Plan<T, M, N>>;
 
     fn set_rest(
@@ -53,6 +54,15 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         write: ForceWrite,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
+    ) -> T;
+
+    /// [`Plan::boundary_correction`] of every assembly, in order.
+    fn boundary(
+        &self,
+        assemblies: &[Assembly<T, M, N>],
+        x: &[[T; N]],
+        t: T,
+        force: Option<&mut [[T; N]]>,
     ) -> T;
 
     fn fused(&self, assemblies: &[Assembly<T, M, N>]) -> Option<Fused<T>>;
@@ -105,8 +115,9 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         grid: &Grid<T, M>,
         kernels: &dyn ErasedKernels<T, M, N>,
         rest: &[[T; N]],
+        quadrature: Quadrature,
     ) -> Result<Plan<T, M, N>> {
-        let mut plan = Plan::new(grid, kernels)?;
+        let mut plan = Plan::new(grid, kernels, quadrature)?;
         plan.set_rest(kernels, rest);
         Ok(plan)
     }
@@ -142,6 +153,22 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         k: usize,
     ) -> T {
         assembly.force_of(x, t, force, write, ws, k)
+    }
+
+    fn boundary(
+        &self,
+        assemblies: &[Assembly<T, M, N>],
+        x: &[[T; N]],
+        t: T,
+        mut force: Option<&mut [[T; N]]>,
+    ) -> T {
+        let mut e = T::ZERO;
+        for a in assemblies {
+            e += a
+                .plan
+                .boundary_correction(&*a.kernels.inner, x, t, force.as_deref_mut());
+        }
+        e
     }
 
     fn fused(&self, assemblies: &[Assembly<T, M, N>]) -> Option<Fused<T>> {

@@ -609,6 +609,10 @@ fn chunk<T: Real, const M: usize, const N: usize>(
                         h,
                         scratch,
                     );
+                    // A positive weight commutes with the projection.
+                    if let Some(&w) = kind.weights.get(i as usize) {
+                        h.iter_mut().for_each(|e| *e *= w);
+                    }
                 }
             }
             next[k] = next[k].max(upto);

@@ -104,6 +104,7 @@ mod kernels;
 mod layout;
 mod plan;
 mod potential_set;
+mod quadrature;
 mod rest;
 mod second_variation;
 mod site_by_site;
@@ -126,6 +127,7 @@ pub(crate) use kernels::{Blocked, ErasedKernels, Pointwise};
 use layout::*;
 use plan::*;
 pub(crate) use potential_set::PotentialSet;
+pub use quadrature::Quadrature;
 use second_variation::*;
 pub(crate) use second_variation::{check_product, product_result, Free};
 use site_by_site::*;
@@ -180,9 +182,19 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         potential: P,
         rest: &[[T; N]],
     ) -> Result<Self> {
+        Self::with_quadrature(grid, potential, rest, Quadrature::Reference)
+    }
+
+    /// [`Assembly::new`] with the sites weighed as `quadrature` says.
+    pub fn with_quadrature<P: Potential<T, M, N> + 'static>(
+        grid: &Grid<T, M>,
+        potential: P,
+        rest: &[[T; N]],
+        quadrature: Quadrature,
+    ) -> Result<Self> {
         check_positions(grid, rest)?;
         let kernels = potential.__kernels();
-        let plan = executors().plan(grid, &*kernels.inner, rest)?;
+        let plan = executors().plan(grid, &*kernels.inner, rest, quadrature)?;
         Ok(Self {
             kernels,
             plan,
@@ -235,7 +247,9 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         check_time(t)?;
         self.plan.grid.check_len(x.len(), StatePart::Position)?;
         let rows = self.plan.layout.rows;
-        let e = executors().energy(self, x, t, &mut ws.prepare(self.id, 1, rows), 0);
+        let exec = executors();
+        let e = exec.energy(self, x, t, &mut ws.prepare(self.id, 1, rows), 0)
+            + exec.boundary(std::slice::from_ref(self), x, t, None);
         finite_internal_energy(&self.plan.grid, e, x, t)
     }
 
@@ -274,7 +288,9 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         self.plan.grid.check_len(force.len(), StatePart::Force)?;
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
-        let e = executors().force(self, x, t, force, write, &mut parts, 0);
+        let exec = executors();
+        let e = exec.force(self, x, t, force, write, &mut parts, 0)
+            + exec.boundary(std::slice::from_ref(self), x, t, Some(force));
         finite_internal_energy(&self.plan.grid, e, x, t)
     }
 

@@ -117,6 +117,11 @@ pub(super) struct Kind<T, const M: usize, const N: usize> {
     pub(super) cache_data: Vec<T>,
     pub(super) first_slot: usize,
     pub(super) sites: usize,
+    /// Each site's weight relative to `V` (in site order) under
+    /// [`Quadrature::SecondOrder`]; empty under the reference weights (all 1).
+    pub(super) weights: Vec<T>,
+    /// The sites (base node, site) whose weight is not 1, in site order.
+    pub(super) boundary: Vec<(usize, usize)>,
 }
 
 /// Everything about a potential's discretisation that does not depend on the kernel type.
@@ -134,7 +139,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// The plan of a potential on `grid`, step by step: the potential's own checks, the
     /// memory layout of the grid's rows, the evaluations grouped by where they sit, each
     /// group planned as a site kind, then how far kinds reach and what a worker holds.
-    pub(super) fn new(grid: &Grid<T, M>, kernels: &dyn ErasedKernels<T, M, N>) -> Result<Self> {
+    pub(super) fn new(
+        grid: &Grid<T, M>,
+        kernels: &dyn ErasedKernels<T, M, N>,
+        quadrature: Quadrature,
+    ) -> Result<Self> {
         let potential = kernels.potential();
         check_potential(potential)?;
         let mut layout = Layout::new(grid);
@@ -153,6 +162,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 first_slot,
             };
             kinds.push(Kind::plan(group, kernels, &at, &mut gather));
+        }
+        if quadrature == Quadrature::SecondOrder {
+            for kind in &mut kinds {
+                (kind.weights, kind.boundary) = kind.second_order_weights(grid);
+            }
         }
         layout.reach(kinds.iter().map(|k| (k.row_lo, k.row_hi)));
         let scratch_len = ScratchLen::of(&layout, &kinds);
@@ -402,6 +416,8 @@ impl<T: Real, const M: usize, const N: usize> Kind<T, M, N> {
             cache_data: Vec::new(),
             first_slot: at.first_slot,
             sites: sites.count,
+            weights: Vec::new(),
+            boundary: Vec::new(),
         }
     }
 }

@@ -44,7 +44,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         for (k, a) in self.assemblies.iter().enumerate() {
             e += executors().energy(a, x, t, &mut parts, k);
         }
-        e
+        e + executors().boundary(&self.assemblies, x, t, None)
     }
 
     /// Writes the summed `-∇E_h` of every potential into `force` (zero without potentials)
@@ -61,9 +61,23 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
             return T::ZERO;
         }
         let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
-        if let Some(fused) = &self.fused {
-            return executors().fused_force(fused, &self.assemblies, &mut parts, x, t, force);
-        }
+        let exec = executors();
+        let e = match &self.fused {
+            Some(fused) => exec.fused_force(fused, &self.assemblies, &mut parts, x, t, force),
+            None => self.force_one_by_one(&mut parts, x, t, force),
+        };
+        // After every potential's pass, so that fused and one by one stay the same sums.
+        e + exec.boundary(&self.assemblies, x, t, Some(force))
+    }
+
+    /// [`PotentialSet::force`] without the fused pass, one potential after another.
+    fn force_one_by_one(
+        &self,
+        parts: &mut Parts<'_, T, M, N>,
+        x: &[[T; N]],
+        t: T,
+        force: &mut [[T; N]],
+    ) -> T {
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
             let write = if k == 0 {
@@ -71,7 +85,7 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
             } else {
                 ForceWrite::Add
             };
-            e += executors().force(a, x, t, force, write, &mut parts, k);
+            e += executors().force(a, x, t, force, write, parts, k);
         }
         e
     }

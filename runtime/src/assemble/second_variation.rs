@@ -339,8 +339,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     potential.term_flux_linear(*term, index, &jet, &rest, &dir, &mut dflux);
                 }
                 let out = &mut buf[(g - first) * slots..][..slots];
+                let w = kind.weights.get(run.rest_at + j).copied();
                 for (o, sp) in out.iter_mut().zip(&kind.body) {
                     *o = take(&dflux, sp.key);
+                    if let Some(w) = w {
+                        o.iter_mut().for_each(|c| *c *= w);
+                    }
                 }
             }
         }
@@ -432,6 +436,14 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     *o = core::array::from_fn(|c| {
                         core::mem::replace(&mut fs[(s * N + c) * LINEAR_BLOCK + j], T::ZERO)
                     });
+                }
+            }
+            if let Some(weights) = kind.weights.get(run.rest_at + b0..run.rest_at + b0 + len) {
+                for (site, &w) in out[at..at + len * slots]
+                    .chunks_exact_mut(slots)
+                    .zip(weights)
+                {
+                    site.iter_mut().flatten().for_each(|c| *c *= w);
                 }
             }
         }

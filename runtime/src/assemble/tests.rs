@@ -99,7 +99,7 @@ fn a_sheets_gather_reads_its_last_axis_at_consecutive_places() {
     let (edges, bends) = ((1, 1, 2, false, 0b10), (2, 2, 2, true, 0b10));
     let want = [Some((RunShape::of(edges), Some(RunShape::of(bends))))];
     let kernels = Pointwise(SheetReads(&EDGES_AND_BENDS));
-    let plan = Plan::<f64, 2, 3>::new(&grid, &kernels).unwrap();
+    let plan = Plan::<f64, 2, 3>::new(&grid, &kernels, Quadrature::Reference).unwrap();
     assert_eq!(plan.gather.run_shapes(), want);
     // The same terms as two potentials, fused.
     let parts = [&EDGES, &BENDS]

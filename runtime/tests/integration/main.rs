@@ -1,6 +1,6 @@
 //! The runtime with hand-written potentials: discrete gradient, continuum convergence,
 //! invariance, dynamics, adaptive steps, determinism, concurrency, errors and bad inputs,
-//! output, measurement, the second variation and the eigensolver behind it.
+//! output, measurement, boundary quadrature, the second variation and the eigensolver behind it.
 //!
 //! One test binary with a module per property, so each potential's assembly is compiled once
 //! for all of them.
@@ -19,5 +19,6 @@ mod gradient;
 mod invariance;
 mod measure;
 mod output;
+mod quadrature;
 mod second_variation;
 mod symmetric_eigen;
