@@ -1,7 +1,7 @@
 //! The cloth of an outside, hand-written baseline program (`cloth_ref`, see `BENCHMARKS.md`,
 //! "Against an outside baseline"): stretch + shear + bending on the reference scheme on an
 //! `N × N` grid over the unit square, a cylinder patch as the rest shape and a smooth
-//! deformation of it as the state; the median time of one `internal_force`, warm, on one
+//! deformation of it as the state (`cloth_scene.rs`); the median time of one `internal_force`, warm, on one
 //! thread and in a pool of two, in the baseline's output format, so that a script can run
 //! both programs side by side.
 //!
@@ -13,35 +13,10 @@
 //! energy and the sum over nodes and components of `|F|` being what the baseline prints too
 //! (the two programs must agree on them before their times mean anything).
 
-use std::f64::consts::PI;
+mod cloth_scene;
+
 use std::process::ExitCode;
 use std::time::Instant;
-
-use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{Grid, Model};
-
-/// The rest shape's cylinder radius and the coefficients of the baseline.
-const RADIUS: f64 = 0.5;
-const STRETCH: f64 = 100.0;
-const SHEAR: f64 = 10.0;
-const BENDING: f64 = 0.01;
-
-fn rest(q: &[f64; 2]) -> [f64; 3] {
-    [
-        RADIUS * (q[0] / RADIUS).sin(),
-        q[1],
-        RADIUS * (1.0 - (q[0] / RADIUS).cos()),
-    ]
-}
-
-fn deformed(q: &[f64; 2]) -> [f64; 3] {
-    let s = rest(q);
-    [
-        s[0] + 0.05 * ((3.0 * PI * q[0]).sin() * (2.0 * PI * q[1]).cos()),
-        s[1] + 0.05 * (2.0 * PI * q[0] * q[1]).sin(),
-        s[2] + 0.05 * ((PI * q[0]).cos() * (3.0 * PI * q[1]).sin()),
-    ]
-}
 
 fn main() -> ExitCode {
     // `cargo bench` passes `--bench` first.
@@ -68,15 +43,7 @@ fn main() -> ExitCode {
 }
 
 fn measure(n: usize, reps: usize) -> Result<(), Box<dyn std::error::Error>> {
-    let grid = Grid::<f64, 2>::from_box_nodes([0.0; 2], [1.0; 2], [n, n])?;
-    let x: Vec<[f64; 3]> = grid.nodes().map(|i| deformed(&grid.q(i))).collect();
-    let model = Model::builder(grid)
-        .rest_shape(rest)
-        .potential(Stretch::new([STRETCH; 2]))
-        // The baseline's shear is over the ordered pairs (1, 2) and (2, 1).
-        .potential(Shear::new([[0.0, SHEAR], [SHEAR, 0.0]]))
-        .potential(Bending::new([BENDING; 2]))
-        .build()?;
+    let (model, x) = cloth_scene::cloth::<f64>(n)?;
     let mut force = vec![[0.0; 3]; x.len()];
     // About a second of evaluations at the largest size unless told.
     let reps = if reps > 0 {

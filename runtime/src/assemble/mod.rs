@@ -220,6 +220,21 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         self.plan.kinds.iter().map(|k| k.sites).sum()
     }
 
+    /// Bytes of rest-shape data one force evaluation reads: the rest caches of the kinds that
+    /// run block kernels, the rest slots of the others (padding included).
+    pub fn rest_bytes(&self) -> usize {
+        let values: usize = self
+            .plan
+            .kinds
+            .iter()
+            .map(|k| match k.batch.is_empty() {
+                true => k.rest_data.len() * N,
+                false => k.cache_data.len(),
+            })
+            .sum();
+        values * std::mem::size_of::<T>()
+    }
+
     /// Number of site kinds (distinct placements of the potential's terms).
     pub fn kind_count(&self) -> usize {
         self.plan.kinds.len()

@@ -1,0 +1,53 @@
+//! The cloth of the outside baseline `cloth_ref` (see `BENCHMARKS.md`, "Against an outside
+//! baseline"): stretch + shear + bending on the reference scheme on an `N × N` grid over the
+//! unit square, a cylinder patch as the rest shape and a smooth deformation of it as the
+//! state. Shared by the benchmarks that time it.
+
+use std::f64::consts::PI;
+
+use frechet::potentials::{Bending, Shear, Stretch};
+use frechet::{Grid, Model, Real};
+
+/// The rest shape's cylinder radius and the coefficients of the baseline.
+const RADIUS: f64 = 0.5;
+const STRETCH: f64 = 100.0;
+const SHEAR: f64 = 10.0;
+const BENDING: f64 = 0.01;
+
+fn rest(q: [f64; 2]) -> [f64; 3] {
+    [
+        RADIUS * (q[0] / RADIUS).sin(),
+        q[1],
+        RADIUS * (1.0 - (q[0] / RADIUS).cos()),
+    ]
+}
+
+fn deformed(q: [f64; 2]) -> [f64; 3] {
+    let s = rest(q);
+    [
+        s[0] + 0.05 * ((3.0 * PI * q[0]).sin() * (2.0 * PI * q[1]).cos()),
+        s[1] + 0.05 * (2.0 * PI * q[0] * q[1]).sin(),
+        s[2] + 0.05 * ((PI * q[0]).cos() * (3.0 * PI * q[1]).sin()),
+    ]
+}
+
+/// The model on `n × n` nodes and the state to evaluate it at, both computed in f64 and
+/// rounded to `T`.
+pub fn cloth<T: Real>(n: usize) -> frechet::Result<(Model<T, 2, 3>, Vec<[T; 3]>)> {
+    let grid = Grid::<T, 2>::from_box_nodes([T::ZERO; 2], [T::ONE; 2], [n, n])?;
+    let at = |i: usize, f: fn([f64; 2]) -> [f64; 3]| {
+        let q = grid.q(i).map(|c| c.to_f64());
+        f(q).map(T::from_f64)
+    };
+    let x: Vec<[T; 3]> = (0..grid.len()).map(|i| at(i, deformed)).collect();
+    let rest: Vec<[T; 3]> = (0..grid.len()).map(|i| at(i, rest)).collect();
+    let t = T::from_f64;
+    let model = Model::builder(grid)
+        .rest_positions(rest)
+        .potential(Stretch::new([t(STRETCH); 2]))
+        // The baseline's shear is over the ordered pairs (1, 2) and (2, 1).
+        .potential(Shear::new([[T::ZERO, t(SHEAR)], [t(SHEAR), T::ZERO]]))
+        .potential(Bending::new([t(BENDING); 2]))
+        .build()?;
+    Ok((model, x))
+}
