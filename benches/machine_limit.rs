@@ -120,7 +120,7 @@ const MADD_ITERS: usize = 1 << 22;
 
 /// Flops a second of `kernel` (which does `64 · 2 · MADD_ITERS` flops) on `threads` threads
 /// at once; best of five.
-fn throughput(threads: usize, kernel: fn(usize) -> f64) -> f64 {
+fn throughput(threads: usize, kernel: Kernel) -> f64 {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -169,8 +169,11 @@ fn madd_avx512(iters: usize) -> f64 {
     madd_chains(iters, true)
 }
 
+/// A multiply-add kernel: repetitions in, a value to keep out.
+type Kernel = fn(usize) -> f64;
+
 /// The widest multiply-add kernel this CPU runs, if wider than the portable one.
-fn wide_madd() -> Option<(&'static str, fn(usize) -> f64)> {
+fn wide_madd() -> Option<(&'static str, Kernel)> {
     #[cfg(target_arch = "x86_64")]
     {
         if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma") {
