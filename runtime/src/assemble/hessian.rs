@@ -130,6 +130,9 @@ struct SiteScratch<T> {
     project: ProjectScratch<T>,
 }
 
+/// The fewest block rows a chunk of an assembled Hessian is given.
+const MIN_CHUNK_NODES: usize = 512;
+
 fn ring_len(k: &KindPattern<impl Real>) -> usize {
     let (lo, hi) = (k.points[0], k.points[k.points.len() - 1]);
     (hi - lo + 1) as usize
@@ -513,12 +516,17 @@ pub(super) fn hessian<T: Real, const M: usize, const N: usize>(
     };
     // Every site's computation is the same whichever chunk makes it, so the cut may follow
     // the pool: one chunk on one thread, four per thread otherwise, none much shorter than
-    // the reach (whose sites a chunk recomputes).
+    // the reach (whose sites a chunk recomputes), and none so small that waking a thread
+    // costs more than its rows (a cable of 65 nodes waited on its second chunk for a
+    // quarter of each Newton iteration).
     let threads = rayon::current_num_threads();
     let span = (pat.reach.1 - pat.reach.0) as usize + 1;
     let chunks = match threads {
         1 => 1,
-        _ => (4 * threads).min(pat.nodes / (8 * span)).max(1),
+        _ => (4 * threads)
+            .min(pat.nodes / (8 * span))
+            .min(pat.nodes / MIN_CHUNK_NODES)
+            .max(1),
     };
     let mut parts = Vec::with_capacity(chunks);
     let mut rest = &mut values[..];
