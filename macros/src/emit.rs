@@ -811,7 +811,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 #rest_block
             }
 
-            #[inline]
+            #[inline(always)]
             fn term_flux_block<
                 'a,
                 S: ::frechet::SlotSource<'a, T, N>,
@@ -825,7 +825,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 #block
             }
 
-            #[inline]
+            #[inline(always)]
             fn term_flux_linear_block<'a, S: ::frechet::SlotSource<'a, T, N>>(
                 &self,
                 call: ::frechet::block::BlockCall<'_, T, S>,

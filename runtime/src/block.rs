@@ -193,7 +193,7 @@ impl<T: Real, const M: usize, const N: usize> Kernels<T, M, N> {
     /// A potential with block kernels.
     pub fn blocked<P: BlockKernels<T, M, N> + 'static>(potential: P) -> Self {
         Self {
-            inner: Box::new(crate::assemble::Blocked(potential)),
+            inner: Box::new(crate::assemble::Blocked::new(potential)),
         }
     }
 

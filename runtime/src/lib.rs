@@ -7,7 +7,9 @@
 //! The root re-exports what a user needs; what only generated code calls (the block kernels
 //! of [`block`], the vector helpers of [`kernel`]) is public for it but hidden here.
 
-#![forbid(unsafe_code)]
+// One module calls code compiled for wider vectors than the build's, after checking that
+// the CPU has them (`assemble/kernels.rs`); nothing else is unsafe.
+#![deny(unsafe_code)]
 // Index loops over small const dimensions read like the formulas; boxed closures of q are the
 // public way to give fields, masks and paths.
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
@@ -38,6 +40,7 @@ mod stable_step;
 mod statics;
 mod stencil;
 pub mod symmetric_eigen;
+mod vector_width;
 
 pub use assemble::{Assembly, Projection, Quadrature, Workspace};
 pub use error::{Error, Result, StatePart};
@@ -64,3 +67,4 @@ pub use real::Real;
 pub use scene::{RunSummary, Scene};
 pub use sparse::SparseHessian;
 pub use symmetric_eigen::SymmetricEigen;
+pub use vector_width::VectorWidth;

@@ -15,6 +15,7 @@ use crate::potential::Potential;
 use crate::real::Real;
 use crate::sparse::SparseHessian;
 use crate::stable_step::{largest_eigenvalue, start_vector};
+use crate::vector_width::VectorWidth;
 
 /// Positions and velocities of every grid node at time `t`.
 ///
@@ -49,6 +50,7 @@ pub struct ModelBuilder<T: Real, const M: usize, const N: usize> {
     loads: Loads<T, N>,
     pins: Vec<Pin<T, M, N>>,
     quadrature: Quadrature,
+    vector_width: VectorWidth,
 }
 
 impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
@@ -66,6 +68,14 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
     /// at second order where the body has free boundaries).
     pub fn quadrature(mut self, quadrature: Quadrature) -> Self {
         self.quadrature = quadrature;
+        self
+    }
+
+    /// The vector instructions the potentials' block kernels run on (default
+    /// [`VectorWidth::Widest`]: the widest the CPU runs; a width the CPU does not run falls
+    /// back to the widest narrower one). Every width gives bitwise the same results.
+    pub fn vector_width(mut self, width: VectorWidth) -> Self {
+        self.vector_width = width;
         self
     }
 
@@ -161,7 +171,11 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         let potentials = self
             .potentials
             .into_iter()
-            .map(|p| p(&grid, &rest, self.quadrature))
+            .map(|p| {
+                let mut assembly = p(&grid, &rest, self.quadrature)?;
+                assembly.set_vector_width(self.vector_width);
+                Ok(assembly)
+            })
             .collect::<Result<Vec<_>>>()?;
 
         for (what, v) in self.loads.gravity.iter().map(|g| ("gravity", *g)) {
@@ -324,6 +338,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             loads: Loads::default(),
             pins: Vec::new(),
             quadrature: Quadrature::Reference,
+            vector_width: VectorWidth::Widest,
         }
     }
 

@@ -15,3 +15,4 @@ mod gradient;
 mod implicit;
 mod invariance;
 mod second_variation;
+mod vector_width;

@@ -1,14 +1,34 @@
 //! A potential behind one dynamic call per block of sites ([`crate::block::Kernels`]): the
 //! object-safe face the assembly calls, one method per slot source a block kernel is given,
-//! so that everything around the kernels is compiled once per scalar and dimensions.
+//! so that everything around the kernels is compiled once per scalar and dimensions; and the
+//! run-time choice of the vector instructions the block kernels run on ([`VectorWidth`]).
+
+// Calling a kernel compiled with `#[target_feature]` is unsafe: this module does it only at a
+// width `VectorWidth::supported` granted, which the CPU has reported it runs.
+#![allow(unsafe_code)]
 
 use super::*;
 use crate::block::{
     Accumulate, BlockCall, BlockKernels, Overwrite, Separate, SiteBlock, SumAndDifference,
 };
+use crate::vector_width::VectorWidth;
 
-/// A potential with block kernels ([`crate::block::Kernels::blocked`]).
-pub(crate) struct Blocked<P>(pub(crate) P);
+/// A potential with block kernels ([`crate::block::Kernels::blocked`]), run at `width`
+/// (never wider than the CPU runs: only [`Blocked::new`] and [`ErasedKernels::set_width`]
+/// set it, both through [`VectorWidth::supported`]).
+pub(crate) struct Blocked<P> {
+    potential: P,
+    width: VectorWidth,
+}
+
+impl<P> Blocked<P> {
+    pub(crate) fn new(potential: P) -> Self {
+        Self {
+            potential,
+            width: VectorWidth::Widest.supported(),
+        }
+    }
+}
 
 /// A potential run through its pointwise methods only ([`crate::block::Kernels::pointwise`]).
 pub(crate) struct Pointwise<P>(pub(crate) P);
@@ -21,6 +41,12 @@ macro_rules! erased_kernels {
         /// [`Accumulate`]), `None` where the potential has no block kernels.
         pub(crate) trait ErasedKernels<T: Real, const M: usize, const N: usize>: Send + Sync {
             fn potential(&self) -> &dyn Potential<T, M, N>;
+            /// The vector width the block kernels run at ([`VectorWidth::Portable`] where there
+            /// are none).
+            fn width(&self) -> VectorWidth;
+            /// Runs the block kernels at `width` where the CPU runs it (otherwise the widest
+            /// narrower one); returns the width in effect.
+            fn set_width(&mut self, width: VectorWidth) -> VectorWidth;
             /// [`BlockKernels::term_rest_block`].
             fn rest_block(
                 &self,
@@ -44,7 +70,16 @@ macro_rules! erased_kernels {
             for Blocked<P>
         {
             fn potential(&self) -> &dyn Potential<T, M, N> {
-                &self.0
+                &self.potential
+            }
+
+            fn width(&self) -> VectorWidth {
+                self.width
+            }
+
+            fn set_width(&mut self, width: VectorWidth) -> VectorWidth {
+                self.width = width.supported();
+                self.width
             }
 
             fn rest_block(
@@ -55,23 +90,32 @@ macro_rules! erased_kernels {
                 cache: &mut [&mut [T]],
                 sites: usize,
             ) -> Option<()> {
-                self.0.term_rest_block(term, index, rest, cache, sites)
+                self.potential.term_rest_block(term, index, rest, cache, sites)
             }
 
             fn flux_sites(&self, term: usize, index: &[usize], block: SiteBlock<'_, T, M, N>, density: &mut T) {
-                flux_sites(&self.0, term, index, block, density)
+                flux_sites(&self.potential, term, index, block, density)
             }
 
             fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>) -> Option<()> {
-                self.0.term_flux_linear_block(call, dirs)
+                let p = &self.potential;
+                match self.width {
+                    // SAFETY: `width` is one the CPU runs (see `Blocked`).
+                    #[cfg(target_arch = "x86_64")]
+                    VectorWidth::Avx512 => unsafe { wide::linear_avx512(p, call, dirs) },
+                    // SAFETY: as above.
+                    #[cfg(target_arch = "x86_64")]
+                    VectorWidth::Avx2 => unsafe { wide::linear_avx2(p, call, dirs) },
+                    _ => p.term_flux_linear_block(call, dirs),
+                }
             }
 
             $(
                 fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool) -> Option<()> {
                     if fresh {
-                        self.0.term_flux_block::<_, Overwrite, $pairing>(call)
+                        flux_at::<_, _, _, _, _, Overwrite, $pairing>(&self.potential, self.width, call)
                     } else {
-                        self.0.term_flux_block::<_, Accumulate, $pairing>(call)
+                        flux_at::<_, _, _, _, _, Accumulate, $pairing>(&self.potential, self.width, call)
                     }
                 }
             )*
@@ -82,6 +126,14 @@ macro_rules! erased_kernels {
         {
             fn potential(&self) -> &dyn Potential<T, M, N> {
                 &self.0
+            }
+
+            fn width(&self) -> VectorWidth {
+                VectorWidth::Portable
+            }
+
+            fn set_width(&mut self, _: VectorWidth) -> VectorWidth {
+                VectorWidth::Portable
             }
 
             fn rest_block(
@@ -163,5 +215,72 @@ fn flux_sites<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
     } = block;
     for ((jet, rest), flux) in jets.iter().zip(rests).zip(fluxes.iter_mut()) {
         *density += p.term_flux(term, index, jet, rest, flux);
+    }
+}
+
+/// [`BlockKernels::term_flux_block`] at `width`.
+#[inline(always)]
+fn flux_at<'a, T, const M: usize, const N: usize, P, S, W, F>(
+    p: &P,
+    width: VectorWidth,
+    call: BlockCall<'_, T, S>,
+) -> Option<()>
+where
+    T: Real,
+    P: BlockKernels<T, M, N>,
+    S: SlotSource<'a, T, N>,
+    W: crate::block::FluxWrite,
+    F: crate::block::FacePairing,
+{
+    match width {
+        // SAFETY: `width` is one the CPU runs (see `Blocked`).
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx512 => unsafe { wide::flux_avx512::<T, M, N, P, S, W, F>(p, call) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx2 => unsafe { wide::flux_avx2::<T, M, N, P, S, W, F>(p, call) },
+        _ => p.term_flux_block::<S, W, F>(call),
+    }
+}
+
+/// The block kernels compiled for wider vectors: each function here is the kernel inlined
+/// (generated kernels are `#[inline(always)]`) into a function with the target's features, so
+/// the compiler vectorises its loops over sites with them.
+#[cfg(target_arch = "x86_64")]
+mod wide {
+    use super::*;
+    use crate::block::{FacePairing, FluxWrite};
+
+    macro_rules! wide_kernels {
+        ($($flux:ident, $linear:ident: $features:literal;)*) => {$(
+            #[target_feature(enable = $features)]
+            pub(super) fn $flux<'a, T, const M: usize, const N: usize, P, S, W, F>(
+                p: &P,
+                call: BlockCall<'_, T, S>,
+            ) -> Option<()>
+            where
+                T: Real,
+                P: BlockKernels<T, M, N>,
+                S: SlotSource<'a, T, N>,
+                W: FluxWrite,
+                F: FacePairing,
+            {
+                p.term_flux_block::<S, W, F>(call)
+            }
+
+            #[target_feature(enable = $features)]
+            pub(super) fn $linear<'a, T: Real, const M: usize, const N: usize, P: BlockKernels<T, M, N>>(
+                p: &P,
+                call: BlockCall<'_, T, ValueRows<'a, T>>,
+                dirs: &ValueRows<'a, T>,
+            ) -> Option<()> {
+                p.term_flux_linear_block(call, dirs)
+            }
+        )*};
+    }
+
+    wide_kernels! {
+        flux_avx2, linear_avx2: "avx2";
+        flux_avx512, linear_avx512: "avx512f";
     }
 }

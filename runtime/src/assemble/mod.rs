@@ -157,6 +157,7 @@ use crate::signed_sum::{
 };
 use crate::sparse::SparseHessian;
 use crate::stencil::{place, resolve_slot, site_shift, slot_stencil, SlotAt};
+use crate::vector_width::VectorWidth;
 
 /// One potential discretised on a grid with a rest shape: its discrete energy and the exact
 /// gradient of it.
@@ -218,6 +219,19 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// Number of sites over all site kinds (a term evaluated at several kinds counts each).
     pub fn site_count(&self) -> usize {
         self.plan.kinds.iter().map(|k| k.sites).sum()
+    }
+
+    /// The vector instructions the potential's block kernels run on
+    /// ([`VectorWidth::Portable`] for a potential without block kernels).
+    pub fn vector_width(&self) -> VectorWidth {
+        self.kernels.inner.width()
+    }
+
+    /// Runs the block kernels at `width` where the CPU runs it, otherwise at the widest
+    /// narrower width it does, and returns the width in effect. Every width gives bitwise the
+    /// same results (see [`VectorWidth`]); the default is the widest.
+    pub fn set_vector_width(&mut self, width: VectorWidth) -> VectorWidth {
+        self.kernels.inner.set_width(width)
     }
 
     /// Bytes of rest-shape data one force evaluation reads: the rest caches of the kinds that
