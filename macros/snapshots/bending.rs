@@ -311,7 +311,7 @@ impl<
             }
         }
     }
-    #[inline]
+    #[inline(always)]
     fn term_flux_block<
         'a,
         S: ::frechet::SlotSource<'a, T, N>,
@@ -411,7 +411,7 @@ impl<
             }
         }
     }
-    #[inline]
+    #[inline(always)]
     fn term_flux_linear_block<'a, S: ::frechet::SlotSource<'a, T, N>>(
         &self,
         call: ::frechet::block::BlockCall<'_, T, S>,

@@ -811,6 +811,8 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 #rest_block
             }
 
+            // Always inlined, so that the runtime's copies compiled for wider vectors
+            // (`#[target_feature]`) hold the whole kernel and vectorise it with them.
             #[inline(always)]
             fn term_flux_block<
                 'a,
