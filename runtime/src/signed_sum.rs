@@ -11,9 +11,16 @@
 //! slot is formed by [`SignedSlot`]. [`combine_points`] evaluates the same sums at one site,
 //! operation for operation, so that values computed any of these ways agree bit for bit (the
 //! rest shape's slots at set-up and the body's in an evaluation: `E_h(s) = 0` exactly).
+//!
+//! The passes of two runs of groups (the gather's, [`two_runs_of`]) also run compiled for
+//! AVX2 or AVX-512 where the CPU has them: calling those copies is the unsafe this module
+//! allows, only at the width [`VectorWidth::detect`] reports.
+
+#![allow(unsafe_code)]
 
 use crate::potential::{SlotOrders, SlotRows, SlotSource};
 use crate::real::Real;
+use crate::vector_width::VectorWidth;
 
 /// `Σ_g scale_g · (Σ pos_g − Σ neg_g)` over groups `g`, the sources of type `E` (a stencil
 /// point, a tap on a ring of rows). Groups are summed in order, and within a group the
@@ -857,6 +864,51 @@ fn two_runs_of<
     rows: Rows,
     overwrite: bool,
 ) {
+    // The same operations at every width (no fused multiply-adds, no reordered sums), so
+    // the result is bitwise the same whichever runs.
+    match VectorWidth::detect() {
+        // SAFETY: the CPU runs the width `detect` reports.
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx512 => unsafe {
+            wide::two_runs_avx512::<T, P1, Q1, G1, D1, R1, P2, Q2, G2, D2, R2, STEP>(
+                first, second, out, rows, overwrite,
+            )
+        },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx2 => unsafe {
+            wide::two_runs_avx2::<T, P1, Q1, G1, D1, R1, P2, Q2, G2, D2, R2, STEP>(
+                first, second, out, rows, overwrite,
+            )
+        },
+        _ => two_runs_body::<T, P1, Q1, G1, D1, R1, P2, Q2, G2, D2, R2, STEP>(
+            first, second, out, rows, overwrite,
+        ),
+    }
+}
+
+/// [`two_runs_of`]'s pass, inlined into each width's copy.
+#[inline(always)]
+fn two_runs_body<
+    T: Real,
+    const P1: usize,
+    const Q1: usize,
+    const G1: usize,
+    const D1: bool,
+    const R1: u8,
+    const P2: usize,
+    const Q2: usize,
+    const G2: usize,
+    const D2: bool,
+    const R2: u8,
+    const STEP: usize,
+>(
+    first: RunRows<'_, T, P1, Q1, G1>,
+    second: RunRows<'_, T, P2, Q2, G2>,
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
     for c in 0..rows.components {
         let (first, second) = (
             component_rows::<T, P1, Q1, G1, R1>(&first, rows, c),
@@ -1313,8 +1365,113 @@ pub(crate) fn combine_points<T: Real, E, const N: usize>(
     acc
 }
 
+/// [`two_runs_of`] compiled for wider vectors (the gather's passes, most of the time the force
+/// spends outside the kernels).
+#[cfg(target_arch = "x86_64")]
+mod wide {
+    use super::*;
+
+    macro_rules! wide_two_runs {
+        ($($name:ident: $features:literal;)*) => {$(
+            #[target_feature(enable = $features)]
+            pub(super) fn $name<
+    T: Real,
+    const P1: usize,
+    const Q1: usize,
+    const G1: usize,
+    const D1: bool,
+    const R1: u8,
+    const P2: usize,
+    const Q2: usize,
+    const G2: usize,
+    const D2: bool,
+    const R2: u8,
+    const STEP: usize,
+>(
+    first: RunRows<'_, T, P1, Q1, G1>,
+    second: RunRows<'_, T, P2, Q2, G2>,
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+                two_runs_body::<T, P1, Q1, G1, D1, R1, P2, Q2, G2, D2, R2, STEP>(first, second, out, rows, overwrite)
+            }
+        )*};
+    }
+
+    wide_two_runs! {
+        two_runs_avx2: "avx2";
+        two_runs_avx512: "avx512f";
+    }
+}
+
 #[cfg(test)]
 mod tests {
+
+    /// The gather's pass compiled for AVX2 and AVX-512 gives the portable pass's bits, for
+    /// one run and for two, writing and adding, contiguous and interleaved, at lengths that
+    /// leave remainders for every vector width.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_two_runs_match_the_portable_bits() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let rows_of = |len: usize, next: &mut dyn FnMut() -> f64| -> Vec<Vec<f64>> {
+            (0..6)
+                .map(|_| (0..3 * (len + 4)).map(|_| next()).collect())
+                .collect()
+        };
+        let wide = [
+            ("avx2", std::arch::is_x86_feature_detected!("avx2")),
+            ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
+        ];
+        for len in [1, 7, 8, 17, 64, 131] {
+            let data = rows_of(len, &mut next);
+            let r = |k: usize| &data[k][..];
+            let first: RunRows<'_, f64, 2, 1, 2> = ([[r(0), r(1)], [r(2), r(3)]], [[r(4)], [r(5)]]);
+            let second: RunRows<'_, f64, 1, 1, 1> = ([[r(3)]], [[r(0)]]);
+            for (stride, components) in [(len + 4, 3), (1, 3)] {
+                let rows = Rows {
+                    len,
+                    components,
+                    out_stride: stride,
+                    src_stride: len + 4,
+                };
+                for overwrite in [true, false] {
+                    let start: Vec<f64> = (0..3 * len + 12).map(|_| next()).collect();
+                    let run = |width: &str| {
+                        let mut out = start.clone();
+                        macro_rules! pass {
+                            ($($f:ident)::+, $step:literal) => {
+                                $($f)::+::<f64, 2, 1, 2, false, 0, 1, 1, 1, false, 0, $step>(
+                                    first, second, &mut out, rows, overwrite,
+                                )
+                            };
+                        }
+                        // SAFETY: each wide copy runs only where the CPU reports its features.
+                        match (width, stride) {
+                            ("avx2", 1) => unsafe { pass!(wide::two_runs_avx2, 3) },
+                            ("avx2", _) => unsafe { pass!(wide::two_runs_avx2, 1) },
+                            ("avx512f", 1) => unsafe { pass!(wide::two_runs_avx512, 3) },
+                            ("avx512f", _) => unsafe { pass!(wide::two_runs_avx512, 1) },
+                            (_, 1) => pass!(two_runs_body, 3),
+                            _ => pass!(two_runs_body, 1),
+                        }
+                        out.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+                    };
+                    let portable = run("portable");
+                    for (width, _) in wide.iter().filter(|(_, has)| *has) {
+                        assert_eq!(run(width), portable, "{width}, len {len}, stride {stride}");
+                    }
+                }
+            }
+        }
+    }
     use super::*;
 
     /// `count` rows of `n` deterministic values `((k a + i b) mod m) · step − shift`.
