@@ -7,8 +7,9 @@
 //! The root re-exports what a user needs; what only generated code calls (the block kernels
 //! of [`block`], the vector helpers of [`kernel`]) is public for it but hidden here.
 
-// Two modules call code compiled for wider vectors than the build's, after checking that
-// the CPU has them (`assemble/kernels.rs`, `signed_sum.rs`); nothing else is unsafe.
+// Three modules call code compiled for wider vectors than the build's, after checking that
+// the CPU has them (`assemble/kernels.rs`, `assemble/second_variation.rs`, `signed_sum.rs`);
+// nothing else is unsafe.
 #![deny(unsafe_code)]
 // Index loops over small const dimensions read like the formulas; boxed closures of q are the
 // public way to give fields, masks and paths.

@@ -26,6 +26,11 @@
 //! arrays directly (no windows of transposed rows, no slots formed inside the kernel, no
 //! fused gather): a product costs five to seven force evaluations (`BENCHMARKS.md`).
 
+// The block path runs compiled for the kernels' vector width (AVX2, AVX-512) where the
+// potential's kernels do: calling those copies is the unsafe this module allows, only at a
+// width `VectorWidth::supported` granted.
+#![allow(unsafe_code)]
+
 use super::*;
 
 /// The linearised fluxes of every kind of every potential of one model or assembly, band by
@@ -320,7 +325,19 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             && kind.batch.iter().all(|be| be.linear)
             && slots * N <= MAX_ROWS;
         if blocked {
-            self.linearise_blocks(p, kind, runs, first, x, v, buf);
+            match p.width() {
+                // SAFETY: the kernels' width is one the CPU runs (`Blocked`).
+                #[cfg(target_arch = "x86_64")]
+                crate::vector_width::VectorWidth::Avx512 => unsafe {
+                    self.linearise_blocks_avx512(p, kind, runs, first, x, v, buf)
+                },
+                // SAFETY: as above.
+                #[cfg(target_arch = "x86_64")]
+                crate::vector_width::VectorWidth::Avx2 => unsafe {
+                    self.linearise_blocks_avx2(p, kind, runs, first, x, v, buf)
+                },
+                _ => self.linearise_blocks(p, kind, runs, first, x, v, buf),
+            }
             return;
         }
         let potential = p.potential();
@@ -356,6 +373,39 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// into `out` (from the site based at node `first` on, slot after slot), clearing them
     /// as they are read. Scratch lives on the stack, so a product allocates nothing.
     #[allow(clippy::too_many_arguments)]
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn linearise_blocks_avx512(
+        &self,
+        p: &dyn ErasedKernels<T, M, N>,
+        kind: &Kind<T, M, N>,
+        runs: &[Run],
+        first: usize,
+        x: &[[T; N]],
+        v: &[[T; N]],
+        out: &mut [[T; N]],
+    ) {
+        self.linearise_blocks(p, kind, runs, first, x, v, out)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn linearise_blocks_avx2(
+        &self,
+        p: &dyn ErasedKernels<T, M, N>,
+        kind: &Kind<T, M, N>,
+        runs: &[Run],
+        first: usize,
+        x: &[[T; N]],
+        v: &[[T; N]],
+        out: &mut [[T; N]],
+    ) {
+        self.linearise_blocks(p, kind, runs, first, x, v, out)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn linearise_blocks(
         &self,
         p: &dyn ErasedKernels<T, M, N>,
@@ -464,6 +514,7 @@ fn ones<T: Real>() -> [T; MAX_ROWS] {
 /// both agree bit for bit, as straight passes over the sites where a group has at most
 /// [`MAX_SOURCES`] points.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn slot_rows<T: Real, const N: usize>(
     points: &SignedSum<T, isize>,
     x: &[[T; N]],
