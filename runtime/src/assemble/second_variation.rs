@@ -373,38 +373,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// into `out` (from the site based at node `first` on, slot after slot), clearing them
     /// as they are read. Scratch lives on the stack, so a product allocates nothing.
     #[allow(clippy::too_many_arguments)]
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn linearise_blocks_avx512(
-        &self,
-        p: &dyn ErasedKernels<T, M, N>,
-        kind: &Kind<T, M, N>,
-        runs: &[Run],
-        first: usize,
-        x: &[[T; N]],
-        v: &[[T; N]],
-        out: &mut [[T; N]],
-    ) {
-        self.linearise_blocks(p, kind, runs, first, x, v, out)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn linearise_blocks_avx2(
-        &self,
-        p: &dyn ErasedKernels<T, M, N>,
-        kind: &Kind<T, M, N>,
-        runs: &[Run],
-        first: usize,
-        x: &[[T; N]],
-        v: &[[T; N]],
-        out: &mut [[T; N]],
-    ) {
-        self.linearise_blocks(p, kind, runs, first, x, v, out)
-    }
-
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn linearise_blocks(
         &self,
@@ -498,6 +466,37 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
         }
     }
+}
+
+/// [`Plan::linearise_blocks`] compiled for the kernels' wider vector widths.
+#[cfg(target_arch = "x86_64")]
+macro_rules! wide_linearise_blocks {
+    ($($name:ident: $features:literal;)*) => {
+        impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
+            $(
+                #[allow(clippy::too_many_arguments)]
+                #[target_feature(enable = $features)]
+                fn $name(
+                    &self,
+                    p: &dyn ErasedKernels<T, M, N>,
+                    kind: &Kind<T, M, N>,
+                    runs: &[Run],
+                    first: usize,
+                    x: &[[T; N]],
+                    v: &[[T; N]],
+                    out: &mut [[T; N]],
+                ) {
+                    self.linearise_blocks(p, kind, runs, first, x, v, out)
+                }
+            )*
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+wide_linearise_blocks! {
+    linearise_blocks_avx2: "avx2";
+    linearise_blocks_avx512: "avx512f";
 }
 
 /// Sites a linearised block kernel call covers: its scratch rows live on the stack.
