@@ -269,10 +269,14 @@ fn two_threads<T: Real>(bencher: Bencher, case: Case) {
 /// against the whole at the same size.
 #[divan::bench(args = [Part::Stretch, Part::Shear, Part::Bending], sample_count = 30, max_time = 2)]
 fn generated_part(bencher: Bencher, part: Part) {
-    let n = 256;
+    one_thread_model(bencher, 256, part, Quadrature::Reference);
+}
+
+/// The force of `part` of the potentials with `quadrature` on the `n × n` body, one thread.
+fn one_thread_model(bencher: Bencher, n: usize, part: Part, quadrature: Quadrature) {
     let body = Body::<f64>::new([n, n], [1.0, 1.0]);
     let (grid, rest) = (body.model.grid().clone(), body.model.rest_shape());
-    let model = Body::<f64>::model(grid, rest, part, Quadrature::Reference);
+    let model = Body::<f64>::model(grid, rest, part, quadrature);
     let mut force = vec![[0.0; 3]; n * n];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -291,15 +295,5 @@ fn generated_part(bencher: Bencher, part: Part) {
     (1024, Quadrature::Reference), (1024, Quadrature::SecondOrder),
 ], sample_count = 30, max_time = 2)]
 fn quadrature(bencher: Bencher, (n, quadrature): (usize, Quadrature)) {
-    let body = Body::<f64>::new([n, n], [1.0, 1.0]);
-    let (grid, rest) = (body.model.grid().clone(), body.model.rest_shape());
-    let model = Body::<f64>::model(grid, rest, Part::All, quadrature);
-    let mut force = vec![[0.0; 3]; n * n];
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    bencher.counter(ItemsCount::new(n * n)).bench_local(|| {
-        pool.install(|| black_box(model.internal_force(&body.x, 0.0, &mut force).unwrap()))
-    });
+    one_thread_model(bencher, n, Part::All, quadrature);
 }

@@ -298,6 +298,16 @@ impl Sum for Counted {
     }
 }
 
+/// Functions of one argument that count as "other".
+macro_rules! counted_other {
+    ($($f:ident),*) => {$(
+        fn $f(self) -> Self {
+            count(3);
+            Counted(self.0.$f())
+        }
+    )*};
+}
+
 impl Real for Counted {
     const ZERO: Self = Counted(0.0);
     const ONE: Self = Counted(1.0);
@@ -316,30 +326,7 @@ impl Real for Counted {
         count(2);
         Counted(self.0.sqrt())
     }
-    fn exp(self) -> Self {
-        count(3);
-        Counted(self.0.exp())
-    }
-    fn ln(self) -> Self {
-        count(3);
-        Counted(self.0.ln())
-    }
-    fn sin(self) -> Self {
-        count(3);
-        Counted(self.0.sin())
-    }
-    fn cos(self) -> Self {
-        count(3);
-        Counted(self.0.cos())
-    }
-    fn tan(self) -> Self {
-        count(3);
-        Counted(self.0.tan())
-    }
-    fn tanh(self) -> Self {
-        count(3);
-        Counted(self.0.tanh())
-    }
+    counted_other!(exp, ln, sin, cos, tan, tanh);
     fn atan2(self, x: Self) -> Self {
         count(3);
         Counted(self.0.atan2(x.0))

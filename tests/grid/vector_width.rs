@@ -107,6 +107,16 @@ fn rest<T: Real, const M: usize>(q: &[T; M]) -> [T; 3] {
     core::array::from_fn(|c| q.get(c).copied().unwrap_or(T::ZERO))
 }
 
+/// Stretch, shear and bending of the cloth examples on `grid`.
+fn builtins<T: Real>(grid: &Grid<T, 2>) -> ModelBuilder<T, 2, 3> {
+    let t = T::from_f64;
+    Model::builder(grid.clone())
+        .rest_shape(rest)
+        .potential(Stretch::new([t(300.0), t(200.0)]))
+        .potential(Shear::new([[T::ZERO, t(20.0)], [t(20.0), T::ZERO]]))
+        .potential(Bending::new([t(2e-3), t(3e-3)]))
+}
+
 #[test]
 fn every_vector_width_gives_the_portable_bits() {
     println!("this CPU runs up to {:?}", VectorWidth::detect());
@@ -122,22 +132,8 @@ fn every_vector_width_gives_the_portable_bits() {
     }
     let grid = grids::<2>().remove(0).1;
     let (x, v) = state(&grid, 75);
-    let builtins = || {
-        Model::builder(grid.clone())
-            .rest_shape(rest)
-            .potential(Stretch::new([300.0, 200.0]))
-            .potential(Shear::new([[0.0, 20.0], [20.0, 0.0]]))
-            .potential(Bending::new([2e-3, 3e-3]))
-    };
-    check_model("the built-ins fused", &x, &v, builtins);
+    check_model("the built-ins fused", &x, &v, || builtins(&grid));
     let grid = Grid::<f32, 2>::from_box_nodes([0.0; 2], [1.0, 0.7], [23, 19]).unwrap();
     let (x, v) = state(&grid, 90);
-    let builtins = || {
-        Model::builder(grid.clone())
-            .rest_shape(rest)
-            .potential(Stretch::new([300.0f32, 200.0]))
-            .potential(Shear::new([[0.0f32, 20.0], [20.0, 0.0]]))
-            .potential(Bending::new([2e-3f32, 3e-3]))
-    };
-    check_model("the f32 built-ins fused", &x, &v, builtins);
+    check_model("the f32 built-ins fused", &x, &v, || builtins(&grid));
 }
