@@ -6,7 +6,7 @@
 use std::f64::consts::PI;
 
 use frechet::potentials::{Bending, Shear, Stretch};
-use frechet::{Grid, Model, Real};
+use frechet::{Grid, Model, ModelBuilder, Real};
 
 /// The rest shape's cylinder radius and the coefficients of the baseline.
 const RADIUS: f64 = 0.5;
@@ -34,6 +34,20 @@ fn deformed(q: [f64; 2]) -> [f64; 3] {
 /// The model on `n × n` nodes and the state to evaluate it at, both computed in f64 and
 /// rounded to `T`.
 pub fn cloth<T: Real>(n: usize) -> frechet::Result<(Model<T, 2, 3>, Vec<[T; 3]>)> {
+    cloth_with(n, |builder| builder)
+}
+
+/// [`cloth`] without the builder's precision check, for measuring what f32 loses on grids it
+/// refuses.
+#[allow(dead_code)]
+pub fn cloth_unchecked<T: Real>(n: usize) -> frechet::Result<(Model<T, 2, 3>, Vec<[T; 3]>)> {
+    cloth_with(n, ModelBuilder::skip_precision_check)
+}
+
+fn cloth_with<T: Real>(
+    n: usize,
+    options: impl FnOnce(ModelBuilder<T, 2, 3>) -> ModelBuilder<T, 2, 3>,
+) -> frechet::Result<(Model<T, 2, 3>, Vec<[T; 3]>)> {
     let grid = Grid::<T, 2>::from_box_nodes([T::ZERO; 2], [T::ONE; 2], [n, n])?;
     let at = |i: usize, f: fn([f64; 2]) -> [f64; 3]| {
         let q = grid.q(i).map(|c| c.to_f64());
@@ -42,12 +56,12 @@ pub fn cloth<T: Real>(n: usize) -> frechet::Result<(Model<T, 2, 3>, Vec<[T; 3]>)
     let x: Vec<[T; 3]> = (0..grid.len()).map(|i| at(i, deformed)).collect();
     let rest: Vec<[T; 3]> = (0..grid.len()).map(|i| at(i, rest)).collect();
     let t = T::from_f64;
-    let model = Model::builder(grid)
+    let builder = Model::builder(grid)
         .rest_positions(rest)
         .potential(Stretch::new([t(STRETCH); 2]))
         // The baseline's shear is over the ordered pairs (1, 2) and (2, 1).
         .potential(Shear::new([[T::ZERO, t(SHEAR)], [t(SHEAR), T::ZERO]]))
-        .potential(Bending::new([t(BENDING); 2]))
-        .build()?;
+        .potential(Bending::new([t(BENDING); 2]));
+    let model = options(builder).build()?;
     Ok((model, x))
 }

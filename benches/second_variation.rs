@@ -35,6 +35,8 @@ impl<T: Real> Sheet<T> {
             .potential(Stretch::new([t(300.0), t(200.0)]))
             .potential(Shear::new([[t(20.0); 2]; 2]))
             .potential(Bending::new([t(2e-5), t(3e-5)]))
+            // Speed only (see `benches/precision.rs` for what f32 loses on fine grids).
+            .skip_precision_check()
             .build()
             .unwrap();
         let h = 0.2 / n as f64;

@@ -105,6 +105,9 @@ fn run<T: Real>(sides: &[Side], n: usize, evaluations: usize) {
                     .potential(Stretch::new(c.stretch))
                     .potential(Shear::new([[T::ZERO, c.shear[0]], [c.shear[1], T::ZERO]]))
                     .potential(Bending::new(c.bending))
+                    // A measurement of speed: f32 on a fine grid is timed even where the
+                    // builder would refuse it as too imprecise.
+                    .skip_precision_check()
                     .build()
                     .expect("a valid sheet");
                 Box::new(move |f| {

@@ -70,6 +70,23 @@ pub enum Error {
     /// No rest shape was given.
     #[error("the model has no rest shape")]
     MissingRestShape,
+    /// Rounding positions to the model's scalar takes more of the slots a potential reads than
+    /// [`crate::MAX_SLOT_ROUNDING`] (see [`crate::SlotRounding`]).
+    #[error(
+        "{scalar} cannot resolve this scene: rest positions up to {size:.3e} from the origin, \
+         rounded to {scalar}, lose about {percent:.1} % of a typical derivative of order \
+         {order} over {cells} cells (the limit is {limit} %); build the model in f64, on a \
+         coarser grid or nearer the origin, or call ModelBuilder::skip_precision_check to \
+         build it anyway"
+    )]
+    Unresolved {
+        scalar: &'static str,
+        order: u32,
+        cells: usize,
+        size: f64,
+        percent: f64,
+        limit: f64,
+    },
     /// A rest shape given per node has the wrong number of nodes.
     #[error("rest shape has {got} nodes, but the grid has {expected}")]
     RestShapeLength { expected: usize, got: usize },

@@ -33,6 +33,7 @@ pub mod model;
 pub mod newton;
 pub mod potential;
 pub mod real;
+pub mod resolution;
 pub mod scene;
 mod signed_sum;
 pub mod solve;
@@ -65,6 +66,7 @@ pub use solve::LinearSolver;
 #[doc(hidden)]
 pub use potential::{SlotOrders, SlotRows, SlotSource};
 pub use real::Real;
+pub use resolution::{SlotRounding, MAX_SLOT_ROUNDING};
 pub use scene::{RunSummary, Scene};
 pub use sparse::SparseHessian;
 pub use symmetric_eigen::SymmetricEigen;

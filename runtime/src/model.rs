@@ -13,6 +13,7 @@ use crate::field::Field;
 use crate::grid::Grid;
 use crate::potential::Potential;
 use crate::real::Real;
+use crate::resolution::{SlotRounding, MAX_SLOT_ROUNDING};
 use crate::sparse::SparseHessian;
 use crate::stable_step::{largest_eigenvalue, start_vector};
 use crate::vector_width::VectorWidth;
@@ -51,6 +52,7 @@ pub struct ModelBuilder<T: Real, const M: usize, const N: usize> {
     pins: Vec<Pin<T, M, N>>,
     quadrature: Quadrature,
     vector_width: VectorWidth,
+    precision_check: bool,
 }
 
 impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
@@ -76,6 +78,15 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
     /// back to the widest narrower one). Every width gives bitwise the same results.
     pub fn vector_width(mut self, width: VectorWidth) -> Self {
         self.vector_width = width;
+        self
+    }
+
+    /// Builds the model even where rounding its positions to `T` takes more than
+    /// [`crate::MAX_SLOT_ROUNDING`] of the slots its potentials read ([`Error::Unresolved`]
+    /// otherwise): for measurements of that loss, or a scene whose state stays far smoother
+    /// than the estimate assumes.
+    pub fn skip_precision_check(mut self) -> Self {
+        self.precision_check = false;
         self
     }
 
@@ -177,6 +188,18 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                 Ok(assembly)
             })
             .collect::<Result<Vec<_>>>()?;
+        let order = potentials.iter().map(Assembly::slot_order).max();
+        let slot_rounding = SlotRounding::of(&grid, &rest, order.unwrap_or(0));
+        if self.precision_check && slot_rounding.estimate > MAX_SLOT_ROUNDING {
+            return Err(Error::Unresolved {
+                scalar: std::any::type_name::<T>(),
+                order: slot_rounding.order,
+                cells: slot_rounding.cells,
+                size: slot_rounding.size,
+                percent: 100.0 * slot_rounding.estimate,
+                limit: 100.0 * MAX_SLOT_ROUNDING,
+            });
+        }
 
         for (what, v) in self.loads.gravity.iter().map(|g| ("gravity", *g)) {
             if !v.is_finite() {
@@ -304,6 +327,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             pinned,
             path_pins,
             paths,
+            slot_rounding,
         })
     }
 }
@@ -325,6 +349,7 @@ pub struct Model<T: Real, const M: usize, const N: usize> {
     /// (node, index into `paths`) for nodes following a path.
     path_pins: Vec<(usize, usize)>,
     paths: Vec<PinPath<T, M, N>>,
+    slot_rounding: SlotRounding,
 }
 
 impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
@@ -339,6 +364,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             pins: Vec::new(),
             quadrature: Quadrature::Reference,
             vector_width: VectorWidth::Widest,
+            precision_check: true,
         }
     }
 
@@ -352,15 +378,24 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         self.potentials.assemblies()
     }
 
+    /// How much of a typical slot value rounding the rest positions to `T` takes (checked
+    /// against [`crate::MAX_SLOT_ROUNDING`] when the model was built).
+    pub fn slot_rounding(&self) -> SlotRounding {
+        self.slot_rounding
+    }
+
     /// The rest shape, one position per node.
     pub fn rest_shape(&self) -> &[[T; N]] {
         &self.rest
     }
 
     /// Replaces the rest shape of every potential (e.g. a rest shape that changes in time).
+    /// [`Model::slot_rounding`] follows it, but is not checked again: a rest shape that moves
+    /// in time should not stop a run.
     pub fn set_rest_shape(&mut self, rest: Vec<[T; N]>) -> Result<()> {
         check_positions(&self.grid, &rest)?;
         self.potentials.set_rest_shape(&rest)?;
+        self.slot_rounding = SlotRounding::of(&self.grid, &rest, self.slot_rounding.order);
         self.rest = rest;
         Ok(())
     }

@@ -209,6 +209,18 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         self.kernels.potential().name()
     }
 
+    /// The highest derivative order any of the potential's terms reads (0, 1 or 2).
+    pub fn slot_order(&self) -> u32 {
+        let order = |slot: &Slot| match slot {
+            Slot::Value => 0,
+            Slot::D1(_) => 1,
+            Slot::D2(..) => 2,
+        };
+        let terms = self.kernels.potential().terms();
+        let reads = terms.iter().flat_map(|t| t.reads.iter());
+        reads.map(order).max().unwrap_or(0)
+    }
+
     /// Replaces the rest shape (recomputing the rest jets at every site).
     pub fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
         check_positions(&self.plan.grid, rest)?;

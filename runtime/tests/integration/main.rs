@@ -19,6 +19,7 @@ mod gradient;
 mod invariance;
 mod measure;
 mod output;
+mod precision;
 mod quadrature;
 mod second_variation;
 mod symmetric_eigen;
