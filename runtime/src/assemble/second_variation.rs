@@ -9,22 +9,26 @@
 //!    slots of `x` and of `v` (the same stencils). Where every evaluation of the kind has a
 //!    linearised block kernel ([`crate::block::BlockKernels::term_flux_linear_block`], which
 //!    `potential!` generates), blocks of sites at once: the slots of both into rows of values
-//!    in straight passes ([`slot_rows`]), the kernel vectorised across the sites over the
-//!    force's rest cache. Otherwise site by site: jets, and every evaluation's
-//!    [`Potential::term_flux_linear`] into one flux, each mixed slot's two entries added
-//!    ([`take`]). Either way each body slot's linearised flux goes into the band's buffer of
-//!    the kind, indexed by base node, slot after slot, zero where no site is.
+//!    in straight passes over coordinate-major copies of `x` and `v` ([`slot_rows`]; each
+//!    group of a stencil one fused pass for the shapes stencils have), the kernel vectorised
+//!    across the sites over the force's rest cache. Otherwise site by site: jets, and every
+//!    evaluation's [`Potential::term_flux_linear`] into one flux, each mixed slot's two
+//!    entries added ([`take`]). Either way each body slot's linearised flux goes into the
+//!    band's buffer of the kind, coordinate-major by base node, slot after slot, zero where
+//!    no site is.
 //! 2. *Gather*: each node's result is a fixed-order sum over (potential, kind, slot, stencil
 //!    point) of `V · w · buf[n − offset]`, the transposed stencils as in the force. A site's
 //!    fluxes do not depend on the band that computes them, so the result is bitwise the same
-//!    for any number of threads. A row of nodes takes one pass per stencil point over the row
-//!    (a straight loop over consecutive sites), not one signed sum per node.
+//!    for any number of threads and wherever the bands are cut. A row of nodes takes one
+//!    straight pass per stencil point and component over the row into coordinate-major
+//!    rows, written out once.
 //!
-//! The buffers live in the caller's [`Workspace`] (sized once per model or assembly, then
-//! rewritten in place: places without a site stay zero), and a band's scratch on the stack,
-//! so an evaluation allocates nothing. Unlike the force path, slots are formed from node
-//! arrays directly (no windows of transposed rows, no slots formed inside the kernel, no
-//! fused gather): a product costs five to seven force evaluations (`BENCHMARKS.md`).
+//! The block path and the gather run compiled for the kernels' vector width. The buffers live
+//! in the caller's [`Workspace`] (sized once per model or assembly, the bands cut at least two
+//! a thread of the pool of the first call, then rewritten in place: places without a site stay
+//! zero), so an evaluation allocates nothing. Unlike the force path there are no windows of
+//! transposed rows, no slots formed inside the kernel and no fused gather: a product costs
+//! three and a half to four and a half force evaluations (`BENCHMARKS.md`).
 
 // The block path runs compiled for the kernels' vector width (AVX2, AVX-512) where the
 // potential's kernels do: calling those copies is the unsafe this module allows, only at a
@@ -43,9 +47,26 @@ pub(super) struct SecondBuffers<T, const N: usize> {
     /// Node rows a band owns (the last band may own fewer).
     band_rows: usize,
     kinds: Vec<KindTaps<T>>,
-    bands: Vec<Vec<BandBuffer<T, N>>>,
+    bands: Vec<Band<T>>,
     direction: Vec<[T; N]>,
+    /// `x` and `v` (zero at nodes that are not free) coordinate-major: component `c` of node
+    /// `n` at `[c * nodes + n]`, so that slots are formed in straight passes.
+    xs: Vec<T>,
+    vs: Vec<T>,
 }
+
+/// One band's buffers: every kind's linearised fluxes, and the rows its gather sums into.
+struct Band<T> {
+    kinds: Vec<BandBuffer<T>>,
+    /// `N` rows of a node row each, coordinate-major.
+    acc: Vec<T>,
+    /// A linearised block call's rows ([`Plan::linearise_blocks`]): slots of `x`, of `v`,
+    /// fluxes (zero between calls), densities.
+    scratch: Vec<T>,
+}
+
+/// The rows of one kind of slot in a linearised block call's scratch.
+const SCRATCH_ROWS: usize = MAX_ROWS * LINEAR_BLOCK;
 
 /// One kind's transposed stencils as taps.
 struct KindTaps<T> {
@@ -57,12 +78,13 @@ struct KindTaps<T> {
     reach: (isize, isize),
 }
 
-/// One kind's linearised fluxes at the site rows one band's gather reads: body slot `s` of
-/// the site based at node `g` at `fluxes[(g − rows.start · row_len) · slots + s]`, zero where
-/// no site is.
-struct BandBuffer<T, const N: usize> {
+/// One kind's linearised fluxes at the site rows one band's gather reads, coordinate-major:
+/// component `c` of body slot `s` of the site based at node `g` at
+/// `fluxes[(s · N + c) · sites + g − rows.start · row_len]` (`sites` the places of `rows`),
+/// zero where no site is.
+struct BandBuffer<T> {
     rows: Range<usize>,
-    fluxes: Vec<[T; N]>,
+    fluxes: Vec<T>,
 }
 
 /// About this many bytes of linearised fluxes a band holds, so that they are still in cache
@@ -82,6 +104,9 @@ impl<T: Real, const N: usize> SecondBuffers<T, N> {
         if fits {
             return;
         }
+        let nodes = assemblies.first().map_or(0, |a| a.plan.grid.len());
+        self.xs = vec![T::ZERO; N * nodes];
+        self.vs = vec![T::ZERO; N * nodes];
         self.owner = owner;
         self.kinds = assemblies
             .iter()
@@ -104,12 +129,19 @@ impl<T: Real, const N: usize> SecondBuffers<T, N> {
         let lay = &first.plan.layout;
         let slots: usize = self.kinds.iter().map(|k| k.slots).sum();
         let row_bytes = lay.row_len * slots.max(1) * core::mem::size_of::<[T; N]>();
-        self.band_rows = (BAND_BYTES / row_bytes.max(1)).max(4).min(lay.rows.max(1));
+        // Bands small enough to stay in cache, and at least two a thread of the pool this
+        // first call runs in (a band's result does not depend on where bands are cut).
+        let per_thread = lay.rows.div_ceil(2 * rayon::current_num_threads());
+        self.band_rows = (BAND_BYTES / row_bytes.max(1))
+            .min(per_thread)
+            .max(4)
+            .min(lay.rows.max(1));
         let (rows, row_len) = (lay.rows as isize, lay.row_len as isize);
         self.bands = (0..lay.rows.div_ceil(self.band_rows))
             .map(|b| {
                 let own = b * self.band_rows..((b + 1) * self.band_rows).min(lay.rows);
-                self.kinds
+                let kinds = self
+                    .kinds
                     .iter()
                     .map(|k| {
                         // Node `n` reads the site `n − o`: the band's nodes, the sites from
@@ -121,10 +153,15 @@ impl<T: Real, const N: usize> SecondBuffers<T, N> {
                         let r1 = (hi.div_euclid(row_len) + 1).clamp(0, rows) as usize;
                         BandBuffer {
                             rows: r0..r1,
-                            fluxes: vec![[T::ZERO; N]; (r1 - r0) * lay.row_len * k.slots],
+                            fluxes: vec![T::ZERO; (r1 - r0) * lay.row_len * k.slots * N],
                         }
                     })
-                    .collect()
+                    .collect();
+                Band {
+                    kinds,
+                    acc: vec![T::ZERO; N * lay.row_len],
+                    scratch: vec![T::ZERO; 3 * SCRATCH_ROWS + LINEAR_BLOCK],
+                }
             })
             .collect();
     }
@@ -188,6 +225,8 @@ pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
         kinds,
         bands,
         direction,
+        xs,
+        vs,
         ..
     } = &mut ws.second;
     let v = match free {
@@ -203,64 +242,152 @@ pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
         }
     };
     let (grid, row_len) = (&first.plan.grid, first.plan.layout.row_len);
-    let nodes = grid.len() as isize;
+    transpose_nodes(x, xs);
+    transpose_nodes(v, vs);
+    let (xs, vs) = (&xs[..], &vs[..]);
     let (kinds, band_rows) = (&*kinds, *band_rows);
+    let width = first.kernels.inner.width();
     // Band by band: every kind's linearised fluxes at the site rows the band's gather reads,
     // then the gather of its node rows, while those fluxes are in cache. A site's fluxes do
     // not depend on the band that computes them, and each node's sum is in a fixed order.
     out.par_chunks_mut(band_rows * row_len)
         .zip(bands.par_iter_mut())
         .enumerate()
-        .map(|(b, (band_out, buffers))| {
+        .map(|(b, (band_out, band))| {
             let plans = assemblies
                 .iter()
                 .flat_map(|a| a.plan.kinds.iter().map(move |kind| (a, kind)));
-            for ((a, kind), buf) in plans.zip(buffers.iter_mut()) {
+            for ((a, kind), buf) in plans.zip(band.kinds.iter_mut()) {
                 if kind.body.is_empty() || buf.rows.is_empty() {
                     continue;
                 }
+                let nodes = Nodes { x, xs, v, vs };
                 a.plan.linearise_rows(
                     &*a.kernels.inner,
                     kind,
                     buf.rows.clone(),
-                    x,
+                    &nodes,
                     t,
-                    v,
                     &mut buf.fluxes,
+                    &mut band.scratch,
                 );
             }
-            let mut finite = true;
-            for (i, row) in band_out.chunks_mut(row_len).enumerate() {
-                let r = b * band_rows + i;
-                let start = (r * row_len) as isize;
-                let len = row.len() as isize;
-                row.fill([T::ZERO; N]);
-                for (k, buf) in kinds.iter().zip(buffers.iter()) {
-                    let first_site = (buf.rows.start * row_len) as isize;
-                    for &(s, o, w) in &k.taps {
-                        // Node `start + i` reads the site based at `start + i − o`, if any.
-                        let lo = (o - start).clamp(0, len) as usize;
-                        let hi = (nodes + o - start).clamp(0, len) as usize;
-                        let base = start - o - first_site;
-                        for (i, out) in row.iter_mut().enumerate().take(hi).skip(lo) {
-                            let f = &buf.fluxes[(base + i as isize) as usize * k.slots + s];
-                            for c in 0..N {
-                                out[c] += w * f[c];
-                            }
+            let gather = BandGather {
+                kinds,
+                buffers: &band.kinds,
+                first_row: b * band_rows,
+                row_len,
+                grid,
+                free,
+            };
+            gather.run_at(width, &mut band.acc, band_out)
+        })
+        .reduce(|| true, |a, b| a && b)
+}
+
+/// `x` coordinate-major into `xs`: component `c` of node `n` at `xs[c * x.len() + n]`.
+fn transpose_nodes<T: Real, const N: usize>(x: &[[T; N]], xs: &mut [T]) {
+    if x.is_empty() {
+        return;
+    }
+    xs.par_chunks_mut(x.len()).enumerate().for_each(|(c, row)| {
+        for (r, p) in row.iter_mut().zip(x) {
+            *r = p[c];
+        }
+    });
+}
+
+/// The position and direction of a product, as node arrays and coordinate-major.
+pub(super) struct Nodes<'a, T, const N: usize> {
+    x: &'a [[T; N]],
+    xs: &'a [T],
+    v: &'a [[T; N]],
+    vs: &'a [T],
+}
+
+/// The gather of one band's node rows from its kinds' linearised fluxes.
+struct BandGather<'a, T, const M: usize, const N: usize> {
+    kinds: &'a [KindTaps<T>],
+    buffers: &'a [BandBuffer<T>],
+    first_row: usize,
+    row_len: usize,
+    grid: &'a Grid<T, M>,
+    free: Free<'a>,
+}
+
+impl<T: Real, const M: usize, const N: usize> BandGather<'_, T, M, N> {
+    /// [`BandGather::run`] compiled for `width` where the CPU runs it.
+    fn run_at(&self, width: VectorWidth, acc: &mut [T], out: &mut [[T; N]]) -> bool {
+        match width {
+            // SAFETY: the kernels' width is one the CPU runs (`Blocked`).
+            #[cfg(target_arch = "x86_64")]
+            VectorWidth::Avx512 => unsafe { self.run_avx512(acc, out) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            VectorWidth::Avx2 => unsafe { self.run_avx2(acc, out) },
+            _ => self.run(acc, out),
+        }
+    }
+
+    /// Each node row of `out` (the band's, from `first_row` on): every kind's taps in order,
+    /// each a straight pass over the row per component into the coordinate-major `acc`,
+    /// then the row written out, zero where a node is not free or not in Q. Returns whether
+    /// every entry is finite.
+    #[inline(always)]
+    fn run(&self, acc: &mut [T], out: &mut [[T; N]]) -> bool {
+        let (row_len, grid, free) = (self.row_len, self.grid, self.free);
+        let nodes = grid.len() as isize;
+        let mut finite = true;
+        for (i, row) in out.chunks_mut(row_len).enumerate() {
+            let r = self.first_row + i;
+            let start = (r * row_len) as isize;
+            let len = row.len() as isize;
+            acc.fill(T::ZERO);
+            for (k, buf) in self.kinds.iter().zip(self.buffers) {
+                let first_site = (buf.rows.start * row_len) as isize;
+                let sites = buf.fluxes.len() / (k.slots * N).max(1);
+                for &(s, o, w) in &k.taps {
+                    // Node `start + i` reads the site based at `start + i − o`, if any.
+                    let lo = (o - start).clamp(0, len);
+                    let hi = (nodes + o - start).clamp(0, len);
+                    if lo >= hi {
+                        continue;
+                    }
+                    let from = (start - o - first_site + lo) as usize;
+                    let (lo, count) = (lo as usize, (hi - lo) as usize);
+                    for c in 0..N {
+                        let f = &buf.fluxes[(s * N + c) * sites + from..][..count];
+                        let a = &mut acc[c * row_len + lo..][..count];
+                        for (a, f) in a.iter_mut().zip(f) {
+                            *a += w * *f;
                         }
                     }
                 }
-                for (i, out) in row.iter_mut().enumerate() {
-                    let n = r * row_len + i;
-                    if !grid.is_inside(n) || free.is_some_and(|f| !f[n]) {
-                        *out = [T::ZERO; N];
-                    }
-                    finite &= out.iter().all(|c| c.is_finite());
-                }
             }
-            finite
-        })
-        .reduce(|| true, |a, b| a && b)
+            for (i, out) in row.iter_mut().enumerate() {
+                let n = r * row_len + i;
+                *out = match !grid.is_inside(n) || free.is_some_and(|f| !f[n]) {
+                    true => [T::ZERO; N],
+                    false => core::array::from_fn(|c| acc[c * row_len + i]),
+                };
+                finite &= out.iter().all(|c| c.is_finite());
+            }
+        }
+        finite
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<T: Real, const M: usize, const N: usize> BandGather<'_, T, M, N> {
+    #[target_feature(enable = "avx2")]
+    fn run_avx2(&self, acc: &mut [T], out: &mut [[T; N]]) -> bool {
+        self.run(acc, out)
+    }
+
+    #[target_feature(enable = "avx512f")]
+    fn run_avx512(&self, acc: &mut [T], out: &mut [[T; N]]) -> bool {
+        self.run(acc, out)
+    }
 }
 
 /// The flux of the jet entry a slot's stencil produced: `d2[a][b]` and `d2[b][a]` are one
@@ -311,13 +438,15 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         p: &dyn ErasedKernels<T, M, N>,
         kind: &Kind<T, M, N>,
         rows: Range<usize>,
-        x: &[[T; N]],
+        nodes: &Nodes<'_, T, N>,
         t: T,
-        v: &[[T; N]],
-        buf: &mut [[T; N]],
+        buf: &mut [T],
+        scratch: &mut [T],
     ) {
         let lay = &self.layout;
         let slots = kind.body.len();
+        let (x, v) = (nodes.x, nodes.v);
+        let sites = buf.len() / (slots * N).max(1);
         let lines = rows.start * lay.lines_per_row..rows.end * lay.lines_per_row;
         let runs = &kind.runs[kind.line_runs[lines.start]..kind.line_runs[lines.end]];
         let first = rows.start * lay.row_len;
@@ -329,14 +458,14 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 // SAFETY: the kernels' width is one the CPU runs (`Blocked`).
                 #[cfg(target_arch = "x86_64")]
                 crate::vector_width::VectorWidth::Avx512 => unsafe {
-                    self.linearise_blocks_avx512(p, kind, runs, first, x, v, buf)
+                    self.linearise_blocks_avx512(p, kind, runs, first, nodes, buf, scratch)
                 },
                 // SAFETY: as above.
                 #[cfg(target_arch = "x86_64")]
                 crate::vector_width::VectorWidth::Avx2 => unsafe {
-                    self.linearise_blocks_avx2(p, kind, runs, first, x, v, buf)
+                    self.linearise_blocks_avx2(p, kind, runs, first, nodes, buf, scratch)
                 },
-                _ => self.linearise_blocks(p, kind, runs, first, x, v, buf),
+                _ => self.linearise_blocks(p, kind, runs, first, nodes, buf, scratch),
             }
             return;
         }
@@ -355,12 +484,14 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     let index = &kind.indices[range.clone()];
                     potential.term_flux_linear(*term, index, &jet, &rest, &dir, &mut dflux);
                 }
-                let out = &mut buf[(g - first) * slots..][..slots];
                 let w = kind.weights.get(run.rest_at + j).copied();
-                for (o, sp) in out.iter_mut().zip(&kind.body) {
-                    *o = take(&dflux, sp.key);
+                for (s, sp) in kind.body.iter().enumerate() {
+                    let mut o = take(&dflux, sp.key);
                     if let Some(w) = w {
                         o.iter_mut().for_each(|c| *c *= w);
+                    }
+                    for c in 0..N {
+                        buf[(s * N + c) * sites + g - first] = o[c];
                     }
                 }
             }
@@ -371,7 +502,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     /// blocks of [`LINEAR_BLOCK`] sites: the body slots of `x` and of `v` into rows of values
     /// ([`slot_rows`]), every evaluation's kernel adding into the flux rows, then the rows
     /// into `out` (from the site based at node `first` on, slot after slot), clearing them
-    /// as they are read. Scratch lives on the stack, so a product allocates nothing.
+    /// as they are read. The rows live in the band's `scratch`, so a product allocates
+    /// nothing.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn linearise_blocks(
@@ -380,13 +512,15 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         kind: &Kind<T, M, N>,
         runs: &[Run],
         first: usize,
-        x: &[[T; N]],
-        v: &[[T; N]],
-        out: &mut [[T; N]],
+        nodes: &Nodes<'_, T, N>,
+        out: &mut [T],
+        scratch: &mut [T],
     ) {
-        const ROWS: usize = MAX_ROWS * LINEAR_BLOCK;
-        let (mut xs, mut vs, mut fs) = ([T::ZERO; ROWS], [T::ZERO; ROWS], [T::ZERO; ROWS]);
-        let mut densities = [T::ZERO; LINEAR_BLOCK];
+        let sites = out.len() / (kind.body.len() * N).max(1);
+        let (xs, rest) = scratch.split_at_mut(SCRATCH_ROWS);
+        let (vs, rest) = rest.split_at_mut(SCRATCH_ROWS);
+        let (fs, densities) = rest.split_at_mut(SCRATCH_ROWS);
+        let densities = &mut densities[..LINEAR_BLOCK];
         // The sums of `slot_rows`, kept here so that no call sets them up.
         let (mut pos, mut neg) = ([T::ZERO; LINEAR_BLOCK], [T::ZERO; LINEAR_BLOCK]);
         let slots = kind.body.len();
@@ -401,8 +535,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             for (s, sp) in kind.body.iter().enumerate() {
                 let at = s * N * LINEAR_BLOCK;
                 let sums = (&mut pos, &mut neg);
+                let x = (nodes.x, nodes.xs);
                 slot_rows(&sp.points, x, g0, len, &mut xs[at..], LINEAR_BLOCK, sums);
                 let sums = (&mut pos, &mut neg);
+                let v = (nodes.v, nodes.vs);
                 slot_rows(&sp.points, v, g0, len, &mut vs[at..], LINEAR_BLOCK, sums);
             }
             let place = self.layout.cache_place(g0);
@@ -438,30 +574,23 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     flux: &mut fs[..],
                     flux_at: &flux_at[..be.body.len() * N],
                     flux_scale: &ones::<T>()[..be.body.len()],
-                    densities: &mut densities,
+                    densities: &mut *densities,
                     sites: len,
                 };
                 p.linear_values(call, &dirs)
                     .expect("a linearised block kernel offered at set-up");
             }
-            let at = (g0 - first) * slots;
-            for (j, site) in out[at..at + len * slots]
-                .chunks_exact_mut(slots)
-                .enumerate()
-            {
-                for (s, o) in site.iter_mut().enumerate() {
-                    // Read, and cleared for the next block (the kernels add into the rows).
-                    *o = core::array::from_fn(|c| {
-                        core::mem::replace(&mut fs[(s * N + c) * LINEAR_BLOCK + j], T::ZERO)
-                    });
-                }
-            }
-            if let Some(weights) = kind.weights.get(run.rest_at + b0..run.rest_at + b0 + len) {
-                for (site, &w) in out[at..at + len * slots]
-                    .chunks_exact_mut(slots)
-                    .zip(weights)
-                {
-                    site.iter_mut().flatten().for_each(|c| *c *= w);
+            let weights = kind.weights.get(run.rest_at + b0..run.rest_at + b0 + len);
+            for row in 0..slots * N {
+                let to = &mut out[row * sites + g0 - first..][..len];
+                // Read, and cleared for the next block (the kernels add into the rows).
+                let from = &mut fs[row * LINEAR_BLOCK..][..len];
+                to.copy_from_slice(from);
+                from.fill(T::ZERO);
+                if let Some(weights) = weights {
+                    for (o, &w) in to.iter_mut().zip(weights) {
+                        *o *= w;
+                    }
                 }
             }
         }
@@ -482,11 +611,11 @@ macro_rules! wide_linearise_blocks {
                     kind: &Kind<T, M, N>,
                     runs: &[Run],
                     first: usize,
-                    x: &[[T; N]],
-                    v: &[[T; N]],
-                    out: &mut [[T; N]],
+                    nodes: &Nodes<'_, T, N>,
+                    out: &mut [T],
+                    scratch: &mut [T],
                 ) {
-                    self.linearise_blocks(p, kind, runs, first, x, v, out)
+                    self.linearise_blocks(p, kind, runs, first, nodes, out, scratch)
                 }
             )*
         }
@@ -500,7 +629,7 @@ wide_linearise_blocks! {
 }
 
 /// Sites a linearised block kernel call covers: its scratch rows live on the stack.
-const LINEAR_BLOCK: usize = 64;
+const LINEAR_BLOCK: usize = 256;
 
 /// The flux scales of a linearised block call: none (the gather applies the stencils'
 /// weights).
@@ -516,7 +645,7 @@ fn ones<T: Real>() -> [T; MAX_ROWS] {
 #[inline(always)]
 fn slot_rows<T: Real, const N: usize>(
     points: &SignedSum<T, isize>,
-    x: &[[T; N]],
+    (x, xs): (&[[T; N]], &[T]),
     g0: usize,
     len: usize,
     out: &mut [T],
@@ -538,34 +667,39 @@ fn slot_rows<T: Real, const N: usize>(
         }
     }
     let (p, q) = sums;
+    let nodes = x.len();
     let mut at = 0;
     for (gi, group) in points.groups.iter().enumerate() {
         let k = group.pos + group.neg;
-        let mut rows: [&[[T; N]]; MAX_SOURCES] = [&[]; MAX_SOURCES];
-        for (row, &o) in rows.iter_mut().zip(&points.sources[at..at + k]) {
-            let from = g0.wrapping_add_signed(o);
-            *row = &x[from..from + len];
+        let mut from = [0usize; MAX_SOURCES];
+        for (f, &o) in from.iter_mut().zip(&points.sources[at..at + k]) {
+            *f = g0.wrapping_add_signed(o);
         }
         at += k;
-        let (pos, neg) = rows[..k].split_at(group.pos);
-        // Source by source over all sites (each a straight, vectorisable pass), each site's
-        // sums in the order `gather_slot` adds them.
-        let sum = |rows: &[&[[T; N]]], c: usize, acc: &mut [T; LINEAR_BLOCK]| {
-            let Some((first, rest)) = rows.split_first() else {
+        let (pos, neg) = from[..k].split_at(group.pos);
+        // Source by source over all sites (each a straight pass over a row of one
+        // component), each site's sums in the order `gather_slot` adds them.
+        let sum = |from: &[usize], c: usize, acc: &mut [T; LINEAR_BLOCK]| {
+            let Some((&first, rest)) = from.split_first() else {
                 return false;
             };
-            for (a, x) in acc.iter_mut().zip(&first[..len]) {
-                *a = x[c];
+            let row = |f: usize| &xs[c * nodes + f..][..len];
+            for (a, &x) in acc.iter_mut().zip(row(first)) {
+                *a = x;
             }
-            for r in rest {
-                for (a, x) in acc.iter_mut().zip(&r[..len]) {
-                    *a += x[c];
+            for &f in rest {
+                for (a, &x) in acc.iter_mut().zip(row(f)) {
+                    *a += x;
                 }
             }
             true
         };
         for c in 0..N {
             let row = &mut out[c * stride..][..len];
+            let source = |f: usize| &xs[c * nodes + f..][..len];
+            if fused_group(pos, neg, source, group.scale, row, gi > 0) {
+                continue;
+            }
             let value = match (sum(pos, c, p), sum(neg, c, q)) {
                 (true, true) => {
                     for (a, b) in p.iter_mut().zip(q.iter()) {
@@ -597,6 +731,82 @@ fn slot_rows<T: Real, const N: usize>(
                     *o += *v;
                 }
             }
+        }
+    }
+}
+
+/// One group of a slot's signed sum over a row of sites in one pass, for the shapes
+/// (points added, points subtracted) stencils have: `row = scale · (Σ pos − Σ neg)` (added
+/// to `row` if `add`), each site's sums in the order [`gather_slot`] adds them; `false`
+/// (and nothing written) for another shape.
+#[inline(always)]
+fn fused_group<'x, T: Real>(
+    pos: &[usize],
+    neg: &[usize],
+    source: impl Fn(usize) -> &'x [T],
+    scale: T,
+    row: &mut [T],
+    add: bool,
+) -> bool {
+    macro_rules! shapes {
+        ($(($p:literal, $q:literal)),*) => {
+            match (pos.len(), neg.len()) {
+                $(($p, $q) => {
+                    let pos: [&[T]; $p] = core::array::from_fn(|r| source(pos[r]));
+                    let neg: [&[T]; $q] = core::array::from_fn(|r| source(neg[r]));
+                    group_pass(pos, neg, scale, row, add);
+                    true
+                })*
+                _ => false,
+            }
+        };
+    }
+    shapes!(
+        (1, 0),
+        (0, 1),
+        (1, 1),
+        (2, 0),
+        (0, 2),
+        (2, 1),
+        (1, 2),
+        (2, 2),
+        (4, 0),
+        (0, 4)
+    )
+}
+
+#[inline(always)]
+fn group_pass<T: Real, const P: usize, const Q: usize>(
+    pos: [&[T]; P],
+    neg: [&[T]; Q],
+    scale: T,
+    row: &mut [T],
+    add: bool,
+) {
+    let len = row.len();
+    let (pos, neg) = (pos.map(|r| &r[..len]), neg.map(|r| &r[..len]));
+    let value = |j: usize| -> T {
+        let sum = |rows: &[&[T]]| {
+            let mut s = rows[0][j];
+            for r in &rows[1..] {
+                s += r[j];
+            }
+            s
+        };
+        match (P > 0, Q > 0) {
+            (true, true) => scale * (sum(&pos) - sum(&neg)),
+            (true, false) => scale * sum(&pos),
+            (false, true) => scale * -sum(&neg),
+            (false, false) => T::ZERO,
+        }
+    };
+    if add {
+        for (j, o) in row.iter_mut().enumerate() {
+            *o += value(j);
+        }
+    } else {
+        for (j, o) in row.iter_mut().enumerate() {
+            *o = value(j);
         }
     }
 }

@@ -802,3 +802,42 @@ fn products_over_several_bands_match_differences_and_thread_counts() {
     h.mul_vec(&free, &mut matrix);
     assert_close("bands vs matrix", model.grid(), &one, &matrix, 1e-12);
 }
+
+/// A workspace cuts the grid into bands of rows by the pool of its first product: fresh ones
+/// made in pools of one, two and five threads cut a sheet of 41 rows into 2, 4 and 9 bands,
+/// whose products must be bitwise the same (sites a band shares with its neighbours are
+/// computed alike by each).
+#[test]
+fn products_do_not_depend_on_where_bands_are_cut() {
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [40, 33]).unwrap();
+    let mut rng = Rng::new(21);
+    let (rest, x) = rest_and_state::<2, 3>(&grid, &mut rng);
+    let model = Model::builder(grid.clone())
+        .potential(Stretch { c: [1.0, 1.2] })
+        .potential(Shear {
+            c: [[0.0, 0.5], [0.5, 0.0]],
+        })
+        .potential(Bending { c: [0.01, 0.02] })
+        .rest_positions(rest)
+        .pin_where(|q| q[0] < 1e-9)
+        .build()
+        .unwrap();
+    let v = direction::<2, 3>(&grid, &mut rng);
+    let fresh = |threads: usize| {
+        in_pool(threads, || {
+            let (mut ws, mut out) = (Workspace::new(), vec![[0.0; 3]; grid.len()]);
+            model
+                .hessian_vec_in(&mut ws, &x, 0.0, &v, &mut out)
+                .unwrap();
+            out
+        })
+    };
+    let one = bits(&fresh(1));
+    for threads in [2, 5] {
+        assert_eq!(
+            one,
+            bits(&fresh(threads)),
+            "H v, bands cut for {threads} threads"
+        );
+    }
+}
