@@ -73,9 +73,10 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         self
     }
 
-    /// The vector instructions the potentials' block kernels run on (default
-    /// [`VectorWidth::Widest`]: the widest the CPU runs; a width the CPU does not run falls
-    /// back to the widest narrower one). Every width gives bitwise the same results.
+    /// The vector instructions the potentials' block kernels and the dispatched row passes
+    /// (the gather's, `H v`'s) run on (default [`VectorWidth::Widest`]: the widest the CPU
+    /// runs; a width the CPU does not run falls back to the widest narrower one). Every width
+    /// gives bitwise the same results.
     pub fn vector_width(mut self, width: VectorWidth) -> Self {
         self.vector_width = width;
         self

@@ -13,8 +13,9 @@
 //! rest shape's slots at set-up and the body's in an evaluation: `E_h(s) = 0` exactly).
 //!
 //! The passes of two runs of groups (the gather's, [`two_runs_of`]) also run compiled for
-//! AVX2 or AVX-512 where the CPU has them: calling those copies is the unsafe this module
-//! allows, only at the width [`VectorWidth::detect`] reports.
+//! AVX2 or AVX-512 where the CPU has them, at the width [`Rows::width`] says (the model's):
+//! calling those copies is the unsafe this module allows, only at a width
+//! [`VectorWidth::supported`] granted.
 
 #![allow(unsafe_code)]
 
@@ -603,6 +604,8 @@ pub(crate) struct Rows {
     pub(crate) components: usize,
     pub(crate) out_stride: usize,
     pub(crate) src_stride: usize,
+    /// The vector width the passes of two runs run at (one the CPU runs).
+    pub(crate) width: VectorWidth,
 }
 
 impl Rows {
@@ -614,6 +617,7 @@ impl Rows {
             components: 1,
             out_stride: 0,
             src_stride: 0,
+            width: VectorWidth::Widest.supported(),
         }
     }
 
@@ -866,8 +870,8 @@ fn two_runs_of<
 ) {
     // The same operations at every width (no fused multiply-adds, no reordered sums), so
     // the result is bitwise the same whichever runs.
-    match VectorWidth::detect() {
-        // SAFETY: the CPU runs the width `detect` reports.
+    match rows.width {
+        // SAFETY: `rows.width` is one the CPU runs (`VectorWidth::supported`).
         #[cfg(target_arch = "x86_64")]
         VectorWidth::Avx512 => unsafe {
             wide::two_runs_avx512::<T, P1, Q1, G1, D1, R1, P2, Q2, G2, D2, R2, STEP>(
@@ -1441,6 +1445,7 @@ mod tests {
                     components,
                     out_stride: stride,
                     src_stride: len + 4,
+                    width: VectorWidth::Portable,
                 };
                 for overwrite in [true, false] {
                     let start: Vec<f64> = (0..3 * len + 12).map(|_| next()).collect();
@@ -1674,6 +1679,7 @@ mod tests {
             components,
             out_stride: n,
             src_stride: n,
+            width: VectorWidth::Widest.supported(),
         };
         let row = |k: &usize| &data[*k][..];
         let cases = [(true, true), (true, false), (false, true), (false, false)];
@@ -1914,6 +1920,7 @@ mod tests {
                 components,
                 out_stride: n,
                 src_stride: n,
+                width: VectorWidth::Widest.supported(),
             };
             combine_rows(&empty, row, &mut rows_out, rows, overwrite);
             let mut nodes_out = vec![1.5; components * n];

@@ -1,4 +1,5 @@
-//! Which vector instructions the potentials' block kernels run on, chosen at run time.
+//! Which vector instructions the potentials' block kernels (and the gather's passes, and
+//! `H v`'s) run on, chosen at run time.
 //!
 //! A default build targets the baseline of its architecture (SSE2 on x86-64), whatever the
 //! machine it runs on. The generated block kernels are straight loops over sites that the

@@ -129,7 +129,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                             let (jets, rests, fluxes) =
                                 (&mut jets[..len], &mut rests[..len], &mut fluxes[..len]);
                             for sp in &kind.body {
-                                fill_slot::<T, N>(&sp.taps, nodes, node_at, len, values, BLOCK);
+                                fill_slot::<T, N>(
+                                    &sp.taps, nodes, node_at, len, values, BLOCK, self.width,
+                                );
                                 put_block(jets, sp.key, values, BLOCK);
                                 clear_block(fluxes, sp.key);
                             }

@@ -119,12 +119,14 @@ pub(super) fn fill_slot<T: Real, const N: usize>(
     len: usize,
     out: &mut [T],
     stride: usize,
+    width: VectorWidth,
 ) {
     let rows = Rows {
         len,
         components: N,
         out_stride: stride,
         src_stride: nodes.comp_stride,
+        width,
     };
     let src = |tap: &Tap| -> &[T] { &nodes.data[nodes.tap_start(tap, at)..] };
     combine_rows(taps, src, out, rows, true);
@@ -314,7 +316,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             _ => {
                 for (s, sp) in kind.body.iter().enumerate() {
                     let out = &mut values[s * N * BATCH..(s + 1) * N * BATCH];
-                    fill_slot::<T, N>(&sp.taps, nodes, at.node_at, len, out, BATCH);
+                    fill_slot::<T, N>(&sp.taps, nodes, at.node_at, len, out, BATCH, self.width);
                 }
                 let values = &*values;
                 self.evals(p, kind, w, at, rows, |be| {

@@ -52,9 +52,13 @@ impl<T: Real, const M: usize, const N: usize> RowWork<T> for AllPotentials<'_, T
         for (r, s) in rings.iter_mut().zip(self.scratch.iter()) {
             *r = &s.ring;
         }
-        let lay = &self.assemblies[0].plan.layout;
+        // One width for the fused gather: the first potential's (a model gives all the same).
+        let (lay, width) = (
+            &self.assemblies[0].plan.layout,
+            self.assemblies[0].plan.width,
+        );
         let source = |e: &(usize, GatherSource)| (rings[e.0], e.1);
-        gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, out, first);
+        gather_sum::<T, _, N>(lay, gather, source, i, rows, sites, out, first, width);
     }
 }
 

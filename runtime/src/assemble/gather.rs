@@ -33,6 +33,7 @@ pub(super) fn gather_sum<'r, T: Real, E, const N: usize>(
     sites: &SiteWindows,
     out: GatherOut<'_, T>,
     first: bool,
+    width: VectorWidth,
 ) {
     let (pr, stride) = (lay.padded_row, lay.band_places);
     let start = lay.line_pad_base[0];
@@ -42,6 +43,7 @@ pub(super) fn gather_sum<'r, T: Real, E, const N: usize>(
         components: N,
         out_stride: stride,
         src_stride: stride,
+        width,
     };
     // Where site rows `i + 1`, `i`, `i - 1` (row deltas -1, 0, 1) lie: window and row.
     let around = [-1isize, 0, 1].map(|d| sites.of(i as isize - d));
@@ -130,6 +132,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             sites,
             out,
             first,
+            self.width,
         );
     }
 }

@@ -239,10 +239,13 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         self.kernels.inner.width()
     }
 
-    /// Runs the block kernels at `width` where the CPU runs it, otherwise at the widest
-    /// narrower width it does, and returns the width in effect. Every width gives bitwise the
+    /// Runs the block kernels and the dispatched row passes (the gather's, `H v`'s) at
+    /// `width` where the CPU runs it, otherwise at the widest narrower width it does, and
+    /// returns the kernels' width in effect (always [`VectorWidth::Portable`] for a potential
+    /// without block kernels). Every width gives bitwise the
     /// same results (see [`VectorWidth`]); the default is the widest.
     pub fn set_vector_width(&mut self, width: VectorWidth) -> VectorWidth {
+        self.plan.width = width.supported();
         self.kernels.inner.set_width(width)
     }
 

@@ -133,6 +133,9 @@ pub(super) struct Plan<T, const M: usize, const N: usize> {
     pub(super) gather: PlannedSum<T, GatherSource>,
     pub(super) scratch_len: ScratchLen,
     pub(super) volume: T,
+    /// The vector width of the row passes (the gather's, the slot rows'), the model's
+    /// ([`Assembly::set_vector_width`]), whatever width the kernels run at.
+    pub(super) width: VectorWidth,
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
@@ -177,6 +180,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             gather: PlannedSum::new(gather, GatherSource::offset_to),
             scratch_len,
             volume: grid.cell_volume(),
+            width: VectorWidth::Widest.supported(),
         })
     }
 }

@@ -246,7 +246,7 @@ pub(super) fn hessian_vec<T: Real, const M: usize, const N: usize>(
     transpose_nodes(v, vs);
     let (xs, vs) = (&xs[..], &vs[..]);
     let (kinds, band_rows) = (&*kinds, *band_rows);
-    let width = first.kernels.inner.width();
+    let width = first.plan.width;
     // Band by band: every kind's linearised fluxes at the site rows the band's gather reads,
     // then the gather of its node rows, while those fluxes are in cache. A site's fluxes do
     // not depend on the band that computes them, and each node's sum is in a fixed order.
@@ -319,7 +319,7 @@ impl<T: Real, const M: usize, const N: usize> BandGather<'_, T, M, N> {
     /// [`BandGather::run`] compiled for `width` where the CPU runs it.
     fn run_at(&self, width: VectorWidth, acc: &mut [T], out: &mut [[T; N]]) -> bool {
         match width {
-            // SAFETY: the kernels' width is one the CPU runs (`Blocked`).
+            // SAFETY: the plan's width is one the CPU runs (`VectorWidth::supported`).
             #[cfg(target_arch = "x86_64")]
             VectorWidth::Avx512 => unsafe { self.run_avx512(acc, out) },
             // SAFETY: as above.
