@@ -61,7 +61,7 @@ struct Band<T> {
     /// `N` rows of a node row each, coordinate-major.
     acc: Vec<T>,
     /// A linearised block call's rows ([`Plan::linearise_blocks`]): slots of `x`, of `v`,
-    /// fluxes (zero between calls), densities.
+    /// densities.
     scratch: Vec<T>,
 }
 
@@ -160,7 +160,7 @@ impl<T: Real, const N: usize> SecondBuffers<T, N> {
                 Band {
                     kinds,
                     acc: vec![T::ZERO; N * lay.row_len],
-                    scratch: vec![T::ZERO; 3 * SCRATCH_ROWS + LINEAR_BLOCK],
+                    scratch: vec![T::ZERO; 2 * SCRATCH_ROWS + LINEAR_BLOCK],
                 }
             })
             .collect();
@@ -500,10 +500,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
 
     /// The runs `runs` of a kind whose evaluations all have linearised block kernels, in
     /// blocks of [`LINEAR_BLOCK`] sites: the body slots of `x` and of `v` into rows of values
-    /// ([`slot_rows`]), every evaluation's kernel adding into the flux rows, then the rows
-    /// into `out` (from the site based at node `first` on, slot after slot), clearing them
-    /// as they are read. The rows live in the band's `scratch`, so a product allocates
-    /// nothing.
+    /// ([`slot_rows`]), then every evaluation's kernel adding straight into the block's rows
+    /// of `out` (from the site based at node `first` on, slot after slot), cleared first. The
+    /// slot rows live in the band's `scratch`, so a product allocates nothing.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn linearise_blocks(
@@ -518,8 +517,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     ) {
         let sites = out.len() / (kind.body.len() * N).max(1);
         let (xs, rest) = scratch.split_at_mut(SCRATCH_ROWS);
-        let (vs, rest) = rest.split_at_mut(SCRATCH_ROWS);
-        let (fs, densities) = rest.split_at_mut(SCRATCH_ROWS);
+        let (vs, densities) = rest.split_at_mut(SCRATCH_ROWS);
         let densities = &mut densities[..LINEAR_BLOCK];
         // The sums of `slot_rows`, kept here so that no call sets them up.
         let (mut pos, mut neg) = ([T::ZERO; LINEAR_BLOCK], [T::ZERO; LINEAR_BLOCK]);
@@ -541,6 +539,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 let v = (nodes.v, nodes.vs);
                 slot_rows(&sp.points, v, g0, len, &mut vs[at..], LINEAR_BLOCK, sums);
             }
+            // The kernels add into the band's rows of these sites: cleared first.
+            for row in 0..slots * N {
+                out[row * sites + g0 - first..][..len].fill(T::ZERO);
+            }
             let place = self.layout.cache_place(g0);
             for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
                 let (mut reads, mut dirs) = (
@@ -559,7 +561,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                         let at = (s * N + c) * LINEAR_BLOCK;
                         reads.rows[k * N + c] = &xs[at..at + len];
                         dirs.rows[k * N + c] = &vs[at..at + len];
-                        flux_at[k * N + c] = at;
+                        flux_at[k * N + c] = (s * N + c) * sites + g0 - first;
                     }
                 }
                 let mut cache = [empty; MAX_ROWS];
@@ -571,7 +573,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     index: &kind.indices[range.clone()],
                     reads: &reads,
                     cache: &cache[..be.cache_rows],
-                    flux: &mut fs[..],
+                    flux: &mut *out,
                     flux_at: &flux_at[..be.body.len() * N],
                     flux_scale: &ones::<T>()[..be.body.len()],
                     densities: &mut *densities,
@@ -580,14 +582,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 p.linear_values(call, &dirs)
                     .expect("a linearised block kernel offered at set-up");
             }
-            let weights = kind.weights.get(run.rest_at + b0..run.rest_at + b0 + len);
-            for row in 0..slots * N {
-                let to = &mut out[row * sites + g0 - first..][..len];
-                // Read, and cleared for the next block (the kernels add into the rows).
-                let from = &mut fs[row * LINEAR_BLOCK..][..len];
-                to.copy_from_slice(from);
-                from.fill(T::ZERO);
-                if let Some(weights) = weights {
+            if let Some(weights) = kind.weights.get(run.rest_at + b0..run.rest_at + b0 + len) {
+                for row in 0..slots * N {
+                    let to = &mut out[row * sites + g0 - first..][..len];
                     for (o, &w) in to.iter_mut().zip(weights) {
                         *o *= w;
                     }
