@@ -1,26 +1,165 @@
 //! Sparse direct Cholesky of a [`FreeSystem`] by faer: a supernodal `L Lᵀ` after a
-//! fill-reducing ordering. The symbolic analysis (ordering, elimination tree, supernodes)
-//! depends on the pattern only, which a model's systems share, so it is done once and reused
-//! for every numeric factorisation after.
+//! fill-reducing ordering. Everything that depends on the pattern only, which a model's
+//! systems share, is done once and kept: the ordering (faer's approximate minimum degree),
+//! the lower triangle of the reordered matrix as a pattern with, for each of its entries, where
+//! its value lies in the system, the symbolic factorisation of that pattern, the factor's and
+//! the workspace's memory. A numeric factorisation then gathers the values in factor order
+//! and factorises them in place: no permutation of the matrix by faer and no allocation per
+//! solve.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
+};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{MatMut, Side};
+use faer::{Conj, MatMut, Par, Side};
 
 use super::{FreeSystem, LinearError, LinearReport};
 
-/// A factorisation's analysis, kept for the pattern it was made for.
-#[derive(Clone, Debug, Default)]
+/// A factorisation's analysis and memory, kept for the pattern it was made for.
+#[derive(Debug, Default)]
 pub struct Cholesky {
+    /// The system pattern the analysis is for.
     row_ptr: Vec<usize>,
     col: Vec<usize>,
-    symbolic: Option<SymbolicLlt<usize>>,
+    analysis: Option<Analysis>,
+}
+
+impl Clone for Cholesky {
+    /// A copy of the pattern only: the analysis is redone on the copy's first solve.
+    fn clone(&self) -> Self {
+        Self {
+            row_ptr: self.row_ptr.clone(),
+            col: self.col.clone(),
+            analysis: None,
+        }
+    }
+}
+
+/// What a pattern's factorisations share.
+struct Analysis {
+    /// `forward[i]`: the system's unknown at place `i` of the factor's order.
+    forward: Vec<usize>,
+    /// The reordered matrix's lower triangle, compressed by columns (rows ascending).
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    /// For each entry of that triangle, the index of its value in the system's `val` (from the
+    /// system's own lower triangle, as faer's permutation read it).
+    source: Vec<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    values: Vec<f64>,
+    factor: Vec<f64>,
+    rhs: Vec<f64>,
+    stack: MemBuffer,
+}
+
+impl std::fmt::Debug for Analysis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Analysis")
+            .field("unknowns", &self.forward.len())
+            .field("entries", &self.row_idx.len())
+            .field("factor_entries", &self.factor.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Analysis {
+    fn new(a: &FreeSystem) -> Result<Self, LinearError> {
+        let n = a.unknowns();
+        let failed = |e: faer::sparse::FaerError| LinearError::Factorisation(format!("{e:?}"));
+        // The ordering faer would choose, from the system's lower triangle.
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &a.row_ptr, None, &a.col);
+        let ordered = factorize_symbolic_cholesky(
+            sym,
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            Default::default(),
+        )
+        .map_err(failed)?;
+        let (forward, inverse): (Vec<usize>, Vec<usize>) = match ordered.perm() {
+            Some(p) => {
+                let (f, i) = p.arrays();
+                (f.to_vec(), i.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        // Each entry `(r, c)`, `c ≤ r`, of the system's lower triangle lands at `(i, j)` =
+        // `(inverse[r], inverse[c])` of the reordered matrix, in its lower triangle at column
+        // `min(i, j)`, row `max(i, j)`.
+        let mut counts = vec![0usize; n + 1];
+        let lower = |r: usize| (a.row_ptr[r]..a.row_ptr[r + 1]).filter(move |&p| a.col[p] <= r);
+        for r in 0..n {
+            for p in lower(r) {
+                let (i, j) = (inverse[r], inverse[a.col[p]]);
+                counts[i.min(j) + 1] += 1;
+            }
+        }
+        for j in 0..n {
+            counts[j + 1] += counts[j];
+        }
+        let col_ptr = counts.clone();
+        let mut fill = counts;
+        let nnz = col_ptr[n];
+        let mut entries = vec![(0usize, 0usize); nnz];
+        for r in 0..n {
+            for p in lower(r) {
+                let (i, j) = (inverse[r], inverse[a.col[p]]);
+                let at = &mut fill[i.min(j)];
+                entries[*at] = (i.max(j), p);
+                *at += 1;
+            }
+        }
+        for j in 0..n {
+            entries[col_ptr[j]..col_ptr[j + 1]].sort_unstable_by_key(|e| e.0);
+        }
+        let (row_idx, source): (Vec<usize>, Vec<usize>) = entries.into_iter().unzip();
+        // faer's analysis without a reordering reads the upper triangle: the same pattern
+        // transposed (rows ascending, as the columns of the lower one are visited in order).
+        let mut upper_ptr = vec![0usize; n + 1];
+        for &i in &row_idx {
+            upper_ptr[i + 1] += 1;
+        }
+        for i in 0..n {
+            upper_ptr[i + 1] += upper_ptr[i];
+        }
+        let mut upper_idx = vec![0usize; nnz];
+        let mut next = upper_ptr.clone();
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                upper_idx[next[i]] = j;
+                next[i] += 1;
+            }
+        }
+        let upper = SymbolicSparseColMatRef::new_checked(n, n, &upper_ptr, None, &upper_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            upper,
+            Side::Upper,
+            SymmetricOrdering::Identity,
+            Default::default(),
+        )
+        .map_err(failed)?;
+        let scratch = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        Ok(Self {
+            forward,
+            factor: vec![0.0; symbolic.len_val()],
+            values: vec![0.0; nnz],
+            rhs: vec![0.0; n],
+            stack: MemBuffer::new(scratch),
+            col_ptr,
+            row_idx,
+            source,
+            symbolic,
+        })
+    }
 }
 
 impl Cholesky {
-    /// Factorises `A` (its lower triangle: `A` is symmetric, stored as CSR, which is the CSC of
-    /// its transpose) and solves `A x = b`.
+    /// Factorises `A` (its lower triangle: `A` is symmetric, stored as CSR) and solves
+    /// `A x = b`.
     pub fn solve(
         &mut self,
         a: &FreeSystem,
@@ -28,22 +167,38 @@ impl Cholesky {
         x: &mut [f64],
     ) -> Result<LinearReport, LinearError> {
         let n = a.unknowns();
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &a.row_ptr, None, &a.col);
-        if self.symbolic.is_none() || !a.same_pattern(&self.row_ptr, &self.col) {
-            let analysis = SymbolicLlt::try_new(sym, Side::Lower)
-                .map_err(|e| LinearError::Factorisation(format!("{e:?}")))?;
-            self.symbolic = Some(analysis);
+        if self.analysis.is_none() || !a.same_pattern(&self.row_ptr, &self.col) {
+            self.analysis = Some(Analysis::new(a)?);
             self.row_ptr.clone_from(&a.row_ptr);
             self.col.clone_from(&a.col);
         }
-        let symbolic = self.symbolic.clone().expect("analysed above");
-        let mat = SparseColMatRef::new(sym, &a.val);
-        let llt = Llt::try_new_with_symbolic(symbolic, mat, Side::Lower).map_err(|e| match e {
-            faer::sparse::linalg::LltError::Numeric(_) => LinearError::NotPositiveDefinite,
-            other => LinearError::Factorisation(format!("{other:?}")),
-        })?;
-        x.copy_from_slice(b);
-        llt.solve_in_place(MatMut::from_column_major_slice_mut(x, n, 1));
+        let an = self.analysis.as_mut().expect("analysed above");
+        for (v, &p) in an.values.iter_mut().zip(&an.source) {
+            *v = a.val[p];
+        }
+        let pattern = SymbolicSparseColMatRef::new_checked(n, n, &an.col_ptr, None, &an.row_idx);
+        let mat = SparseColMatRef::new(pattern, &an.values);
+        let stack = MemStack::new(&mut an.stack);
+        let llt: LltRef<'_, usize, f64> = an
+            .symbolic
+            .factorize_numeric_llt(
+                &mut an.factor,
+                mat,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map_err(|LltError::NonPositivePivot { .. }| LinearError::NotPositiveDefinite)?;
+        for (r, &f) in an.rhs.iter_mut().zip(&an.forward) {
+            *r = b[f];
+        }
+        let rhs = MatMut::from_column_major_slice_mut(&mut an.rhs, n, 1);
+        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut an.stack));
+        for (&r, &f) in an.rhs.iter().zip(&an.forward) {
+            x[f] = r;
+        }
         Ok(LinearReport {
             iterations: 0,
             relative_residual: 0.0,
