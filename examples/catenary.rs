@@ -12,8 +12,11 @@
 //! stable step, from the same slack line, with the best of a few damping rates, until no node
 //! is more than 1e-6 m from Newton's answer) and prints how much longer that took.
 
+#[path = "common/catenary.rs"]
+mod catenary;
 mod common;
 
+use catenary::catenary_sag;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -28,22 +31,6 @@ const GRAVITY: f64 = 9.81;
 
 fn main() -> ExitCode {
     common::main("catenary", run)
-}
-
-/// The sag of the inextensible catenary of length `l` between points `d` apart.
-fn catenary_sag(l: f64, d: f64) -> f64 {
-    // `2 a sinh(d / 2a)` falls from infinity to `d` as `a` grows: bisect in log space.
-    let (mut lo, mut hi) = (1e-6f64, 1e6f64);
-    for _ in 0..200 {
-        let a = (lo * hi).sqrt();
-        if 2.0 * a * (d / (2.0 * a)).sinh() > l {
-            lo = a;
-        } else {
-            hi = a;
-        }
-    }
-    let a = (lo * hi).sqrt();
-    a * ((d / (2.0 * a)).cosh() - 1.0)
 }
 
 /// The cable, with velocity damping `gamma` (for the explicit relaxation).

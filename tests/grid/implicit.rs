@@ -5,6 +5,10 @@
 
 #![allow(clippy::needless_range_loop)]
 
+#[path = "../../examples/common/catenary.rs"]
+mod catenary;
+
+use catenary::catenary_sag;
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{
     Error, Grid, Implicit, Integrator, LinearSolver, Model, NewtonOptions, NewtonReport, State,
@@ -183,22 +187,6 @@ fn bdf2_is_second_order() {
     // Steps of 5 ms and less: BDF2 reaches its asymptotic regime later than backward Euler.
     let p = observed_order(Implicit::bdf2, 0.01);
     assert!((p - 2.0).abs() <= 0.1, "observed order {p}");
-}
-
-/// The inextensible catenary of length `l` between points `d` apart: `y = a cosh(x/a) + c`
-/// with `2 a sinh(d / 2a) = l`; its sag `a (cosh(d / 2a) − 1)`.
-fn catenary_sag(l: f64, d: f64) -> f64 {
-    let (mut lo, mut hi) = (1e-6f64, 1e6f64);
-    for _ in 0..200 {
-        let a = (lo * hi).sqrt();
-        if 2.0 * a * (d / (2.0 * a)).sinh() > l {
-            lo = a;
-        } else {
-            hi = a;
-        }
-    }
-    let a = (lo * hi).sqrt();
-    a * ((d / (2.0 * a)).cosh() - 1.0)
 }
 
 /// The hanging cable of 65 nodes, rest length 1 between pins 0.8 apart, from the straight
