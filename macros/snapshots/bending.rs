@@ -202,6 +202,27 @@ for Bending<T, M> {
         }
     }
     #[inline]
+    fn term_hessian(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &::frechet::Jet<T, M, N>,
+        rest: &::frechet::Jet<T, M, N>,
+        block: &mut [T],
+    ) -> ::core::option::Option<()> {
+        match term {
+            0 => {
+                let ix_j_0: usize = index[0];
+                let x0: T = self.c[ix_j_0];
+                let x1: [T; N] = jet.d2[ix_j_0][ix_j_0];
+                let x2: [T; N] = rest.d2[ix_j_0][ix_j_0];
+                let x3: T = ::frechet::kernel::norm(x2);
+                ::frechet::kernel::norm_penalty_hessian(block, x0, x1, x3)
+            }
+            _ => ::core::option::Option::None,
+        }
+    }
+    #[inline]
     fn term_hessian_projected(
         &self,
         term: usize,

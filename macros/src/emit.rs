@@ -289,7 +289,9 @@ fn kernel_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: Pointwise) -
 
 /// The `match term { ... }` of `term_hessian_projected`: the closed form where a term has one,
 /// `None` elsewhere.
-fn projection_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
+/// The `match term` of `term_hessian_projected` (`projected`) or of `term_hessian`: the
+/// closed form of every term the projection stage recognised.
+fn projection_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], projected: bool) -> TokenStream {
     let arms = c.terms.iter().enumerate().filter_map(|(i, ct)| {
         let p = ct.penalty?;
         let t: &Term = &ct.term;
@@ -298,13 +300,21 @@ fn projection_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
         let call = match p {
             Penalty::Norm { scale, slot, rest } => {
                 let (scale, v, rest) = (g.value(scale), g.value(slot), g.value(rest));
-                quote!(::frechet::kernel::projected_norm_penalty_hessian(block, #scale, #v, #rest))
+                let f = match projected {
+                    true => quote!(projected_norm_penalty_hessian),
+                    false => quote!(norm_penalty_hessian),
+                };
+                quote!(::frechet::kernel::#f(block, #scale, #v, #rest))
             }
             // `u`, `v` are in the term's read order, the block's.
             Penalty::Dot { scale, u, v, rest } => {
                 let (scale, u, v) = (g.value(scale), g.value(u), g.value(v));
                 let rest = g.value(rest);
-                quote!(::frechet::kernel::projected_dot_penalty_hessian(block, #scale, #u, #v, #rest))
+                let f = match projected {
+                    true => quote!(projected_dot_penalty_hessian),
+                    false => quote!(dot_penalty_hessian),
+                };
+                quote!(::frechet::kernel::#f(block, #scale, #u, #v, #rest))
             }
         };
         let stmts = g.finish();
@@ -650,7 +660,8 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let density = kernel_match(c, &coeffs, Pointwise::Density);
     let flux = kernel_match(c, &coeffs, Pointwise::Flux);
     let linear = kernel_match(c, &coeffs, Pointwise::Linear);
-    let projected = projection_match(c, &coeffs);
+    let projected = projection_match(c, &coeffs, true);
+    let exact_hessian = projection_match(c, &coeffs, false);
     let (lin, lin_latex) = (&c.linearised, &c.linearised_latex);
     let rest_block = rest_match(c, &coeffs);
     // Both block kernels take their inputs from one `BlockCall`, named alike.
@@ -758,6 +769,18 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 flux: &mut ::frechet::Flux<T, M, N>,
             ) -> T {
                 #linear
+            }
+
+            #[inline]
+            fn term_hessian(
+                &self,
+                term: usize,
+                index: &[usize],
+                jet: &::frechet::Jet<T, M, N>,
+                rest: &::frechet::Jet<T, M, N>,
+                block: &mut [T],
+            ) -> ::core::option::Option<()> {
+                #exact_hessian
             }
 
             #[inline]

@@ -117,6 +117,74 @@ pub fn projected_norm_penalty_hessian<T: Real, const N: usize>(
     Some(())
 }
 
+/// The Hessian of `c (|v| − s)²` in `v`, exact: `2c [(1 − s/|v|) (I − v̂ v̂ᵀ) + v̂ v̂ᵀ]`,
+/// row-major into `block` (`N × N`); [`projected_norm_penalty_hessian`] without the clamp.
+///
+/// At `|v| = 0` the block is zero, the derivative of the flux's convention there (what
+/// `term_flux_linear` gives). `None` (and `block` untouched) where `c` is not finite or
+/// `block` is not `N × N`.
+#[inline]
+pub fn norm_penalty_hessian<T: Real, const N: usize>(
+    block: &mut [T],
+    c: T,
+    v: [T; N],
+    s: T,
+) -> Option<()> {
+    if block.len() != N * N || !c.is_finite() {
+        return None;
+    }
+    let r = norm(v);
+    if r == T::ZERO {
+        block.iter_mut().for_each(|x| *x = T::ZERO);
+        return Some(());
+    }
+    let two_c = c + c;
+    let across = T::ONE - s / r;
+    let u = scale(T::ONE / r, v);
+    for i in 0..N {
+        for j in 0..N {
+            let along = u[i] * u[j];
+            let identity = if i == j { T::ONE } else { T::ZERO };
+            block[i * N + j] = two_c * (across * (identity - along) + along);
+        }
+    }
+    Some(())
+}
+
+/// The Hessian of `c (⟨u, v⟩ − s)²` in `(u, v)`, exact: `2c (w wᵀ + g K)` with
+/// `g = ⟨u, v⟩ − s`, `w = (v; u)` and `K` the swap of the two slots, row-major into `block`
+/// (`2N × 2N`, `u`'s rows and columns first); [`projected_dot_penalty_hessian`] before its
+/// projection. Symmetric bit for bit. `None` (and `block` untouched) where `c` is not finite
+/// or `block` is not `2N × 2N`.
+#[inline]
+pub fn dot_penalty_hessian<T: Real, const N: usize>(
+    block: &mut [T],
+    c: T,
+    u: [T; N],
+    v: [T; N],
+    s: T,
+) -> Option<()> {
+    let n2 = 2 * N;
+    if block.len() != n2 * n2 || !c.is_finite() {
+        return None;
+    }
+    let two_c = c + c;
+    let g = dot(u, v) - s;
+    let at = |k: usize| if k < N { v[k] } else { u[k - N] };
+    for a in 0..n2 {
+        for b in 0..n2 {
+            // `K` pairs component `i` of one slot with component `i` of the other.
+            let swap = if (a < N) != (b < N) && a % N == b % N {
+                g
+            } else {
+                T::ZERO
+            };
+            block[a * n2 + b] = two_c * (at(a) * at(b) + swap);
+        }
+    }
+    Some(())
+}
+
 /// `√(x² + y²)` without overflow or underflow of the squares: the 2 × 2 eigenvalue of
 /// [`projected_dot_penalty_hessian`] squares inner products, which are already squares of
 /// the slots' sizes.

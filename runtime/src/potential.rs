@@ -288,6 +288,27 @@ pub trait Potential<T: Real, const M: usize, const N: usize>: Send + Sync {
         crate::linearise::central_difference(self, term, index, jet, rest, dir, dflux)
     }
 
+    /// The Hessian block of one term over its reads, exact, in closed form where there is one;
+    /// `None` where there is none (the provided method), and a discretisation then takes it
+    /// from [`Potential::term_flux_linear`] along unit directions.
+    ///
+    /// `block` is laid out as for [`Potential::term_hessian_projected`], written, not added.
+    /// `potential!` gives the closed form of every term `c (|v| − S)²` and `c (⟨u, v⟩ − S)²`
+    /// (`u ≠ v`), whatever the sign of `c` (see `kernel::norm_penalty_hessian` and
+    /// `kernel::dot_penalty_hessian`); it equals the derivative of the generated fluxes up to
+    /// rounding, the same convention at `|v| = 0` included.
+    fn term_hessian(
+        &self,
+        term: usize,
+        index: &[usize],
+        jet: &Jet<T, M, N>,
+        rest: &Jet<T, M, N>,
+        block: &mut [T],
+    ) -> Option<()> {
+        let _ = (term, index, jet, rest, block);
+        None
+    }
+
     /// The Hessian block of one term over its reads, projected onto positive semi-definite
     /// matrices, in closed form where there is one; `None` where there is none (the provided
     /// method), and a discretisation then projects the block numerically.

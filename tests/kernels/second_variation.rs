@@ -345,7 +345,8 @@ fn the_linearised_operators_are_emitted() {
 /// The closed-form projected block of term `0` at outer index `[j]` of a potential whose term
 /// reads one slot (`slot` picks it out of a jet or flux), against the eigenvalue clamp of the
 /// unprojected block built from the linearised fluxes: equal to 1e-12 of the block's size,
-/// positive semi-definite, and equal to the unprojected block where that is already PSD.
+/// positive semi-definite, and equal to the unprojected block where that is already PSD; and
+/// the closed-form exact block (`term_hessian`) equal to the unprojected one.
 fn projection_is_the_eigenvalue_clamp<P, const M: usize, const N: usize>(
     p: &P,
     j: usize,
@@ -379,6 +380,14 @@ where
         .is_some());
     let got = DMatrix::from_row_slice(N, N, &block);
     let size = sym.norm().max(f64::MIN_POSITIVE);
+    let mut exact = vec![f64::NAN; N * N];
+    prop_assert!(p.term_hessian(0, &[j], jet, rest, &mut exact).is_some());
+    let exact = DMatrix::from_row_slice(N, N, &exact);
+    prop_assert!(
+        (&exact - &sym).norm() <= 1e-12 * size * 10.0,
+        "{}: exact closed form {exact} but the linearised fluxes give {sym}",
+        p.name()
+    );
     prop_assert!(
         (&got - &want).norm() <= 1e-12 * size * 10.0,
         "{}: closed form {got} but the eigenvalue clamp is {want}",
@@ -495,6 +504,13 @@ fn shear_projection<const M: usize, const N: usize>(
                 .term_hessian_projected(0, &slots, &jet, &rest, &mut block)
                 .is_some());
             let size = distance(&h, &vec![0.0; d * d]).max(f64::MIN_POSITIVE);
+            let mut exact = vec![f64::NAN; d * d];
+            prop_assert!(p.term_hessian(0, &slots, &jet, &rest, &mut exact).is_some());
+            let exact_err = distance(&exact, &h);
+            prop_assert!(
+                exact_err <= 1e-12 * size * 10.0,
+                "({j}, {k}): exact closed form off by {exact_err:e} of {size:e}"
+            );
             let err = distance(&block, &want);
             prop_assert!(
                 err <= 1e-12 * size * 10.0,
@@ -541,4 +557,7 @@ fn the_projection_at_a_zero_slot_is_zero() {
         .term_hessian_projected(0, &[0], &jet, &rest, &mut block)
         .is_some());
     assert!(block.iter().all(|x| *x == 0.0));
+    let mut exact = vec![f64::NAN; 9];
+    assert!(p.term_hessian(0, &[0], &jet, &rest, &mut exact).is_some());
+    assert!(exact.iter().all(|x| *x == 0.0));
 }

@@ -363,14 +363,39 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         self.site_jets(kind, x, g, i, jet, rest);
         let d = kp.slots * N;
         scratch.closed.resize(d * d, T::ZERO);
+        let SiteScratch { block, closed, .. } = &mut *scratch;
         let closed = !kp.closed.is_empty()
             && projection != Projection::None
-            && closed_form(potential, kind, kp, jet, rest, scratch, d);
+            && closed_form(
+                potential,
+                kind,
+                kp,
+                jet,
+                rest,
+                block,
+                closed,
+                d,
+                Form::Projected,
+            );
         if closed && projection == Projection::PerSite {
             h.copy_from_slice(&scratch.closed);
             return;
         }
-        exact(potential, kind, jet, rest, h, d);
+        let exact_closed = !kp.closed.is_empty()
+            && closed_form(
+                potential,
+                kind,
+                kp,
+                jet,
+                rest,
+                &mut scratch.block,
+                h,
+                d,
+                Form::Exact,
+            );
+        if !exact_closed {
+            exact(potential, kind, jet, rest, h, d);
+        }
         match projection {
             Projection::None => {}
             Projection::Absolute if closed => {
@@ -423,29 +448,40 @@ fn exact<T: Real, const M: usize, const N: usize>(
     }
 }
 
-/// The projected local Hessian from every evaluation's closed form, side by side, into
-/// `scratch.closed` (`d × d`); false where some evaluation has none at this site.
+/// Which closed form of a term's Hessian block.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Form {
+    /// [`Potential::term_hessian`].
+    Exact,
+    /// [`Potential::term_hessian_projected`].
+    Projected,
+}
+
+/// The local Hessian from every evaluation's closed form (`form`), side by side, into `out`
+/// (`d × d`); false where some evaluation has none at this site (`out` then holds a part).
+#[allow(clippy::too_many_arguments)]
 fn closed_form<T: Real, const M: usize, const N: usize>(
     potential: &dyn Potential<T, M, N>,
     kind: &Kind<T, M, N>,
     kp: &KindPattern<T>,
     jet: &Jet<T, M, N>,
     rest: &Jet<T, M, N>,
-    scratch: &mut SiteScratch<T>,
+    block: &mut Vec<T>,
+    out: &mut [T],
     d: usize,
+    form: Form,
 ) -> bool {
-    let SiteScratch {
-        block, closed: out, ..
-    } = scratch;
     out.fill(T::ZERO);
     for ((term, range), slots) in kind.evals.iter().zip(&kp.closed) {
         let r = slots.len() * N;
         block.resize(r * r, T::ZERO);
         let index = &kind.indices[range.clone()];
-        if potential
-            .term_hessian_projected(*term, index, jet, rest, &mut block[..r * r])
-            .is_none()
-        {
+        let block = &mut block[..r * r];
+        let done = match form {
+            Form::Exact => potential.term_hessian(*term, index, jet, rest, block),
+            Form::Projected => potential.term_hessian_projected(*term, index, jet, rest, block),
+        };
+        if done.is_none() {
             return false;
         }
         for (a, &sa) in slots.iter().enumerate() {
