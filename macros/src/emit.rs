@@ -660,8 +660,24 @@ pub fn potential(c: &Compiled) -> TokenStream {
     let density = kernel_match(c, &coeffs, Pointwise::Density);
     let flux = kernel_match(c, &coeffs, Pointwise::Flux);
     let linear = kernel_match(c, &coeffs, Pointwise::Linear);
-    let projected = projection_match(c, &coeffs, true);
-    let exact_hessian = projection_match(c, &coeffs, false);
+    let hessian_method = |name: &str, body: TokenStream| {
+        let name = format_ident!("{}", name);
+        quote! {
+            #[inline]
+            fn #name(
+                &self,
+                term: usize,
+                index: &[usize],
+                jet: &::frechet::Jet<T, M, N>,
+                rest: &::frechet::Jet<T, M, N>,
+                block: &mut [T],
+            ) -> ::core::option::Option<()> {
+                #body
+            }
+        }
+    };
+    let projected = hessian_method("term_hessian_projected", projection_match(c, &coeffs, true));
+    let exact_hessian = hessian_method("term_hessian", projection_match(c, &coeffs, false));
     let (lin, lin_latex) = (&c.linearised, &c.linearised_latex);
     let rest_block = rest_match(c, &coeffs);
     // Both block kernels take their inputs from one `BlockCall`, named alike.
@@ -771,29 +787,9 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 #linear
             }
 
-            #[inline]
-            fn term_hessian(
-                &self,
-                term: usize,
-                index: &[usize],
-                jet: &::frechet::Jet<T, M, N>,
-                rest: &::frechet::Jet<T, M, N>,
-                block: &mut [T],
-            ) -> ::core::option::Option<()> {
-                #exact_hessian
-            }
+            #exact_hessian
 
-            #[inline]
-            fn term_hessian_projected(
-                &self,
-                term: usize,
-                index: &[usize],
-                jet: &::frechet::Jet<T, M, N>,
-                rest: &::frechet::Jet<T, M, N>,
-                block: &mut [T],
-            ) -> ::core::option::Option<()> {
-                #projected
-            }
+            #projected
 
             #[inline]
             fn __kernels(self) -> ::frechet::block::Kernels<T, M, N>

@@ -96,7 +96,23 @@ pub fn projected_norm_penalty_hessian<T: Real, const N: usize>(
     s: T,
 ) -> Option<()> {
     // `is_finite` first: a NaN `c` compares false with everything.
-    if block.len() != N * N || !c.is_finite() || c < T::ZERO {
+    if !c.is_finite() || c < T::ZERO {
+        return None;
+    }
+    norm_penalty_block(block, c, v, s, true)
+}
+
+/// `2c [a (I − v̂ v̂ᵀ) + v̂ v̂ᵀ]` with `a = 1 − s/|v|`, clamped at zero if `clamp`, into `block`;
+/// zero at `|v| = 0`; `None` where `block` is not `N × N`.
+#[inline(always)]
+fn norm_penalty_block<T: Real, const N: usize>(
+    block: &mut [T],
+    c: T,
+    v: [T; N],
+    s: T,
+    clamp: bool,
+) -> Option<()> {
+    if block.len() != N * N {
         return None;
     }
     let r = norm(v);
@@ -105,7 +121,10 @@ pub fn projected_norm_penalty_hessian<T: Real, const N: usize>(
         return Some(());
     }
     let two_c = c + c;
-    let across = (T::ONE - s / r).max(T::ZERO);
+    let across = match clamp {
+        true => (T::ONE - s / r).max(T::ZERO),
+        false => T::ONE - s / r,
+    };
     let u = scale(T::ONE / r, v);
     for i in 0..N {
         for j in 0..N {
@@ -130,25 +149,10 @@ pub fn norm_penalty_hessian<T: Real, const N: usize>(
     v: [T; N],
     s: T,
 ) -> Option<()> {
-    if block.len() != N * N || !c.is_finite() {
+    if !c.is_finite() {
         return None;
     }
-    let r = norm(v);
-    if r == T::ZERO {
-        block.iter_mut().for_each(|x| *x = T::ZERO);
-        return Some(());
-    }
-    let two_c = c + c;
-    let across = T::ONE - s / r;
-    let u = scale(T::ONE / r, v);
-    for i in 0..N {
-        for j in 0..N {
-            let along = u[i] * u[j];
-            let identity = if i == j { T::ONE } else { T::ZERO };
-            block[i * N + j] = two_c * (across * (identity - along) + along);
-        }
-    }
-    Some(())
+    norm_penalty_block(block, c, v, s, false)
 }
 
 /// The Hessian of `c (⟨u, v⟩ − s)²` in `(u, v)`, exact: `2c (w wᵀ + g K)` with

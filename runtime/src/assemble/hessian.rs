@@ -363,48 +363,33 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         self.site_jets(kind, x, g, i, jet, rest);
         let d = kp.slots * N;
         scratch.closed.resize(d * d, T::ZERO);
-        let SiteScratch { block, closed, .. } = &mut *scratch;
-        let closed = !kp.closed.is_empty()
-            && projection != Projection::None
-            && closed_form(
-                potential,
-                kind,
-                kp,
-                jet,
-                rest,
-                block,
-                closed,
-                d,
-                Form::Projected,
-            );
-        if closed && projection == Projection::PerSite {
-            h.copy_from_slice(&scratch.closed);
+        let SiteScratch {
+            block,
+            closed,
+            project: eigen,
+        } = scratch;
+        let by_closed_forms = |block: &mut Vec<T>, out: &mut [T], form: Form| {
+            !kp.closed.is_empty()
+                && closed_form(potential, kind, kp, jet, rest, block, out, d, form)
+        };
+        let projected =
+            projection != Projection::None && by_closed_forms(block, closed, Form::Projected);
+        if projected && projection == Projection::PerSite {
+            h.copy_from_slice(closed);
             return;
         }
-        let exact_closed = !kp.closed.is_empty()
-            && closed_form(
-                potential,
-                kind,
-                kp,
-                jet,
-                rest,
-                &mut scratch.block,
-                h,
-                d,
-                Form::Exact,
-            );
-        if !exact_closed {
+        if !by_closed_forms(block, h, Form::Exact) {
             exact(potential, kind, jet, rest, h, d);
         }
         match projection {
             Projection::None => {}
-            Projection::Absolute if closed => {
-                for (e, &p) in h.iter_mut().zip(&scratch.closed) {
+            Projection::Absolute if projected => {
+                for (e, &p) in h.iter_mut().zip(closed.iter()) {
                     *e = p + p - *e;
                 }
             }
-            Projection::PerSite => project(h, d, &mut scratch.project, false),
-            Projection::Absolute => project(h, d, &mut scratch.project, true),
+            Projection::PerSite => project(h, d, eigen, false),
+            Projection::Absolute => project(h, d, eigen, true),
         }
     }
 }
