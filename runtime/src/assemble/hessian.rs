@@ -238,7 +238,7 @@ impl<T: Real> KindPattern<T> {
         let mut points: Vec<isize> = kind
             .body
             .iter()
-            .flat_map(|sp| sp.points.sources.iter().copied())
+            .flat_map(|sp| sp.points.sum.sources.iter().copied())
             .collect();
         points.sort_unstable();
         points.dedup();
@@ -249,8 +249,8 @@ impl<T: Real> KindPattern<T> {
         let mut weights = vec![T::ZERO; slots * np];
         for (s, sp) in kind.body.iter().enumerate() {
             let mut at = 0;
-            for group in &sp.points.groups {
-                for (k, o) in sp.points.sources[at..at + group.pos + group.neg]
+            for group in &sp.points.sum.groups {
+                for (k, o) in sp.points.sum.sources[at..at + group.pos + group.neg]
                     .iter()
                     .enumerate()
                 {

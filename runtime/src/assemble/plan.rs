@@ -12,7 +12,9 @@ pub(super) struct Tap {
 /// same sum over taps (for the window of transposed node rows).
 pub(super) struct SlotPlan<T> {
     pub(super) key: SlotAt,
-    pub(super) points: SignedSum<T, isize>,
+    /// The stencil over node offsets (node arrays), its row passes over consecutive sites
+    /// planned once ([`node_offset`]).
+    pub(super) points: PlannedSum<T, isize>,
     pub(super) taps: SignedSum<T, Tap>,
 }
 
@@ -427,6 +429,12 @@ impl<T: Real, const M: usize, const N: usize> Kind<T, M, N> {
 }
 
 /// Each slot's stencil as a signed sum over node offsets and over window taps.
+/// How many places the row of node offset `b` starts after that of `a`, both cut from one
+/// node array (or one component row of a coordinate-major copy of it).
+pub(super) fn node_offset(a: &isize, b: &isize) -> Option<isize> {
+    Some(b - a)
+}
+
 fn slot_plans<T: Real, const M: usize>(
     slots: &[SlotAt],
     staggered: &[bool; M],
@@ -443,7 +451,7 @@ fn slot_plans<T: Real, const M: usize>(
             let sum = SignedSum::factorise(&stencil);
             SlotPlan {
                 key,
-                points: sum.map(|o| offsets.linear(o)),
+                points: PlannedSum::new(sum.map(|o| offsets.linear(o)), node_offset),
                 taps: sum.map(|o| offsets.tap(o)),
             }
         })

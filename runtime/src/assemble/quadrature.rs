@@ -130,7 +130,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 energy += excess * density;
                 let scale = -(excess * self.volume);
                 for sp in &kind.body {
-                    scatter_slot(&sp.points, g, take(&flux, sp.key), scale, force);
+                    scatter_slot(&sp.points.sum, g, take(&flux, sp.key), scale, force);
                 }
             }
         }

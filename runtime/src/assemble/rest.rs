@@ -25,7 +25,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 for j in 0..run.len {
                     for (s, sp) in rest_slots.iter().enumerate() {
                         rest_data[s * sites + run.rest_at + j] =
-                            gather_slot(&sp.points, rest, run.start + j);
+                            gather_slot(&sp.points.sum, rest, run.start + j);
                     }
                 }
             }

@@ -9,8 +9,8 @@
 //!    slots of `x` and of `v` (the same stencils). Where every evaluation of the kind has a
 //!    linearised block kernel ([`crate::block::BlockKernels::term_flux_linear_block`], which
 //!    `potential!` generates), blocks of sites at once: the slots of both into rows of values
-//!    in straight passes over coordinate-major copies of `x` and `v` ([`slot_rows`]; each
-//!    group of a stencil one fused pass for the shapes stencils have), the kernel vectorised
+//!    in straight passes over coordinate-major copies of `x` and `v` ([`slot_rows`], the
+//!    force's row passes), the kernel vectorised
 //!    across the sites over the force's rest cache. Otherwise site by site: jets, and every
 //!    evaluation's [`Potential::term_flux_linear`] into one flux, each mixed slot's two
 //!    entries added ([`take`]). Either way each body slot's linearised flux goes into the
@@ -177,8 +177,8 @@ fn taps<T: Real, const M: usize, const N: usize>(
     for (s, sp) in kind.body.iter().enumerate() {
         let first = taps.len();
         let mut at = 0;
-        for group in &sp.points.groups {
-            let sources = &sp.points.sources[at..at + group.pos + group.neg];
+        for group in &sp.points.sum.groups {
+            let sources = &sp.points.sum.sources[at..at + group.pos + group.neg];
             at += group.pos + group.neg;
             for (k, &o) in sources.iter().enumerate() {
                 let w = if k < group.pos {
@@ -419,7 +419,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         rest: &mut Jet<T, M, N>,
     ) {
         for sp in &kind.body {
-            put(jet, sp.key, gather_slot(&sp.points, x, g));
+            put(jet, sp.key, gather_slot(&sp.points.sum, x, g));
         }
         for (s, sp) in kind.rest.iter().enumerate() {
             put(rest, sp.key, kind.rest_data[s * kind.sites + i]);
@@ -477,7 +477,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 let g = run.start + j;
                 self.site_jets(kind, x, g, run.rest_at + j, &mut jet, &mut rest);
                 for sp in &kind.body {
-                    put(&mut dir, sp.key, gather_slot(&sp.points, v, g));
+                    put(&mut dir, sp.key, gather_slot(&sp.points.sum, v, g));
                 }
                 let mut dflux = Flux::zero();
                 for (term, range) in &kind.evals {
@@ -519,8 +519,6 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let (xs, rest) = scratch.split_at_mut(SCRATCH_ROWS);
         let (vs, densities) = rest.split_at_mut(SCRATCH_ROWS);
         let densities = &mut densities[..LINEAR_BLOCK];
-        // The sums of `slot_rows`, kept here so that no call sets them up.
-        let (mut pos, mut neg) = ([T::ZERO; LINEAR_BLOCK], [T::ZERO; LINEAR_BLOCK]);
         let slots = kind.body.len();
         let cache_len = self.layout.cache_len();
         let empty: &[T] = &[];
@@ -530,14 +528,17 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         {
             let len = LINEAR_BLOCK.min(run.len - b0);
             let g0 = run.start + b0;
+            let rows = Rows {
+                len,
+                components: N,
+                out_stride: LINEAR_BLOCK,
+                src_stride: nodes.x.len(),
+                width: self.width,
+            };
             for (s, sp) in kind.body.iter().enumerate() {
                 let at = s * N * LINEAR_BLOCK;
-                let sums = (&mut pos, &mut neg);
-                let x = (nodes.x, nodes.xs);
-                slot_rows(&sp.points, x, g0, len, &mut xs[at..], LINEAR_BLOCK, sums);
-                let sums = (&mut pos, &mut neg);
-                let v = (nodes.v, nodes.vs);
-                slot_rows(&sp.points, v, g0, len, &mut vs[at..], LINEAR_BLOCK, sums);
+                slot_rows(&sp.points, nodes.xs, g0, &mut xs[at..], rows);
+                slot_rows(&sp.points, nodes.vs, g0, &mut vs[at..], rows);
             }
             // The kernels add into the band's rows of these sites: cleared first.
             for row in 0..slots * N {
@@ -625,7 +626,7 @@ wide_linearise_blocks! {
     linearise_blocks_avx512: "avx512f";
 }
 
-/// Sites a linearised block kernel call covers: its scratch rows live on the stack.
+/// Sites a linearised block kernel call covers (its slot rows are in the band's scratch).
 const LINEAR_BLOCK: usize = 256;
 
 /// The flux scales of a linearised block call: none (the gather applies the stencils'
@@ -635,181 +636,21 @@ fn ones<T: Real>() -> [T; MAX_ROWS] {
 }
 
 /// [`gather_slot`] at `len` consecutive sites from the one based at node `g0`, component `c`
-/// into `out[c * stride..][..len]`: the same operations in the same order at each site, so
-/// both agree bit for bit, as straight passes over the sites where a group has at most
-/// [`MAX_SOURCES`] points.
-#[allow(clippy::too_many_arguments)]
+/// into `out[c * stride..][..len]`, from the coordinate-major copy `xs` (component `c` of
+/// node `n` at `xs[c * nodes + n]`): the stencil's signed sum by the force's row passes
+/// ([`combine_rows_planned`], planned at set-up), the same operations in the same order as at
+/// one site, so both agree bit for bit.
 #[inline(always)]
-fn slot_rows<T: Real, const N: usize>(
-    points: &SignedSum<T, isize>,
-    (x, xs): (&[[T; N]], &[T]),
+fn slot_rows<T: Real>(
+    points: &PlannedSum<T, isize>,
+    xs: &[T],
     g0: usize,
-    len: usize,
     out: &mut [T],
-    stride: usize,
-    sums: (&mut [T; LINEAR_BLOCK], &mut [T; LINEAR_BLOCK]),
+    rows: Rows,
 ) {
-    if points.groups.iter().any(|g| g.pos + g.neg > MAX_SOURCES) {
-        for j in 0..len {
-            let value = gather_slot(points, x, g0 + j);
-            for c in 0..N {
-                out[c * stride + j] = value[c];
-            }
-        }
-        return;
-    }
-    if points.groups.is_empty() {
-        for c in 0..N {
-            out[c * stride..][..len].fill(T::ZERO);
-        }
-    }
-    let (p, q) = sums;
-    let nodes = x.len();
-    let mut at = 0;
-    for (gi, group) in points.groups.iter().enumerate() {
-        let k = group.pos + group.neg;
-        let mut from = [0usize; MAX_SOURCES];
-        for (f, &o) in from.iter_mut().zip(&points.sources[at..at + k]) {
-            *f = g0.wrapping_add_signed(o);
-        }
-        at += k;
-        let (pos, neg) = from[..k].split_at(group.pos);
-        // Source by source over all sites (each a straight pass over a row of one
-        // component), each site's sums in the order `gather_slot` adds them.
-        let sum = |from: &[usize], c: usize, acc: &mut [T; LINEAR_BLOCK]| {
-            let Some((&first, rest)) = from.split_first() else {
-                return false;
-            };
-            let row = |f: usize| &xs[c * nodes + f..][..len];
-            for (a, &x) in acc.iter_mut().zip(row(first)) {
-                *a = x;
-            }
-            for &f in rest {
-                for (a, &x) in acc.iter_mut().zip(row(f)) {
-                    *a += x;
-                }
-            }
-            true
-        };
-        for c in 0..N {
-            let row = &mut out[c * stride..][..len];
-            let source = |f: usize| &xs[c * nodes + f..][..len];
-            if fused_group(pos, neg, source, group.scale, row, gi > 0) {
-                continue;
-            }
-            let value = match (sum(pos, c, p), sum(neg, c, q)) {
-                (true, true) => {
-                    for (a, b) in p.iter_mut().zip(q.iter()) {
-                        *a = group.scale * (*a - *b);
-                    }
-                    &*p
-                }
-                (true, false) => {
-                    for a in p.iter_mut() {
-                        *a = group.scale * *a;
-                    }
-                    &*p
-                }
-                (false, true) => {
-                    for a in q.iter_mut() {
-                        *a = group.scale * -*a;
-                    }
-                    &*q
-                }
-                (false, false) => {
-                    p.fill(T::ZERO);
-                    &*p
-                }
-            };
-            if gi == 0 {
-                row.copy_from_slice(&value[..len]);
-            } else {
-                for (o, v) in row.iter_mut().zip(value.iter()) {
-                    *o += *v;
-                }
-            }
-        }
-    }
+    let row = |&o: &isize| &xs[g0.wrapping_add_signed(o)..];
+    combine_rows_planned::<T, isize, 1>(points, row, out, rows, true);
 }
-
-/// One group of a slot's signed sum over a row of sites in one pass, for the shapes
-/// (points added, points subtracted) stencils have: `row = scale · (Σ pos − Σ neg)` (added
-/// to `row` if `add`), each site's sums in the order [`gather_slot`] adds them; `false`
-/// (and nothing written) for another shape.
-#[inline(always)]
-fn fused_group<'x, T: Real>(
-    pos: &[usize],
-    neg: &[usize],
-    source: impl Fn(usize) -> &'x [T],
-    scale: T,
-    row: &mut [T],
-    add: bool,
-) -> bool {
-    macro_rules! shapes {
-        ($(($p:literal, $q:literal)),*) => {
-            match (pos.len(), neg.len()) {
-                $(($p, $q) => {
-                    let pos: [&[T]; $p] = core::array::from_fn(|r| source(pos[r]));
-                    let neg: [&[T]; $q] = core::array::from_fn(|r| source(neg[r]));
-                    group_pass(pos, neg, scale, row, add);
-                    true
-                })*
-                _ => false,
-            }
-        };
-    }
-    shapes!(
-        (1, 0),
-        (0, 1),
-        (1, 1),
-        (2, 0),
-        (0, 2),
-        (2, 1),
-        (1, 2),
-        (2, 2),
-        (4, 0),
-        (0, 4)
-    )
-}
-
-#[inline(always)]
-fn group_pass<T: Real, const P: usize, const Q: usize>(
-    pos: [&[T]; P],
-    neg: [&[T]; Q],
-    scale: T,
-    row: &mut [T],
-    add: bool,
-) {
-    let len = row.len();
-    let (pos, neg) = (pos.map(|r| &r[..len]), neg.map(|r| &r[..len]));
-    let value = |j: usize| -> T {
-        let sum = |rows: &[&[T]]| {
-            let mut s = rows[0][j];
-            for r in &rows[1..] {
-                s += r[j];
-            }
-            s
-        };
-        match (P > 0, Q > 0) {
-            (true, true) => scale * (sum(&pos) - sum(&neg)),
-            (true, false) => scale * sum(&pos),
-            (false, true) => scale * -sum(&neg),
-            (false, false) => T::ZERO,
-        }
-    };
-    if add {
-        for (j, o) in row.iter_mut().enumerate() {
-            *o += value(j);
-        }
-    } else {
-        for (j, o) in row.iter_mut().enumerate() {
-            *o = value(j);
-        }
-    }
-}
-
-/// The most points of one group of a stencil [`slot_rows`] reads in straight passes.
-const MAX_SOURCES: usize = 8;
 
 /// The checks of a product's inputs: `t` finite, one entry per node in `x`, `v` and `out`,
 /// `x` and `v` finite at every node of Q.

@@ -142,7 +142,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 for j in 0..run.len {
                     let g = run.start + j;
                     for sp in &kind.body {
-                        put(&mut jet, sp.key, gather_slot(&sp.points, x, g));
+                        put(&mut jet, sp.key, gather_slot(&sp.points.sum, x, g));
                     }
                     for (s, sp) in kind.rest.iter().enumerate() {
                         put(

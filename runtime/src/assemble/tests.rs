@@ -15,7 +15,7 @@ fn face_slot(axis: usize, corners: [isize; 4]) -> SlotPlan<f64> {
     SlotPlan {
         key: SlotAt::D1(axis),
         taps: points.map(|&offset| Tap { offset }),
-        points,
+        points: PlannedSum::new(points, node_offset),
     }
 }
 
@@ -179,7 +179,7 @@ fn kinds_form_their_slots_inside_the_kernel() {
         SlotPlan {
             key: SlotAt::D2(0, 0),
             taps: points.map(|&offset| Tap { offset }),
-            points,
+            points: PlannedSum::new(points, node_offset),
         }
     };
     let bends = [second([-10, 0, 10])];
@@ -190,7 +190,7 @@ fn kinds_form_their_slots_inside_the_kernel() {
         SlotPlan {
             key: SlotAt::D1(1),
             taps: points.map(|&offset| Tap { offset }),
-            points,
+            points: PlannedSum::new(points, node_offset),
         }
     };
     assert_eq!(
