@@ -84,53 +84,23 @@ impl Analysis {
             }
             None => ((0..n).collect(), (0..n).collect()),
         };
-        // Each entry `(r, c)`, `c ≤ r`, of the system's lower triangle lands at `(i, j)` =
-        // `(inverse[r], inverse[c])` of the reordered matrix, in its lower triangle at column
-        // `min(i, j)`, row `max(i, j)`.
-        let mut counts = vec![0usize; n + 1];
-        let lower = |r: usize| (a.row_ptr[r]..a.row_ptr[r + 1]).filter(move |&p| a.col[p] <= r);
-        for r in 0..n {
-            for p in lower(r) {
-                let (i, j) = (inverse[r], inverse[a.col[p]]);
-                counts[i.min(j) + 1] += 1;
-            }
-        }
-        for j in 0..n {
-            counts[j + 1] += counts[j];
-        }
-        let col_ptr = counts.clone();
-        let mut fill = counts;
-        let nnz = col_ptr[n];
-        let mut entries = vec![(0usize, 0usize); nnz];
-        for r in 0..n {
-            for p in lower(r) {
-                let (i, j) = (inverse[r], inverse[a.col[p]]);
-                let at = &mut fill[i.min(j)];
-                entries[*at] = (i.max(j), p);
-                *at += 1;
-            }
-        }
-        for j in 0..n {
-            entries[col_ptr[j]..col_ptr[j + 1]].sort_unstable_by_key(|e| e.0);
-        }
-        let (row_idx, source): (Vec<usize>, Vec<usize>) = entries.into_iter().unzip();
-        // faer's analysis without a reordering reads the upper triangle: the same pattern
-        // transposed (rows ascending, as the columns of the lower one are visited in order).
-        let mut upper_ptr = vec![0usize; n + 1];
-        for &i in &row_idx {
-            upper_ptr[i + 1] += 1;
-        }
-        for i in 0..n {
-            upper_ptr[i + 1] += upper_ptr[i];
-        }
-        let mut upper_idx = vec![0usize; nnz];
-        let mut next = upper_ptr.clone();
-        for j in 0..n {
-            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
-                upper_idx[next[i]] = j;
-                next[i] += 1;
-            }
-        }
+        // Each entry `(r, c)`, `c ≤ r`, of the system's lower triangle (its index `p` in the
+        // system) lands at `(i, j)` = `(inverse[r], inverse[c])` of the reordered matrix.
+        let inverse = &inverse;
+        let entries = || {
+            (0..n).flat_map(move |r| {
+                (a.row_ptr[r]..a.row_ptr[r + 1])
+                    .filter(move |&p| a.col[p] <= r)
+                    .map(move |p| (inverse[r], inverse[a.col[p]], p))
+            })
+        };
+        // The reordered lower triangle for the numeric factorisation, and the same pattern as
+        // the upper triangle, which faer's analysis without a reordering reads.
+        let (col_ptr, row_idx, source) =
+            compress(n, entries().map(|(i, j, p)| (i.min(j), i.max(j), p)));
+        let (upper_ptr, upper_idx, _) =
+            compress(n, entries().map(|(i, j, p)| (i.max(j), i.min(j), p)));
+        let nnz = row_idx.len();
         let upper = SymbolicSparseColMatRef::new_checked(n, n, &upper_ptr, None, &upper_idx);
         let symbolic = factorize_symbolic_cholesky(
             upper,
@@ -155,6 +125,32 @@ impl Analysis {
             symbolic,
         })
     }
+}
+
+/// `(column, row, value index)` entries of an `n × n` pattern compressed by columns, rows
+/// ascending: column pointers, row indices, and each entry's value index.
+fn compress(
+    n: usize,
+    entries: impl Iterator<Item = (usize, usize, usize)> + Clone,
+) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+    let mut col_ptr = vec![0usize; n + 1];
+    for (j, _, _) in entries.clone() {
+        col_ptr[j + 1] += 1;
+    }
+    for j in 0..n {
+        col_ptr[j + 1] += col_ptr[j];
+    }
+    let mut fill = col_ptr.clone();
+    let mut placed = vec![(0usize, 0usize); col_ptr[n]];
+    for (j, i, p) in entries {
+        placed[fill[j]] = (i, p);
+        fill[j] += 1;
+    }
+    for j in 0..n {
+        placed[col_ptr[j]..col_ptr[j + 1]].sort_unstable_by_key(|e| e.0);
+    }
+    let (rows, values) = placed.into_iter().unzip();
+    (col_ptr, rows, values)
 }
 
 impl Cholesky {
