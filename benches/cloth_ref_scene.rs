@@ -16,7 +16,6 @@
 mod cloth_scene;
 
 use std::process::ExitCode;
-use std::time::Instant;
 
 fn main() -> ExitCode {
     // `cargo bench` passes `--bench` first.
@@ -55,22 +54,13 @@ fn measure(n: usize, reps: usize) -> Result<(), Box<dyn std::error::Error>> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()?;
-        let (energy, times) = pool.install(|| -> frechet::Result<(f64, Vec<f64>)> {
+        let (energy, median) = pool.install(|| -> frechet::Result<(f64, f64)> {
             let energy = model.internal_force(&x, 0.0, &mut force)?;
-            let mut times = Vec::with_capacity(reps);
-            for _ in 0..reps {
-                let start = Instant::now();
-                model.internal_force(&x, 0.0, &mut force)?;
-                times.push(start.elapsed().as_secs_f64());
-            }
-            Ok((energy, times))
+            Ok((energy, cloth_scene::median_force_time(&model, &x, reps)?))
         })?;
-        let mut times = times;
-        times.sort_by(f64::total_cmp);
         let sum_abs: f64 = force.iter().flatten().map(|f| f.abs()).sum();
         println!(
-            "RESULT {name} N={n} E={energy:.15} sumabsF={sum_abs:.13} sec={:.6e} reps={reps}",
-            times[times.len() / 2]
+            "RESULT {name} N={n} E={energy:.15} sumabsF={sum_abs:.13} sec={median:.6e} reps={reps}"
         );
     }
     Ok(())

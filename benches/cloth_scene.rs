@@ -65,3 +65,22 @@ fn cloth_with<T: Real>(
     let model = options(builder).build()?;
     Ok((model, x))
 }
+
+/// The median seconds of `reps` force evaluations of `model` at `x`, after one to warm up,
+/// on the calling thread's pool.
+pub fn median_force_time<T: Real>(
+    model: &Model<T, 2, 3>,
+    x: &[[T; 3]],
+    reps: usize,
+) -> frechet::Result<f64> {
+    let mut force = vec![[T::ZERO; 3]; x.len()];
+    model.internal_force(x, T::ZERO, &mut force)?;
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let start = std::time::Instant::now();
+        std::hint::black_box(model.internal_force(std::hint::black_box(x), T::ZERO, &mut force)?);
+        times.push(start.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[reps / 2])
+}

@@ -194,20 +194,9 @@ fn force_time(model: &frechet::Model<f64, 2, 3>, x: &[[f64; 3]], threads: usize)
         .num_threads(threads)
         .build()
         .unwrap();
-    let mut force = vec![[0.0; 3]; x.len()];
     let reps = (4_000_000 / x.len()).clamp(11, 401);
-    let mut times: Vec<f64> = pool.install(|| {
-        model.internal_force(x, 0.0, &mut force).unwrap();
-        (0..reps)
-            .map(|_| {
-                let start = Instant::now();
-                black_box(model.internal_force(x, 0.0, &mut force).unwrap());
-                start.elapsed().as_secs_f64()
-            })
-            .collect()
-    });
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
+    pool.install(|| cloth_scene::median_force_time(model, x, reps))
+        .unwrap()
 }
 
 /// Operations of one force evaluation, per node: add, sub and mul; div; sqrt; everything

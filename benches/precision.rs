@@ -10,8 +10,6 @@
 
 mod cloth_scene;
 
-use std::time::Instant;
-
 use frechet::{Model, Real};
 
 /// Rounds of the three timings, alternated; each round's time is the median of its reps.
@@ -37,8 +35,8 @@ fn main() -> frechet::Result<()> {
                 .unwrap();
             pool.install(|| -> frechet::Result<()> {
                 for _ in 0..ROUNDS {
-                    times[t][0].push(median_time(&wide, &x, reps)?);
-                    times[t][1].push(median_time(&plain, &x32, reps)?);
+                    times[t][0].push(cloth_scene::median_force_time(&wide, &x, reps)?);
+                    times[t][1].push(cloth_scene::median_force_time(&plain, &x32, reps)?);
                 }
                 Ok(())
             })?;
@@ -64,20 +62,6 @@ fn force<T: Real>(model: &Model<T, 2, 3>, x: &[[T; 3]]) -> frechet::Result<Vec<[
     let mut f = vec![[T::ZERO; 3]; x.len()];
     model.internal_force(x, T::ZERO, &mut f)?;
     Ok(f)
-}
-
-/// The median time of `reps` warm force evaluations.
-fn median_time<T: Real>(model: &Model<T, 2, 3>, x: &[[T; 3]], reps: usize) -> frechet::Result<f64> {
-    let mut f = vec![[T::ZERO; 3]; x.len()];
-    model.internal_force(x, T::ZERO, &mut f)?;
-    let mut times = Vec::with_capacity(reps);
-    for _ in 0..reps {
-        let start = Instant::now();
-        model.internal_force(std::hint::black_box(x), T::ZERO, &mut f)?;
-        times.push(start.elapsed().as_secs_f64());
-    }
-    times.sort_by(f64::total_cmp);
-    Ok(times[reps / 2])
 }
 
 /// `[Σ|f| / Σ|f₀| − 1, rms |f − f₀| / rms |f₀|, max |f − f₀| / max |f₀|]`.
