@@ -87,6 +87,27 @@ pub enum Error {
         percent: f64,
         limit: f64,
     },
+    /// A state's positions lie farther from the origin, in units of their own extent, than
+    /// the model's scalar resolves ([`crate::SlotRounding::resolved_ratio`]): its forces would
+    /// be mostly rounding.
+    #[error(
+        "{scalar} cannot resolve this state: its positions span {extent:.3e} but lie up to \
+         {size:.3e} from the origin (node {node}), more than the {limit:.3e} extents within \
+         which rounding positions to {scalar} takes less than {percent} % of a typical \
+         derivative of order {order} over {cells} cells; keep the body nearer the origin (or \
+         move the origin with it), build the model in f64, or call \
+         ModelBuilder::skip_precision_check to run it anyway"
+    )]
+    UnresolvedState {
+        scalar: &'static str,
+        node: usize,
+        size: f64,
+        extent: f64,
+        limit: f64,
+        order: u32,
+        cells: usize,
+        percent: f64,
+    },
     /// A rest shape given per node has the wrong number of nodes.
     #[error("rest shape has {got} nodes, but the grid has {expected}")]
     RestShapeLength { expected: usize, got: usize },

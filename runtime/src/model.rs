@@ -13,7 +13,11 @@ use crate::field::Field;
 use crate::grid::Grid;
 use crate::potential::Potential;
 use crate::real::Real;
-use crate::resolution::{SlotRounding, MAX_SLOT_ROUNDING};
+use crate::resolution::{farthest, placement, SlotRounding, MAX_SLOT_ROUNDING};
+
+/// [`Model::check_state`] skips the placement of states where [`SlotRounding::resolved_ratio`]
+/// is at least this.
+const UNREACHED_RATIO: f64 = 1e6;
 use crate::sparse::SparseHessian;
 use crate::stable_step::{largest_eigenvalue, start_vector};
 use crate::vector_width::VectorWidth;
@@ -84,8 +88,9 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
 
     /// Builds the model even where rounding its positions to `T` takes more than
     /// [`crate::MAX_SLOT_ROUNDING`] of the slots its potentials read ([`Error::Unresolved`]
-    /// otherwise): for measurements of that loss, or a scene whose state stays far smoother
-    /// than the estimate assumes.
+    /// otherwise), and lets its states go anywhere ([`Model::check_state`] refuses states
+    /// beyond [`crate::SlotRounding::resolved_ratio`] otherwise): for measurements of that
+    /// loss, or a scene whose state stays far smoother than the estimate assumes.
     pub fn skip_precision_check(mut self) -> Self {
         self.precision_check = false;
         self
@@ -329,6 +334,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
             path_pins,
             paths,
             slot_rounding,
+            precision_check: self.precision_check,
         })
     }
 }
@@ -351,6 +357,8 @@ pub struct Model<T: Real, const M: usize, const N: usize> {
     path_pins: Vec<(usize, usize)>,
     paths: Vec<PinPath<T, M, N>>,
     slot_rounding: SlotRounding,
+    /// Whether states are held to [`SlotRounding::resolved_ratio`].
+    precision_check: bool,
 }
 
 impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
@@ -434,12 +442,50 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         state
     }
 
-    /// Checks lengths, that the time is finite and that every position and velocity in Q is
-    /// finite.
+    /// Checks lengths, that the time is finite, that every position and velocity in Q is
+    /// finite, and that the positions in Q lie no farther from the origin, in units of their
+    /// own extent, than the model's scalar resolves ([`SlotRounding::resolved_ratio`],
+    /// [`Error::UnresolvedState`]; unless the model was built with
+    /// [`ModelBuilder::skip_precision_check`]). Every integrator's step calls it;
+    /// [`Model::internal_force`] and the other evaluations check finiteness only.
     pub fn check_state(&self, state: &State<T, N>) -> Result<()> {
         check_time(state.t)?;
-        self.check_positions(&state.x, StatePart::Position)?;
-        self.check_positions(&state.v, StatePart::Velocity)
+        let limit = self.slot_rounding.resolved_ratio;
+        // Where the limit is a million extents or more (f64 on any grid it holds), no state
+        // a run reaches is near it: only finiteness is checked.
+        if !self.precision_check || limit >= UNREACHED_RATIO {
+            self.check_positions(&state.x, StatePart::Position)?;
+            return self.check_positions(&state.v, StatePart::Velocity);
+        }
+        let x = &state.x;
+        self.grid.check_len(x.len(), StatePart::Position)?;
+        let every = self.grid.inside_count() == self.grid.len();
+        // One pass over every position places the state and checks that it is finite;
+        // where it is not, the nodes of Q are walked to name the first such or, where every
+        // one of them is finite, to place the state on them alone.
+        let placed = placement(x, self.grid.nodes(), every)
+            .or_else(|| placement(x, self.grid.nodes(), false));
+        let Some((far, extent)) = placed else {
+            // Only where a position in Q is not finite, which this names.
+            self.check_positions(x, StatePart::Position)?;
+            return self.check_positions(&state.v, StatePart::Velocity);
+        };
+        self.check_positions(&state.v, StatePart::Velocity)?;
+        let extent = extent.max(self.slot_rounding.extent);
+        if far <= limit * extent {
+            return Ok(());
+        }
+        let (node, size) = farthest(&state.x, self.grid.nodes());
+        Err(Error::UnresolvedState {
+            scalar: std::any::type_name::<T>(),
+            node,
+            size,
+            extent,
+            limit,
+            order: self.slot_rounding.order,
+            cells: self.slot_rounding.cells,
+            percent: 100.0 * MAX_SLOT_ROUNDING,
+        })
     }
 
     /// Checks the length of a per-node array and that it is finite at every node of Q.

@@ -3,7 +3,7 @@
 //! estimate behind the check tracks what f32 actually loses.
 
 use crate::common::*;
-use frechet_runtime::{Error, Grid, Model, Real, MAX_SLOT_ROUNDING};
+use frechet_runtime::{Error, Grid, Integrator, Model, Real, VelocityVerlet, MAX_SLOT_ROUNDING};
 
 /// A strip `[0, 1] × [0, 1/64]` of `nodes × 3` nodes whose rest shape is rolled into a
 /// cylinder of radius 1/2 around the second axis, shifted by `offset`.
@@ -137,4 +137,107 @@ fn the_estimate_tracks_what_f32_loses() {
         error > MAX_SLOT_ROUNDING,
         "1025 nodes: error {error:.2e}, estimate {estimate:.2e}"
     );
+}
+
+/// The rest state of `model` with every position in Q moved by `shift` along the first axis
+/// where `moved` holds for its node.
+fn shifted<T: Real>(
+    model: &Model<T, 2, 3>,
+    shift: f64,
+    moved: impl Fn(usize) -> bool,
+) -> frechet_runtime::State<T, 3> {
+    let mut state = model.rest_state();
+    for i in model.grid().nodes().filter(|&i| moved(i)) {
+        state.x[i][0] += T::from_f64(shift);
+    }
+    state
+}
+
+#[test]
+fn states_beyond_what_the_scalar_resolves_are_refused() {
+    let model = strip::<f32>(33, 0.0, true, true).unwrap();
+    let rounding = model.slot_rounding();
+    let limit = rounding.resolved_ratio * rounding.extent;
+    assert!(limit.is_finite() && limit > rounding.size);
+    // The build and the step draw the line at the same distance: a rest shape built a little
+    // inside it is accepted, a little beyond it refused.
+    assert!(strip::<f32>(33, 0.8 * limit, true, true).is_ok());
+    assert!(matches!(
+        strip::<f32>(33, 1.2 * limit, true, true),
+        Err(Error::Unresolved { .. })
+    ));
+    let dt = 1e-4;
+    // Halfway there the force is still resolved: within the estimate there (half the
+    // limit's loss) of f64's, which a translation does not change.
+    let near = shifted(&model, 0.5 * limit, |_| true);
+    let mut verlet = VelocityVerlet::new(&model);
+    verlet.step(&model, &mut near.clone(), dt).unwrap();
+    let mut f32s = vec![[0.0f32; 3]; near.x.len()];
+    model.internal_force(&near.x, 0.0, &mut f32s).unwrap();
+    let wide = strip::<f64>(33, 0.0, true, true).unwrap();
+    let mut f64s = vec![[0.0; 3]; near.x.len()];
+    let x64: Vec<[f64; 3]> = model
+        .rest_state()
+        .x
+        .iter()
+        .map(|p| p.map(f64::from))
+        .collect();
+    wide.internal_force(&x64, 0.0, &mut f64s).unwrap();
+    let (mut err, mut size) = (0.0, 0.0);
+    for (a, b) in f64s.iter().zip(&f32s) {
+        for c in 0..3 {
+            err += (f64::from(b[c]) - a[c]).powi(2);
+            size += a[c] * a[c];
+        }
+    }
+    // At rest the force is rounding only: measured against the force of a displaced state.
+    let x: Vec<[f64; 3]> = (0..wide.grid().len())
+        .map(|i| displaced(wide.grid().q(i)))
+        .collect();
+    let mut typical = vec![[0.0; 3]; x.len()];
+    wide.internal_force(&x, 0.0, &mut typical).unwrap();
+    let typical: f64 = typical.iter().flatten().map(|f| f * f).sum();
+    assert!(
+        (err / typical).sqrt() <= 0.5 * MAX_SLOT_ROUNDING,
+        "error {:.2e} of a typical force at half the limit ({:.2e} of the rest force)",
+        (err / typical).sqrt(),
+        (err / size.max(f64::MIN_POSITIVE)).sqrt()
+    );
+    // Beyond it a step is refused, naming the node farthest out.
+    let far = shifted(&model, 2.0 * limit, |_| true);
+    let e = verlet.step(&model, &mut far.clone(), dt).unwrap_err();
+    let Error::UnresolvedState {
+        order: 2,
+        cells: 32,
+        size,
+        node,
+        ..
+    } = e
+    else {
+        panic!("{e:?}");
+    };
+    assert!(size > 2.0 * limit && model.grid().is_inside(node), "{e:?}");
+    let message = e.to_string();
+    assert!(
+        message.contains("f32") && message.contains("skip_precision_check"),
+        "{message}"
+    );
+    // Moving part of the body as far is a large state, not an unresolved one: its extent
+    // grows with it (a run blowing up, which the finiteness checks catch).
+    let torn = shifted(&model, 2.0 * limit, |i| i >= 40);
+    model.check_state(&torn).unwrap();
+    assert!(matches!(
+        model.check_state(&far),
+        Err(Error::UnresolvedState { .. })
+    ));
+    // The same state in f64, or with the check skipped, steps.
+    let far64 = shifted(&wide, 2.0 * limit, |_| true);
+    VelocityVerlet::new(&wide)
+        .step(&wide, &mut far64.clone(), 1e-4)
+        .unwrap();
+    let unchecked = strip::<f32>(33, 0.0, true, false).unwrap();
+    let mut state = shifted(&unchecked, 2.0 * limit, |_| true);
+    VelocityVerlet::new(&unchecked)
+        .step(&unchecked, &mut state, dt)
+        .unwrap();
 }
