@@ -1,9 +1,10 @@
 //! The stiff cloth of the `stiff_cloth` example (64 × 64, stretch 1e4), one simulated second,
-//! run side by side: velocity Verlet at 0.9 of its stable step, and backward Euler (converged),
-//! its linearisation (Baraff–Witkin) and BDF2 at one step per frame (1/60 s). Each against a
-//! reference (velocity Verlet at 0.3 of the stable step): wall time, steps, the cost of a step
-//! in force evaluations (the fastest of 20 timed at the start), Newton iterations per step, and
-//! the largest distance of a node from the reference's at t = 1 s.
+//! run side by side: velocity Verlet at 0.9 of its stable step, and backward Euler (converged;
+//! and again without chord steps, `NewtonOptions::chord_below = 0`), its linearisation
+//! (Baraff–Witkin) and BDF2 at one step per frame (1/60 s). Each against a reference (velocity
+//! Verlet at 0.3 of the stable step): wall time, steps, the cost of a step in force evaluations
+//! (the fastest of 20 timed at the start), Newton iterations per step (and how many of them
+//! factorised), and the largest distance of a node from the reference's at t = 1 s.
 //!
 //! ```text
 //! cargo bench --bench implicit_vs_explicit
@@ -21,7 +22,7 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use frechet::{Implicit, Integrator, Model, State, VelocityVerlet};
+use frechet::{Implicit, Integrator, Model, NewtonOptions, State, VelocityVerlet};
 
 const DURATION: f64 = 1.0;
 const FRAME: f64 = 1.0 / 60.0;
@@ -34,8 +35,10 @@ fn main() -> ExitCode {
 struct Outcome {
     wall: f64,
     steps: usize,
-    /// Newton iterations of each step (empty for explicit runs).
+    /// Newton iterations of each step, and how many of them factorised (empty for explicit
+    /// runs).
     iterations: Vec<usize>,
+    factorisations: Vec<usize>,
     state: State<f64, 3>,
 }
 
@@ -52,6 +55,7 @@ fn explicit(model: &Model<f64, 2, 3>, dt: f64) -> frechet::Result<Outcome> {
         wall: start.elapsed().as_secs_f64(),
         steps,
         iterations: Vec::new(),
+        factorisations: Vec::new(),
         state,
     })
 }
@@ -62,16 +66,19 @@ fn implicit(
 ) -> frechet::Result<Outcome> {
     let steps = (DURATION / FRAME).round() as usize;
     let mut state = model.rest_state();
-    let mut iterations = Vec::with_capacity(steps);
+    let (mut iterations, mut factorisations) = (Vec::new(), Vec::new());
     let start = Instant::now();
     for _ in 0..steps {
         integrator.step(model, &mut state, FRAME)?;
-        iterations.push(integrator.last_report().map_or(0, |r| r.iterations));
+        let report = integrator.last_report().unwrap_or_default();
+        iterations.push(report.iterations);
+        factorisations.push(report.iterations - report.chord_steps);
     }
     Ok(Outcome {
         wall: start.elapsed().as_secs_f64(),
         steps,
         iterations,
+        factorisations,
         state,
     })
 }
@@ -110,6 +117,16 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
             implicit(&model, Implicit::backward_euler(&model))?,
         ),
         (
+            "backward Euler, 1/60 s, no chord steps",
+            implicit(
+                &model,
+                Implicit::backward_euler(&model).with_options(NewtonOptions {
+                    chord_below: 0.0,
+                    ..NewtonOptions::default()
+                }),
+            )?,
+        ),
+        (
             "linearised backward Euler, 1/60 s",
             implicit(&model, Implicit::linearised(&model))?,
         ),
@@ -118,15 +135,19 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let verlet_wall = runs[0].1.wall;
     println!(
         "| run | steps | wall (s) | speed-up over Verlet | force evaluations a step | median \
-         Newton iterations | deviation at 1 s (m) |"
+         Newton iterations (factorisations) | deviation at 1 s (m) |"
     );
     println!("|---|---|---|---|---|---|---|");
     for (name, o) in &runs {
-        let mut its = o.iterations.clone();
-        its.sort_unstable();
-        let median = its
-            .get(its.len() / 2)
-            .map_or_else(|| "–".to_string(), |m| m.to_string());
+        let median = |v: &[usize]| {
+            let mut v = v.to_vec();
+            v.sort_unstable();
+            v.get(v.len() / 2).copied()
+        };
+        let median = match (median(&o.iterations), median(&o.factorisations)) {
+            (Some(i), Some(f)) => format!("{i} ({f})"),
+            _ => "–".to_string(),
+        };
         println!(
             "| {name} | {} | {:.2} | {:.1} | {:.0} | {median} | {:.2e} |",
             o.steps,

@@ -13,6 +13,11 @@
 //! semi-definite matrices from then on. Statics, where `a = b = 0` leaves `H` singular along
 //! slack directions, always shifts, and projects from the first failure.
 //!
+//! Near the solution (the residual below [`NewtonOptions::chord_below`] of the force scale,
+//! after whole steps that cut it fourfold) an iteration reuses the factorisation it holds
+//! instead of assembling and factorising a new Hessian (a chord step), while each such step
+//! keeps cutting the residual as fast.
+//!
 //! Convergence is on the residual in force units: `max_i |∇Φ_i|_∞ ≤ atol + rtol · scale`, with
 //! `scale` the largest of the forces balanced in `∇Φ` (internal, gravity, inertia, damping).
 
@@ -22,7 +27,7 @@ use crate::model::Model;
 use crate::real::Real;
 use crate::solve::cg::ConjugateGradient;
 use crate::solve::cholesky::Cholesky;
-use crate::solve::{FreeSystem, LinearError, LinearSolver};
+use crate::solve::{FreeSystem, LinearError, LinearReport, LinearSolver};
 use crate::sparse::SparseHessian;
 
 /// When Newton's method stops, and how it searches.
@@ -46,7 +51,18 @@ pub struct NewtonOptions {
     pub step_relative: f64,
     /// What a solve does where the exact second variation gives no descent direction.
     pub fallback: Fallback,
+    /// Below this residual (relative to the force scale, as `relative`), after a whole,
+    /// unshifted step that cut the residual at least fourfold, an iteration first solves
+    /// with the factorisation it already holds (a *chord* step: two triangular solves
+    /// instead of a new Hessian and factorisation, direct solver only), and goes on doing
+    /// so while each such step is taken whole and cuts the residual fourfold. Near the
+    /// solution the Hessian changes little, so a chord step converges almost as fast as
+    /// Newton's at a tenth of its cost. 0 turns them off.
+    pub chord_below: f64,
 }
+
+/// How much each step must cut the residual for the next to be a chord step.
+const CHORD_CONTRACTION: f64 = 4.0;
 
 /// What Newton's method does where the exact second variation of the incremental potential
 /// is not positive definite or its direction does not descend (a buckling or folded body).
@@ -77,6 +93,7 @@ impl Default for NewtonOptions {
             solver: LinearSolver::Auto,
             step_relative: 1e-9,
             fallback: Fallback::Shift,
+            chord_below: 1e-2,
         }
     }
 }
@@ -93,6 +110,13 @@ impl NewtonOptions {
                     self.relative
                 },
                 extra: " and non-negative, relative and absolute not both zero",
+            });
+        }
+        if !ok(self.chord_below) {
+            return Err(Error::BadParameter {
+                what: "Newton chord threshold",
+                value: self.chord_below,
+                extra: " and non-negative",
             });
         }
         if self.max_iterations == 0 {
@@ -116,6 +140,9 @@ pub struct NewtonReport {
     pub scale: f64,
     /// Conjugate-gradient iterations over all solves (0 for direct solves).
     pub linear_iterations: usize,
+    /// Iterations that solved with the factorisation of an earlier one
+    /// ([`NewtonOptions::chord_below`]): `iterations − chord_steps` factorisations.
+    pub chord_steps: usize,
     /// Step halvings over all line searches.
     pub halvings: usize,
     /// Whether it stopped because the Newton step fell below
@@ -253,8 +280,17 @@ impl<T: Real, const N: usize> Newton<T, N> {
         // Whether the Hessian held is not that of `x` with `projection`: a retry with a larger
         // shift solves again with the same one.
         let mut stale = true;
+        // Whether the next iteration may take a chord step (see `NewtonOptions::chord_below`):
+        // the last step, Newton's or a chord, was taken whole and unshifted, and the residual
+        // it left is small and at most a `CHORD_CONTRACTION`th of the one before.
+        let mut chord = false;
+        let mut last_residual = f64::INFINITY;
         loop {
             let residual = self.residual(model);
+            chord = chord
+                && residual * CHORD_CONTRACTION <= last_residual
+                && residual <= options.chord_below * scale;
+            last_residual = residual;
             report.residual = residual;
             report.scale = scale;
             let converged = residual <= options.absolute + options.relative * scale;
@@ -270,72 +306,88 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             report.iterations += 1;
-            let h = match &mut self.hessian {
-                Some(h) if !stale => &*h,
-                Some(h) => {
-                    model.hessian_into(x, inc.t, projection, h)?;
-                    &*h
-                }
-                slot => &*slot.insert(model.hessian(x, inc.t, projection)?),
+            let chord_step = chord && !shifting && matches!(solver, LinearSolver::Cholesky) && {
+                let system = self.system.as_mut().expect("sized above");
+                system.gather(&self.gradient, &mut self.rhs);
+                self.rhs.iter_mut().for_each(|r| *r = -*r);
+                self.solution.resize(self.rhs.len(), 0.0);
+                self.cholesky.solve_factored(&self.rhs, &mut self.solution)
             };
-            stale = false;
-            let masses = model.masses();
-            let shift = inc.a + inc.b;
-            // The shift's scale is a pass over the diagonal blocks: only a shifted solve pays
-            // for it.
-            let lm = if shifting {
-                T::from_f64(mu * stiffness_per_mass(model, h))
+            let linear = if chord_step {
+                report.chord_steps += 1;
+                LinearReport {
+                    iterations: 0,
+                    relative_residual: 0.0,
+                }
             } else {
-                T::ZERO
+                let h = match &mut self.hessian {
+                    Some(h) if !stale => &*h,
+                    Some(h) => {
+                        model.hessian_into(x, inc.t, projection, h)?;
+                        &*h
+                    }
+                    slot => &*slot.insert(model.hessian(x, inc.t, projection)?),
+                };
+                stale = false;
+                let masses = model.masses();
+                let shift = inc.a + inc.b;
+                // The shift's scale is a pass over the diagonal blocks: only a shifted solve pays
+                // for it.
+                let lm = if shifting {
+                    T::from_f64(mu * stiffness_per_mass(model, h))
+                } else {
+                    T::ZERO
+                };
+                for i in 0..n {
+                    self.diagonal[i] = (shift + lm) * masses[i];
+                }
+                let system = self.system.as_mut().expect("sized above");
+                system.assemble(h, &self.diagonal);
+                system.gather(&self.gradient, &mut self.rhs);
+                self.rhs.iter_mut().for_each(|r| *r = -*r);
+                self.solution.resize(self.rhs.len(), 0.0);
+                let solved = match solver {
+                    LinearSolver::ConjugateGradient {
+                        relative_tolerance,
+                        max_iterations,
+                    } => self.cg.solve(
+                        system,
+                        &self.rhs,
+                        &mut self.solution,
+                        N,
+                        relative_tolerance,
+                        max_iterations,
+                    ),
+                    _ => self.cholesky.solve(system, &self.rhs, &mut self.solution),
+                };
+                match solved {
+                    Ok(r) => r,
+                    Err(LinearError::NotPositiveDefinite) if shift_on_failure && mu < MAX_SHIFT => {
+                        shifting = true;
+                        mu = (mu * 10.0).max(1e-6);
+                        report.iterations -= 1;
+                        continue;
+                    }
+                    Err(LinearError::NotPositiveDefinite) if projection == Projection::None => {
+                        projection = fallback;
+                        stale = true;
+                        report.iterations -= 1;
+                        continue;
+                    }
+                    Err(_) if shifting && mu < MAX_SHIFT => {
+                        // A singular direction of statics: shift more and try again.
+                        mu = (mu * 10.0).max(1e-6);
+                        continue;
+                    }
+                    Err(e) => {
+                        return Err(Error::LinearSolve {
+                            t: inc.t.to_f64(),
+                            source: e,
+                        })
+                    }
+                }
             };
-            for i in 0..n {
-                self.diagonal[i] = (shift + lm) * masses[i];
-            }
             let system = self.system.as_mut().expect("sized above");
-            system.assemble(h, &self.diagonal);
-            system.gather(&self.gradient, &mut self.rhs);
-            self.rhs.iter_mut().for_each(|r| *r = -*r);
-            self.solution.resize(self.rhs.len(), 0.0);
-            let solved = match solver {
-                LinearSolver::ConjugateGradient {
-                    relative_tolerance,
-                    max_iterations,
-                } => self.cg.solve(
-                    system,
-                    &self.rhs,
-                    &mut self.solution,
-                    N,
-                    relative_tolerance,
-                    max_iterations,
-                ),
-                _ => self.cholesky.solve(system, &self.rhs, &mut self.solution),
-            };
-            let linear = match solved {
-                Ok(r) => r,
-                Err(LinearError::NotPositiveDefinite) if shift_on_failure && mu < MAX_SHIFT => {
-                    shifting = true;
-                    mu = (mu * 10.0).max(1e-6);
-                    report.iterations -= 1;
-                    continue;
-                }
-                Err(LinearError::NotPositiveDefinite) if projection == Projection::None => {
-                    projection = fallback;
-                    stale = true;
-                    report.iterations -= 1;
-                    continue;
-                }
-                Err(_) if shifting && mu < MAX_SHIFT => {
-                    // A singular direction of statics: shift more and try again.
-                    mu = (mu * 10.0).max(1e-6);
-                    continue;
-                }
-                Err(e) => {
-                    return Err(Error::LinearSolve {
-                        t: inc.t.to_f64(),
-                        source: e,
-                    })
-                }
-            };
             report.linear_iterations += linear.iterations;
             system.scatter(&self.solution, &mut self.step);
             // A step below the rounding of the positions cannot reduce the residual further:
@@ -455,6 +507,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 report.at_rounding = true;
                 return Ok(report);
             }
+            chord = alpha == 1.0 && !shifting;
             if shifting {
                 // A full step trusts the model: shift less. A shortened one: more.
                 mu = if alpha == 1.0 {

@@ -309,3 +309,48 @@ fn a_buckling_sheet_converges_with_either_fallback_and_the_shift_is_faster() {
     );
     eprintln!("buckling sheet, 3 steps: shift {shift} iterations, projection {project}");
 }
+
+#[test]
+fn chord_steps_reach_newtons_answer_with_fewer_factorisations() {
+    // A stiff sheet at frame steps: each step's last iterations start close enough for the
+    // factorisation already held to serve (chord steps).
+    let (model, start) = sheet::<f64>(1e4, 12);
+    let run = |chord_below: f64| {
+        let options = NewtonOptions {
+            chord_below,
+            ..NewtonOptions::default()
+        };
+        let mut be = Implicit::backward_euler(&model).with_options(options);
+        let mut state = start.clone();
+        let (mut iterations, mut chords) = (0, 0);
+        for _ in 0..10 {
+            be.step(&model, &mut state, 1.0 / 60.0).unwrap();
+            let report = be.last_report().unwrap();
+            // Converged as Newton's steps converge: below the tolerance, or at the rounding.
+            let tolerance = NewtonOptions::default().relative * report.scale;
+            assert!(
+                report.residual <= tolerance || report.at_rounding,
+                "{report:?}"
+            );
+            iterations += report.iterations;
+            chords += report.chord_steps;
+        }
+        (state, iterations - chords, chords)
+    };
+    let (newton, factorisations, none) = run(0.0);
+    let (chorded, fewer, chords) = run(NewtonOptions::default().chord_below);
+    assert_eq!(none, 0);
+    assert!(
+        chords > 0 && fewer < factorisations,
+        "{fewer} against {factorisations}, {chords} chord steps"
+    );
+    // Both stop within the same tolerance of the same minimisers: the states agree to
+    // far below the sheet's size (1) and motion (0.1).
+    let gap = newton
+        .x
+        .iter()
+        .zip(&chorded.x)
+        .flat_map(|(a, b)| (0..3).map(move |d| (a[d] - b[d]).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(gap < 1e-8, "positions differ by {gap:e}");
+}

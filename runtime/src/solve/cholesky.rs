@@ -50,6 +50,9 @@ struct Analysis {
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
     factor: Vec<f64>,
+    /// Whether `factor` holds the factorisation of the last matrix given (a failed one leaves
+    /// it partly overwritten).
+    factored: bool,
     rhs: Vec<f64>,
     stack: MemBuffer,
 }
@@ -116,6 +119,7 @@ impl Analysis {
         Ok(Self {
             forward,
             factor: vec![0.0; symbolic.len_val()],
+            factored: false,
             values: vec![0.0; nnz],
             rhs: vec![0.0; n],
             stack: MemBuffer::new(scratch),
@@ -175,8 +179,8 @@ impl Cholesky {
         let pattern = SymbolicSparseColMatRef::new_checked(n, n, &an.col_ptr, None, &an.row_idx);
         let mat = SparseColMatRef::new(pattern, &an.values);
         let stack = MemStack::new(&mut an.stack);
-        let llt: LltRef<'_, usize, f64> = an
-            .symbolic
+        an.factored = false;
+        an.symbolic
             .factorize_numeric_llt(
                 &mut an.factor,
                 mat,
@@ -187,17 +191,39 @@ impl Cholesky {
                 Default::default(),
             )
             .map_err(|LltError::NonPositivePivot { .. }| LinearError::NotPositiveDefinite)?;
-        for (r, &f) in an.rhs.iter_mut().zip(&an.forward) {
-            *r = b[f];
-        }
-        let rhs = MatMut::from_column_major_slice_mut(&mut an.rhs, n, 1);
-        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut an.stack));
-        for (&r, &f) in an.rhs.iter().zip(&an.forward) {
-            x[f] = r;
-        }
+        an.factored = true;
+        an.substitute(b, x);
         Ok(LinearReport {
             iterations: 0,
             relative_residual: 0.0,
         })
+    }
+
+    /// Solves `A x = b` with the factorisation of the last matrix [`Cholesky::solve`]
+    /// factorised (two triangular solves): `false` where there is none.
+    pub fn solve_factored(&mut self, b: &[f64], x: &mut [f64]) -> bool {
+        match &mut self.analysis {
+            Some(an) if an.factored && b.len() == an.forward.len() => {
+                an.substitute(b, x);
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+impl Analysis {
+    /// `x = A⁻¹ b` by the factor held (reordered in, solved, reordered out).
+    fn substitute(&mut self, b: &[f64], x: &mut [f64]) {
+        let n = self.forward.len();
+        for (r, &f) in self.rhs.iter_mut().zip(&self.forward) {
+            *r = b[f];
+        }
+        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.factor);
+        let rhs = MatMut::from_column_major_slice_mut(&mut self.rhs, n, 1);
+        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.stack));
+        for (&r, &f) in self.rhs.iter().zip(&self.forward) {
+            x[f] = r;
+        }
     }
 }
