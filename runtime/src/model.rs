@@ -14,13 +14,13 @@ use crate::grid::Grid;
 use crate::potential::Potential;
 use crate::real::Real;
 use crate::resolution::{farthest, placement, SlotRounding, MAX_SLOT_ROUNDING};
+use crate::sparse::SparseHessian;
+use crate::stable_step::{largest_eigenvalue, start_vector};
+use crate::vector_width::VectorWidth;
 
 /// [`Model::check_state`] skips the placement of states where [`SlotRounding::resolved_ratio`]
 /// is at least this.
 const UNREACHED_RATIO: f64 = 1e6;
-use crate::sparse::SparseHessian;
-use crate::stable_step::{largest_eigenvalue, start_vector};
-use crate::vector_width::VectorWidth;
 
 /// Positions and velocities of every grid node at time `t`.
 ///

@@ -186,7 +186,7 @@ mod tests {
 
     #[test]
     fn the_vectorised_placement_equals_the_walk_over_nodes() {
-        // Lengths around the eight-node chunks, so that the remainders are exercised.
+        // Lengths around multiples of `LANES`, so that the remainders are exercised.
         for n in [1, 7, 8, 9, 23, 64, 101] {
             let x = cloud(n, 3.0);
             let fast = placement(&x, 0..n, true).unwrap();
