@@ -471,8 +471,10 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
             return self.check_positions(&state.v, StatePart::Velocity);
         };
         self.check_positions(&state.v, StatePart::Velocity)?;
+        // A body at one point has no differences to lose (its rounded positions are equal
+        // too): only a body with an extent can be beyond what its scalar resolves.
         let extent = extent.max(self.slot_rounding.extent);
-        if far <= limit * extent {
+        if extent == 0.0 || far <= limit * extent {
             return Ok(());
         }
         let (node, size) = farthest(&state.x, self.grid.nodes());

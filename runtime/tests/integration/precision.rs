@@ -226,6 +226,18 @@ fn states_beyond_what_the_scalar_resolves_are_refused() {
     // grows with it (a run blowing up, which the finiteness checks catch).
     let torn = shifted(&model, 2.0 * limit, |i| i >= 40);
     model.check_state(&torn).unwrap();
+    // A body whose rest shape is one point away from the origin (zero-length springs) has
+    // nothing to resolve there: its rest state steps.
+    let grid = Grid::<f32, 2>::from_box_nodes([0.0; 2], [1.0; 2], [9, 9]).unwrap();
+    let point = Model::builder(grid)
+        .rest_shape(|_: &[f32; 2]| [1e3, 0.0, 0.0])
+        .potential(Stretch { c: [1.0; 2] })
+        .build()
+        .unwrap();
+    let mut state = point.rest_state();
+    VelocityVerlet::new(&point)
+        .step(&point, &mut state, 1e-3)
+        .unwrap();
     assert!(matches!(
         model.check_state(&far),
         Err(Error::UnresolvedState { .. })
