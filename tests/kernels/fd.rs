@@ -58,3 +58,19 @@ fd_suite!(opening_fd, 64, opening);
 fd_suite!(graded_fd, 64, graded);
 fd_suite!(twist_fd, 64, twist);
 fd_suite!(assorted_fd, 64, assorted);
+
+/// A mixed-scale jet (found by the properties above) where the density's terms, of order one,
+/// cancel to 3e-3: the whole density's finite differences round at the size of its terms, and
+/// the tolerance must say so (each term's own flux is still checked at its own size).
+#[test]
+fn terms_that_cancel_round_at_their_own_size() {
+    use crate::common::jets::{jet_pair, Shape};
+    let (jet, rest) = jet_pair::<3, 3>(Shape::Mixed, 1_199_447_041_193_348_021);
+    let p = assorted::<3>(&mut Rng::new(10_176_341_935_062_422_085));
+    let density = frechet::Potential::density(&p, &jet, &rest);
+    assert!(
+        density.abs() < 1e-2,
+        "the terms no longer cancel here: {density:e}"
+    );
+    check_potential(&p, &jet, &rest).unwrap();
+}

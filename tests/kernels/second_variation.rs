@@ -104,6 +104,7 @@ where
             |j| linear(p, j, rest, &unit(b)).0,
             &column,
             jet,
+            0.0,
         )?;
         let db = flux_entry_of_jet(dir, b);
         for a in entries::<M, N>() {

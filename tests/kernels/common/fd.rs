@@ -83,12 +83,17 @@ pub fn derivative<const M: usize, const N: usize>(
 /// (by factors of ten) and the entry passes if one of them agrees to 1e-6 outright, with no
 /// allowance for rounding: a wrong flux would need the difference quotient at one of those
 /// steps to land within 1e-6 of the wrong value.
+///
+/// `summands` is the size of the values `f` sums (`Σ |term density|` for a whole density, 0
+/// for one term): where they cancel, `f` rounds at their size and not at its own, so the first
+/// step's rounding allowance takes the larger of the two.
 pub fn check_flux<const M: usize, const N: usize>(
     what: &str,
     f: impl Fn(&Jet<f64, M, N>) -> f64,
     grad: impl Fn(&Jet<f64, M, N>) -> Flux<f64, M, N>,
     flux: &Flux<f64, M, N>,
     jet: &Jet<f64, M, N>,
+    summands: f64,
 ) -> Result<(), TestCaseError> {
     for e in entries::<M, N>() {
         let g = flux_entry(flux, e);
@@ -109,7 +114,9 @@ pub fn check_flux<const M: usize, const N: usize>(
             // Only the first step is allowed its rounding error: at the others, to resolve what
             // it could not, the quotient must agree outright.
             let rounding = if h == h0 {
-                ROUNDING * f64::EPSILON * (magnitude + scale * (nearby(2.0 * h) + nearby(-2.0 * h)))
+                ROUNDING
+                    * f64::EPSILON
+                    * (magnitude.max(summands) + scale * (nearby(2.0 * h) + nearby(-2.0 * h)))
                     / h
             } else {
                 0.0
@@ -216,6 +223,7 @@ where
                 },
                 &flux,
                 jet,
+                0.0,
             )?;
             p.term_flux(term, &index, jet, rest, &mut summed);
         }
@@ -243,5 +251,6 @@ where
         },
         &whole,
         jet,
+        scale,
     )
 }
