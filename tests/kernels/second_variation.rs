@@ -22,7 +22,7 @@
 use crate::common::custom::{
     assorted, attractor, graded, laplacian_bending, membrane, opening, twist,
 };
-use crate::common::fd::{check_flux, close, config};
+use crate::common::fd::{check_flux, close, config, flux_summands};
 use crate::common::jets::{
     entries, flux_entry, jet_entry, jet_pair, jets, per_axis, per_pair, Entry, Rng, Shape, SHAPES,
 };
@@ -104,7 +104,7 @@ where
             |j| linear(p, j, rest, &unit(b)).0,
             &column,
             jet,
-            0.0,
+            flux_summands(p, jet, rest, b),
         )?;
         let db = flux_entry_of_jet(dir, b);
         for a in entries::<M, N>() {
@@ -375,6 +375,12 @@ where
     let eig = SymmetricEigen::new(sym.clone());
     let clamped = eig.eigenvalues.map(|l| l.max(0.0));
     let want = &eig.eigenvectors * DMatrix::from_diagonal(&clamped) * eig.eigenvectors.transpose();
+    // The reference's own error: nalgebra's eigenvectors rebuild the unclamped block only to
+    // about 1e-11 of its size on some jets (a 2 × 2 with a small off-diagonal), which the
+    // clamped rebuild carries too.
+    let rebuilt =
+        &eig.eigenvectors * DMatrix::from_diagonal(&eig.eigenvalues) * eig.eigenvectors.transpose();
+    let reference_error = (&rebuilt - &sym).norm();
     let mut block = vec![f64::NAN; N * N];
     prop_assert!(p
         .term_hessian_projected(0, &[j], jet, rest, &mut block)
@@ -390,8 +396,9 @@ where
         p.name()
     );
     prop_assert!(
-        (&got - &want).norm() <= 1e-12 * size * 10.0,
-        "{}: closed form {got} but the eigenvalue clamp is {want}",
+        (&got - &want).norm() <= 1e-12 * size * 10.0 + 2.0 * reference_error,
+        "{}: closed form {got} but the eigenvalue clamp is {want} (which rebuilds the \
+         unclamped block to {reference_error:e})",
         p.name()
     );
     let smallest = SymmetricEigen::new(got.clone()).eigenvalues.min();

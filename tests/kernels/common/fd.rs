@@ -144,6 +144,28 @@ pub fn check_flux<const M: usize, const N: usize>(
     Ok(())
 }
 
+/// `Σ |entry e of a term's flux|` over every term and assignment of its outer indices: the
+/// size of the values the whole flux's entry `e` sums, at which it rounds where they cancel.
+pub fn flux_summands<P, const M: usize, const N: usize>(
+    p: &P,
+    jet: &Jet<f64, M, N>,
+    rest: &Jet<f64, M, N>,
+    e: Entry,
+) -> f64
+where
+    P: Potential<f64, M, N>,
+{
+    let mut sum = 0.0;
+    for (term, info) in p.terms().iter().enumerate() {
+        for index in info.assignments(M) {
+            let mut flux = Flux::zero();
+            p.term_flux(term, &index, jet, rest, &mut flux);
+            sum += flux_entry(&flux, e).abs();
+        }
+    }
+    sum
+}
+
 /// Relative closeness for two computations of one value that round differently.
 pub fn close(a: f64, b: f64, scale: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (a.abs().max(b.abs()).max(scale)) || a == b
