@@ -2,7 +2,10 @@
 //! bending, N = 64 to 1024): the force of an f32 model (positions, rest shape and arithmetic
 //! in f32) against the f64 force of the same state, its time against the f64 force's
 //! (alternated rounds, one thread and two), and the rounding estimate the model builder
-//! checks (`Model::slot_rounding`). A table, not a divan benchmark.
+//! checks (`Model::slot_rounding`). Then what checking a state costs (`Model::check_state`,
+//! which every integrator's step calls) against a force evaluation, one thread: with the
+//! placement against what the scalar resolves, and without it (`skip_precision_check`, the
+//! finiteness checks only) as the baseline in the same process. Tables, not a divan benchmark.
 //!
 //! ```text
 //! cargo bench --bench precision
@@ -55,6 +58,57 @@ fn main() -> frechet::Result<()> {
             ratio(1)
         );
     }
+    println!();
+    println!("| scalar | N | check_state, finiteness only | with the placement | force | placement / force |");
+    println!("|---|---|---|---|---|---|");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| -> frechet::Result<()> {
+        for n in [64, 256] {
+            check_cost::<f32>(n)?;
+        }
+        // In f64 the limit is far beyond any state, so the placement is skipped.
+        check_cost::<f64>(256)
+    })?;
+    Ok(())
+}
+
+/// One row of the state check's cost: the fastest of [`ROUNDS`] alternated medians of each.
+fn check_cost<T: Real>(n: usize) -> frechet::Result<()> {
+    let (checked, x) = cloth_scene::cloth::<T>(n)?;
+    let (unchecked, _) = cloth_scene::cloth_unchecked::<T>(n)?;
+    let state = frechet::State {
+        t: T::ZERO,
+        x: x.clone(),
+        v: vec![[T::ZERO; 3]; x.len()],
+    };
+    let reps = (4_000_000 / (n * n)).clamp(3, 400);
+    let median_check = |model: &Model<T, 2, 3>| -> frechet::Result<f64> {
+        let mut times = Vec::with_capacity(reps);
+        for _ in 0..reps {
+            let start = std::time::Instant::now();
+            model.check_state(std::hint::black_box(&state))?;
+            times.push(start.elapsed().as_secs_f64());
+        }
+        times.sort_by(f64::total_cmp);
+        Ok(times[reps / 2])
+    };
+    let (mut finite, mut placed, mut force) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..ROUNDS {
+        finite = finite.min(median_check(&unchecked)?);
+        placed = placed.min(median_check(&checked)?);
+        force = force.min(cloth_scene::median_force_time(&checked, &x, reps)?);
+    }
+    println!(
+        "| {} | {n} | {:.1} µs | {:.1} µs | {:.1} µs | {:.3} |",
+        std::any::type_name::<T>(),
+        finite * 1e6,
+        placed * 1e6,
+        force * 1e6,
+        (placed - finite) / force
+    );
     Ok(())
 }
 
