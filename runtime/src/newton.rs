@@ -306,13 +306,16 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 });
             }
             report.iterations += 1;
-            let chord_step = chord && !shifting && matches!(solver, LinearSolver::Cholesky) && {
-                let system = self.system.as_mut().expect("sized above");
-                system.gather(&self.gradient, &mut self.rhs);
-                self.rhs.iter_mut().for_each(|r| *r = -*r);
-                self.solution.resize(self.rhs.len(), 0.0);
-                self.cholesky.solve_factored(&self.rhs, &mut self.solution)
-            };
+            // The right-hand side does not depend on the matrix: one gather serves a chord
+            // step and a new matrix alike.
+            let system = self.system.as_mut().expect("sized above");
+            system.gather(&self.gradient, &mut self.rhs);
+            self.rhs.iter_mut().for_each(|r| *r = -*r);
+            self.solution.resize(self.rhs.len(), 0.0);
+            let chord_step = chord
+                && !shifting
+                && matches!(solver, LinearSolver::Cholesky)
+                && self.cholesky.solve_factored(&self.rhs, &mut self.solution);
             let linear = if chord_step {
                 report.chord_steps += 1;
                 LinearReport {
@@ -343,9 +346,6 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 }
                 let system = self.system.as_mut().expect("sized above");
                 system.assemble(h, &self.diagonal);
-                system.gather(&self.gradient, &mut self.rhs);
-                self.rhs.iter_mut().for_each(|r| *r = -*r);
-                self.solution.resize(self.rhs.len(), 0.0);
                 let solved = match solver {
                     LinearSolver::ConjugateGradient {
                         relative_tolerance,
