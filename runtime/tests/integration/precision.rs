@@ -93,6 +93,18 @@ fn f32_refuses_coarse_scenes_far_from_the_origin() {
     assert!(strip::<f64>(17, 1e6, false, true).is_ok());
 }
 
+/// `(Σ |f32s − f64s|², Σ |f64s|²)` over the nodes and components.
+fn squared_difference(f64s: &[[f64; 3]], f32s: &[[f32; 3]]) -> (f64, f64) {
+    let (mut err, mut size) = (0.0, 0.0);
+    for (a, b) in f64s.iter().zip(f32s) {
+        for c in 0..3 {
+            err += (f64::from(b[c]) - a[c]).powi(2);
+            size += a[c] * a[c];
+        }
+    }
+    (err, size)
+}
+
 /// `rms |f − f64's| / rms |f64's|` of the f32 force at the displaced state.
 fn f32_force_error(nodes: usize) -> (f64, f64) {
     let (wide, narrow) = (
@@ -106,13 +118,7 @@ fn f32_force_error(nodes: usize) -> (f64, f64) {
     let mut f32s = vec![[0.0f32; 3]; grid.len()];
     wide.internal_force(&x64, 0.0, &mut f64s).unwrap();
     narrow.internal_force(&x32, 0.0, &mut f32s).unwrap();
-    let (mut err, mut size) = (0.0, 0.0);
-    for (a, b) in f64s.iter().zip(&f32s) {
-        for c in 0..3 {
-            err += (f64::from(b[c]) - a[c]).powi(2);
-            size += a[c] * a[c];
-        }
-    }
+    let (err, size) = squared_difference(&f64s, &f32s);
     ((err / size).sqrt(), narrow.slot_rounding().estimate)
 }
 
@@ -183,13 +189,7 @@ fn states_beyond_what_the_scalar_resolves_are_refused() {
         .map(|p| p.map(f64::from))
         .collect();
     wide.internal_force(&x64, 0.0, &mut f64s).unwrap();
-    let (mut err, mut size) = (0.0, 0.0);
-    for (a, b) in f64s.iter().zip(&f32s) {
-        for c in 0..3 {
-            err += (f64::from(b[c]) - a[c]).powi(2);
-            size += a[c] * a[c];
-        }
-    }
+    let (err, size) = squared_difference(&f64s, &f32s);
     // At rest the force is rounding only: measured against the force of a displaced state.
     let x: Vec<[f64; 3]> = (0..wide.grid().len())
         .map(|i| displaced(wide.grid().q(i)))
