@@ -42,6 +42,8 @@ mod stable_step;
 mod statics;
 mod stencil;
 pub mod symmetric_eigen;
+#[cfg(test)]
+mod test_random;
 mod vector_width;
 
 pub use assemble::{Assembly, Projection, Quadrature, Workspace};

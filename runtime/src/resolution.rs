@@ -172,13 +172,7 @@ mod tests {
 
     /// A pseudo-random cloud of `n` positions around `centre`.
     fn cloud(n: usize, centre: f64) -> Vec<[f64; 3]> {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::test_random::centred_uniform(0x9e37_79b9_7f4a_7c15u64);
         (0..n)
             .map(|_| [centre + next(), centre - next(), next()])
             .collect()

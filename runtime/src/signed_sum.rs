@@ -1418,13 +1418,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn wide_two_runs_match_the_portable_bits() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::test_random::centred_uniform(0x2545_f491_4f6c_dd1du64);
         let rows_of = |len: usize, next: &mut dyn FnMut() -> f64| -> Vec<Vec<f64>> {
             (0..6)
                 .map(|_| (0..3 * (len + 4)).map(|_| next()).collect())
