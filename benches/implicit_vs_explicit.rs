@@ -1,6 +1,7 @@
 //! The stiff cloth of the `stiff_cloth` example (64 × 64, stretch 1e4), one simulated second,
 //! run side by side: velocity Verlet at 0.9 of its stable step, and backward Euler (converged;
-//! and again without chord steps, `NewtonOptions::chord_below = 0`), its linearisation
+//! again with `f64` factorisations instead of the default `f32` ones refined in `f64`; and
+//! without chord steps, `NewtonOptions::chord_below = 0`), its linearisation
 //! (Baraff–Witkin) and BDF2 at one step per frame (1/60 s). Each against a reference (velocity
 //! Verlet at 0.3 of the stable step): wall time, steps, the cost of a step in force evaluations
 //! (the fastest of 20 timed at the start), Newton iterations per step (and how many of them
@@ -22,7 +23,7 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use frechet::{Implicit, Integrator, Model, NewtonOptions, State, VelocityVerlet};
+use frechet::{Implicit, Integrator, LinearSolver, Model, NewtonOptions, State, VelocityVerlet};
 
 const DURATION: f64 = 1.0;
 const FRAME: f64 = 1.0 / 60.0;
@@ -115,6 +116,16 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
         (
             "backward Euler, 1/60 s",
             implicit(&model, Implicit::backward_euler(&model))?,
+        ),
+        (
+            "backward Euler, 1/60 s, f64 factorisations",
+            implicit(
+                &model,
+                Implicit::backward_euler(&model).with_options(NewtonOptions {
+                    solver: LinearSolver::Cholesky,
+                    ..NewtonOptions::default()
+                }),
+            )?,
         ),
         (
             "backward Euler, 1/60 s, no chord steps",

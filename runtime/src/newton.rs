@@ -26,7 +26,7 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::real::Real;
 use crate::solve::cg::ConjugateGradient;
-use crate::solve::cholesky::Cholesky;
+use crate::solve::cholesky::{Cholesky, FactorPrecision};
 use crate::solve::{FreeSystem, LinearError, LinearReport, LinearSolver};
 use crate::sparse::SparseHessian;
 
@@ -112,6 +112,20 @@ impl NewtonOptions {
                 extra: " and non-negative, relative and absolute not both zero",
             });
         }
+        let solver_tolerance = match self.solver {
+            LinearSolver::ConjugateGradient {
+                relative_tolerance, ..
+            }
+            | LinearSolver::MixedCholesky { relative_tolerance } => relative_tolerance,
+            LinearSolver::Auto | LinearSolver::Cholesky => 0.0,
+        };
+        if !ok(solver_tolerance) {
+            return Err(Error::BadParameter {
+                what: "linear solver tolerance",
+                value: solver_tolerance,
+                extra: " and non-negative",
+            });
+        }
         if !ok(self.chord_below) {
             return Err(Error::BadParameter {
                 what: "Newton chord threshold",
@@ -138,7 +152,8 @@ pub struct NewtonReport {
     /// The final residual and the force scale it is measured against.
     pub residual: f64,
     pub scale: f64,
-    /// Conjugate-gradient iterations over all solves (0 for direct solves).
+    /// Conjugate-gradient iterations, or refinements of mixed-precision factorisations, over
+    /// all solves (0 for `f64` factorisations).
     pub linear_iterations: usize,
     /// Iterations that solved with the factorisation of an earlier one
     /// ([`NewtonOptions::chord_below`]): `iterations − chord_steps` factorisations.
@@ -314,7 +329,10 @@ impl<T: Real, const N: usize> Newton<T, N> {
             self.solution.resize(self.rhs.len(), 0.0);
             let chord_step = chord
                 && !shifting
-                && matches!(solver, LinearSolver::Cholesky)
+                && matches!(
+                    solver,
+                    LinearSolver::Cholesky | LinearSolver::MixedCholesky { .. }
+                )
                 && self.cholesky.solve_factored(&self.rhs, &mut self.solution);
             let linear = if chord_step {
                 report.chord_steps += 1;
@@ -358,7 +376,18 @@ impl<T: Real, const N: usize> Newton<T, N> {
                         relative_tolerance,
                         max_iterations,
                     ),
-                    _ => self.cholesky.solve(system, &self.rhs, &mut self.solution),
+                    LinearSolver::MixedCholesky { relative_tolerance } => self.cholesky.solve(
+                        system,
+                        &self.rhs,
+                        &mut self.solution,
+                        FactorPrecision::Mixed { relative_tolerance },
+                    ),
+                    _ => self.cholesky.solve(
+                        system,
+                        &self.rhs,
+                        &mut self.solution,
+                        FactorPrecision::Double,
+                    ),
                 };
                 match solved {
                     Ok(r) => r,

@@ -247,21 +247,120 @@ fn the_stiff_catenary_approaches_the_inextensible_one() {
 fn direct_and_iterative_solvers_agree() {
     let (_, direct, report) = cable_sag(1e4, LinearSolver::Cholesky);
     let scale = report.scale;
-    let (_, iterative, _) = cable_sag(
-        1e4,
+    for solver in [
         LinearSolver::ConjugateGradient {
             relative_tolerance: 1e-12,
             max_iterations: 10_000,
         },
-    );
-    let size = direct.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-    for (a, b) in direct.iter().zip(&iterative) {
-        for d in 0..2 {
-            assert!(
-                (a[d] - b[d]).abs() <= 1e-8 * size,
-                "{a:?} vs {b:?} (force scale {scale:e})"
-            );
+        LinearSolver::MixedCholesky {
+            relative_tolerance: 1e-12,
+        },
+    ] {
+        let (_, other, _) = cable_sag(1e4, solver);
+        let size = direct.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (a, b) in direct.iter().zip(&other) {
+            for d in 0..2 {
+                assert!(
+                    (a[d] - b[d]).abs() <= 1e-8 * size,
+                    "{solver:?}: {a:?} vs {b:?} (force scale {scale:e})"
+                );
+            }
         }
+    }
+}
+
+/// An `f32` factorisation refined in `f64` (the default direct solver) takes backward Euler on
+/// a stiff sheet to the minimisers `f64` factorisations reach, in as many iterations give or
+/// take one a step, and reports its refinements.
+#[test]
+fn mixed_precision_factorisations_reach_the_double_precision_answer() {
+    let (model, start) = sheet::<f64>(1e4, 12);
+    let run = |solver: LinearSolver| {
+        let options = NewtonOptions {
+            solver,
+            ..NewtonOptions::default()
+        };
+        let mut be = Implicit::backward_euler(&model).with_options(options);
+        let mut state = start.clone();
+        let (mut iterations, mut refinements) = (Vec::new(), 0);
+        for _ in 0..10 {
+            be.step(&model, &mut state, 1.0 / 60.0).unwrap();
+            let report = be.last_report().unwrap();
+            let tolerance = NewtonOptions::default().relative * report.scale;
+            assert!(
+                report.residual <= tolerance || report.at_rounding,
+                "{solver:?}: {report:?}"
+            );
+            iterations.push(report.iterations);
+            refinements += report.linear_iterations;
+        }
+        (state, iterations, refinements)
+    };
+    let (double, double_iterations, none) = run(LinearSolver::Cholesky);
+    let (mixed, mixed_iterations, refinements) = run(LinearSolver::Auto);
+    assert_eq!(none, 0);
+    assert!(refinements > 0, "no refinement: not the f32 factor");
+    for (d, m) in double_iterations.iter().zip(&mixed_iterations) {
+        assert!(
+            d.abs_diff(*m) <= 1,
+            "{double_iterations:?} vs {mixed_iterations:?}"
+        );
+    }
+    let gap = double
+        .x
+        .iter()
+        .zip(&mixed.x)
+        .flat_map(|(a, b)| (0..3).map(move |d| (a[d] - b[d]).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(gap < 1e-8, "positions differ by {gap:e}");
+}
+
+/// Options a Newton solve cannot run with are typed errors, not a silent default.
+#[test]
+fn bad_newton_options_are_refused() {
+    let (model, start) = sheet::<f64>(1e2, 6);
+    let defaults = NewtonOptions::default();
+    let bad = [
+        NewtonOptions {
+            relative: f64::NAN,
+            ..defaults
+        },
+        NewtonOptions {
+            relative: 0.0,
+            absolute: 0.0,
+            ..defaults
+        },
+        NewtonOptions {
+            chord_below: -1.0,
+            ..defaults
+        },
+        NewtonOptions {
+            max_iterations: 0,
+            ..defaults
+        },
+        NewtonOptions {
+            solver: LinearSolver::MixedCholesky {
+                relative_tolerance: f64::NAN,
+            },
+            ..defaults
+        },
+        NewtonOptions {
+            solver: LinearSolver::ConjugateGradient {
+                relative_tolerance: -1e-8,
+                max_iterations: 10,
+            },
+            ..defaults
+        },
+    ];
+    for options in bad {
+        let mut be = Implicit::backward_euler(&model).with_options(options);
+        let mut state = start.clone();
+        let err = be.step(&model, &mut state, 1.0 / 60.0).err();
+        assert!(
+            matches!(err, Some(Error::BadParameter { .. })),
+            "{options:?}: {err:?}"
+        );
+        assert_eq!(state.x, start.x, "{options:?}: the state moved");
     }
 }
 

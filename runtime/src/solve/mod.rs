@@ -6,9 +6,10 @@
 //!   eliminated), as a scalar sparse matrix;
 //! - [`cg`]: preconditioned conjugate gradients, block-Jacobi with `N × N` blocks;
 //! - [`cholesky`]: a sparse direct `L Lᵀ` factorisation (faer's, supernodal, with a
-//!   fill-reducing ordering), its symbolic analysis done once per pattern.
+//!   fill-reducing ordering), its symbolic analysis done once per pattern, in `f64` or in
+//!   `f32` refined in `f64`.
 //!
-//! Both solve in `f64` whatever the model's scalar: the systems are small next to the
+//! All solve to `f64` accuracy whatever the model's scalar: the systems are small next to the
 //! energies, and a step in `f32` then loses no accuracy to its solves.
 
 pub mod cg;
@@ -20,8 +21,9 @@ pub use system::FreeSystem;
 /// How a linear system is solved.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum LinearSolver {
-    /// [`LinearSolver::Cholesky`] up to [`AUTO_DIRECT_LIMIT`] unknowns, conjugate gradients
-    /// (with [`CG_DEFAULT`]'s settings) beyond.
+    /// [`LinearSolver::MixedCholesky`] (with [`MIXED_DEFAULT`]'s tolerance) up to
+    /// [`AUTO_DIRECT_LIMIT`] unknowns, conjugate gradients (with [`CG_DEFAULT`]'s settings)
+    /// beyond.
     #[default]
     Auto,
     /// Preconditioned conjugate gradients to a relative residual, at most `max_iterations`.
@@ -29,8 +31,15 @@ pub enum LinearSolver {
         relative_tolerance: f64,
         max_iterations: usize,
     },
-    /// Sparse direct Cholesky.
+    /// Sparse direct Cholesky in `f64`: exact to rounding.
     Cholesky,
+    /// Sparse direct Cholesky in `f32`, its solution refined in `f64` (residuals in `f64`,
+    /// corrections by the `f32` factor) until `|b − A x| ≤ relative_tolerance |b|`; where the
+    /// `f32` factorisation fails or its refinement stalls, an `f64` factorisation instead.
+    /// The factorisation is most of an implicit step's time, and in `f32` it takes about half
+    /// of it; a system is positive definite where `f64` finds it so, as with
+    /// [`LinearSolver::Cholesky`].
+    MixedCholesky { relative_tolerance: f64 },
 }
 
 /// Up to this many unknowns [`LinearSolver::Auto`] factorises: a direct solve of a grid's
@@ -43,11 +52,17 @@ pub const CG_DEFAULT: LinearSolver = LinearSolver::ConjugateGradient {
     max_iterations: 2_000,
 };
 
+/// The mixed-precision Cholesky [`LinearSolver::Auto`] runs: solved as far as conjugate
+/// gradients are by default, one or two refinements on a stiff cloth.
+pub const MIXED_DEFAULT: LinearSolver = LinearSolver::MixedCholesky {
+    relative_tolerance: 1e-8,
+};
+
 impl LinearSolver {
     /// The solver [`LinearSolver::Auto`] stands for at `unknowns` unknowns; others as they are.
     pub fn resolve(self, unknowns: usize) -> Self {
         match self {
-            LinearSolver::Auto if unknowns <= AUTO_DIRECT_LIMIT => LinearSolver::Cholesky,
+            LinearSolver::Auto if unknowns <= AUTO_DIRECT_LIMIT => MIXED_DEFAULT,
             LinearSolver::Auto => CG_DEFAULT,
             other => other,
         }
@@ -57,9 +72,11 @@ impl LinearSolver {
 /// What a linear solve reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinearReport {
-    /// Conjugate-gradient iterations (0 for a direct solve).
+    /// Conjugate-gradient iterations, or refinements of a mixed-precision Cholesky (0 for an
+    /// `f64` factorisation).
     pub iterations: usize,
-    /// `|b − A x| / |b|` where the solver measured it (conjugate gradients), else 0.
+    /// `|b − A x| / |b|` where the solver measured it (conjugate gradients, a refined
+    /// Cholesky), else 0.
     pub relative_residual: f64,
 }
 
