@@ -101,16 +101,22 @@ pub const STIFF_CLOTH_NODES: usize = 64;
 /// horizontal.
 #[allow(dead_code)]
 pub fn stiff_cloth() -> frechet::Result<frechet::Model<f64, 2, 3>> {
+    stiff_cloth_of(1e4, STIFF_CLOTH_NODES)
+}
+
+/// [`stiff_cloth`] of stretch stiffness `stretch` (shear a tenth of it) on `nodes × nodes`.
+#[allow(dead_code)]
+pub fn stiff_cloth_of(stretch: f64, nodes: usize) -> frechet::Result<frechet::Model<f64, 2, 3>> {
     use frechet::potentials::{Bending, Shear, Stretch};
     const SIDE: f64 = 1.0;
-    let cells = STIFF_CLOTH_NODES - 1;
+    let cells = nodes.saturating_sub(1);
     let grid = frechet::Grid::<f64, 2>::from_box_cells([0.0; 2], [SIDE; 2], [cells, cells])?;
     let tol = 0.25 * grid.spacing()[0];
     frechet::Model::builder(grid)
         .rest_shape(|q: &[f64; 2]| [q[0], 0.0, q[1]])
-        // Stretch fifty times the `hanging_cloth` example's; mass per area 0.2 kg/m².
-        .potential(Stretch::new([1e4; 2]))
-        .potential(Shear::new([[1e3; 2]; 2]))
+        // At 1e4, stretch fifty times the `hanging_cloth` example's; mass per area 0.2 kg/m².
+        .potential(Stretch::new([stretch; 2]))
+        .potential(Shear::new([[0.1 * stretch; 2]; 2]))
         .potential(Bending::new([1e-4; 2]))
         .mass_density(0.2)
         .gravity([0.0, -9.81, 0.0])
