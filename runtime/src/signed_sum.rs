@@ -1032,7 +1032,7 @@ fn group_pass<'a, T: Real, E, const STEP: usize>(
 }
 
 /// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `rows.len`, for every
-/// component of `rows`, as [`signed_value`] forms it; out of line for the reason
+/// component of `rows`, as [`combine_points`] forms it; out of line for the reason
 /// [`two_runs_of`] is.
 #[inline(never)]
 fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
@@ -1058,7 +1058,7 @@ fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
     }
 }
 
-/// `scale · (Σ pos[·][i] − Σ neg[·][i])`, as [`signed_value`] forms it.
+/// `scale · (Σ pos[·][i] − Σ neg[·][i])`, as [`combine_points`] forms it.
 #[inline(always)]
 fn signed_at<T: Real, const P: usize, const Q: usize>(
     scale: T,
@@ -1323,31 +1323,27 @@ impl<'a, T: Real, const N: usize> SlotSource<'a, T, N> for CornerSlots<'a, T, N>
     }
 }
 
-/// `scale · (Σ pos − Σ neg)`, each sum in order (`scale · Σ pos` or `scale · (−Σ neg)` where
-/// one side is empty): the one formula rows and points share.
-#[inline(always)]
-fn signed_value<T: Real>(
-    scale: T,
-    mut pos: impl Iterator<Item = T>,
-    mut neg: impl Iterator<Item = T>,
-) -> T {
-    let p = pos.next().map(|first| pos.fold(first, |a, v| a + v));
-    let q = neg.next().map(|first| neg.fold(first, |a, v| a + v));
-    match (p, q) {
-        (Some(p), Some(q)) => scale * (p - q),
-        (Some(p), None) => scale * p,
-        (None, Some(q)) => scale * -q,
-        (None, None) => T::ZERO,
-    }
-}
-
 /// [`combine_rows`] at one site, for vectors: `Σ_g scale_g · (Σ pos_g − Σ neg_g)` with every
-/// operation as there, so both agree bit for bit.
+/// operation as there, so both agree bit for bit: each sum in order, `scale · Σ pos` or
+/// `scale · (−Σ neg)` where one side is empty (the one formula rows and points share). Each
+/// point's value is fetched once and summed whole (the components are independent sums, each
+/// in the points' order).
 #[inline(always)]
 pub(crate) fn combine_points<T: Real, E, const N: usize>(
     sum: &SignedSum<T, E>,
     value: impl Fn(&E) -> [T; N],
 ) -> [T; N] {
+    let side = |points: &[E]| -> Option<[T; N]> {
+        let (first, rest) = points.split_first()?;
+        let mut total = value(first);
+        for e in rest {
+            let v = value(e);
+            for c in 0..N {
+                total[c] += v[c];
+            }
+        }
+        Some(total)
+    };
     let mut acc = [T::ZERO; N];
     let mut at = 0;
     for (g, group) in sum.groups.iter().enumerate() {
@@ -1355,13 +1351,13 @@ pub(crate) fn combine_points<T: Real, E, const N: usize>(
         let sources = &sum.sources[at..at + k];
         at += k;
         let (pos, neg) = sources.split_at(group.pos);
-        let v: [T; N] = core::array::from_fn(|c| {
-            signed_value(
-                group.scale,
-                pos.iter().map(|e| value(e)[c]),
-                neg.iter().map(|e| value(e)[c]),
-            )
-        });
+        let scale = group.scale;
+        let v: [T; N] = match (side(pos), side(neg)) {
+            (Some(p), Some(q)) => core::array::from_fn(|c| scale * (p[c] - q[c])),
+            (Some(p), None) => core::array::from_fn(|c| scale * p[c]),
+            (None, Some(q)) => core::array::from_fn(|c| scale * -q[c]),
+            (None, None) => [T::ZERO; N],
+        };
         for c in 0..N {
             acc[c] = if g == 0 { v[c] } else { acc[c] + v[c] };
         }

@@ -602,8 +602,17 @@ fn chunk<T: Real, const M: usize, const N: usize>(
         local,
         site: scratch,
     } = ring;
-    let mut jets = (Jet::zero(), Jet::zero());
-    jets.0.t = t;
+    // One pair of jets a kind, so that none holds slots of another kind's sites (which its
+    // terms do not read, but a jet carries) and none is cleared between rows.
+    let mut jets: Vec<(Jet<T, M, N>, Jet<T, M, N>)> = pat
+        .kinds
+        .iter()
+        .map(|_| {
+            let mut pair = (Jet::zero(), Jet::zero());
+            pair.0.t = t;
+            pair
+        })
+        .collect();
     // The next base node whose site each kind has not computed yet.
     let mut next: Vec<usize> = pat
         .kinds
@@ -617,11 +626,6 @@ fn chunk<T: Real, const M: usize, const N: usize>(
             let upto = (last + 1).clamp(0, pat.nodes as isize) as usize;
             let (plan, kernels, kind) = kinds[k];
             let (d, len) = (kp.slots * N, ring_len(kp));
-            if next[k] < upto {
-                // Jets of another kind's sites may hold slots this kind's terms do not read.
-                jets = (Jet::zero(), Jet::zero());
-                jets.0.t = t;
-            }
             for g in next[k]..upto {
                 let i = kp.site_of[g];
                 if i != NONE {
@@ -634,7 +638,7 @@ fn chunk<T: Real, const M: usize, const N: usize>(
                         g,
                         i as usize,
                         projection,
-                        &mut jets,
+                        &mut jets[k],
                         h,
                         scratch,
                     );
@@ -658,14 +662,23 @@ fn chunk<T: Real, const M: usize, const N: usize>(
                 if rank == NONE {
                     continue;
                 }
+                // The block summed in registers and stored once: summed in place, each term's
+                // additions waited on the stores of the one before.
                 let out = &mut row[rank as usize * nn..][..nn];
+                let mut block = [[T::ZERO; N]; N];
+                for (c1, line) in block.iter_mut().enumerate() {
+                    line.copy_from_slice(&out[c1 * N..][..N]);
+                }
                 for &(s1, s2, w) in &kp.terms[kp.pairs[item.p1 * np + p2].clone()] {
-                    for c1 in 0..N {
+                    for (c1, line) in block.iter_mut().enumerate() {
                         let from = &h[(s1 * N + c1) * d + s2 * N..][..N];
-                        for c2 in 0..N {
-                            out[c1 * N + c2] += w * from[c2];
+                        for (o, &f) in line.iter_mut().zip(from) {
+                            *o += w * f;
                         }
                     }
+                }
+                for (c1, line) in block.iter().enumerate() {
+                    out[c1 * N..][..N].copy_from_slice(line);
                 }
             }
         }
