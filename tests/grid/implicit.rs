@@ -269,9 +269,9 @@ fn direct_and_iterative_solvers_agree() {
     }
 }
 
-/// An `f32` factorisation refined in `f64` (the default direct solver) takes backward Euler on
-/// a stiff sheet to the minimisers `f64` factorisations reach, in as many iterations give or
-/// take one a step, and reports its refinements.
+/// An `f32` factorisation refined in `f64` (the direct solver `Auto` picks for large systems)
+/// takes backward Euler on a stiff sheet to the minimisers `f64` factorisations reach, in as
+/// many iterations give or take one a step, and reports its refinements.
 #[test]
 fn mixed_precision_factorisations_reach_the_double_precision_answer() {
     let (model, start) = sheet::<f64>(1e4, 12);
@@ -297,7 +297,9 @@ fn mixed_precision_factorisations_reach_the_double_precision_answer() {
         (state, iterations, refinements)
     };
     let (double, double_iterations, none) = run(LinearSolver::Cholesky);
-    let (mixed, mixed_iterations, refinements) = run(LinearSolver::Auto);
+    let (mixed, mixed_iterations, refinements) = run(LinearSolver::MixedCholesky {
+        relative_tolerance: 1e-8,
+    });
     assert_eq!(none, 0);
     assert!(refinements > 0, "no refinement: not the f32 factor");
     for (d, m) in double_iterations.iter().zip(&mixed_iterations) {

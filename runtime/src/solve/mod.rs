@@ -21,9 +21,9 @@ pub use system::FreeSystem;
 /// How a linear system is solved.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum LinearSolver {
-    /// [`LinearSolver::MixedCholesky`] (with [`MIXED_DEFAULT`]'s tolerance) up to
-    /// [`AUTO_DIRECT_LIMIT`] unknowns, conjugate gradients (with [`CG_DEFAULT`]'s settings)
-    /// beyond.
+    /// [`LinearSolver::Cholesky`] below [`AUTO_MIXED_FROM`] unknowns,
+    /// [`LinearSolver::MixedCholesky`] (with [`MIXED_DEFAULT`]'s tolerance) from there up to
+    /// [`AUTO_DIRECT_LIMIT`], conjugate gradients (with [`CG_DEFAULT`]'s settings) beyond.
     #[default]
     Auto,
     /// Preconditioned conjugate gradients to a relative residual, at most `max_iterations`.
@@ -52,6 +52,11 @@ pub const CG_DEFAULT: LinearSolver = LinearSolver::ConjugateGradient {
     max_iterations: 2_000,
 };
 
+/// From this many unknowns [`LinearSolver::Auto`] factorises in `f32` and refines: below it a
+/// factorisation is too small for `f32`'s wider arithmetic to pay for the refinement (a
+/// cloth's system of 768 unknowns: 1.03× the `f64` solve's time, 3 072: 0.95×, 6 912: 0.77×).
+pub const AUTO_MIXED_FROM: usize = 4096;
+
 /// The mixed-precision Cholesky [`LinearSolver::Auto`] runs: solved as far as conjugate
 /// gradients are by default, one or two refinements on a stiff cloth.
 pub const MIXED_DEFAULT: LinearSolver = LinearSolver::MixedCholesky {
@@ -62,6 +67,7 @@ impl LinearSolver {
     /// The solver [`LinearSolver::Auto`] stands for at `unknowns` unknowns; others as they are.
     pub fn resolve(self, unknowns: usize) -> Self {
         match self {
+            LinearSolver::Auto if unknowns < AUTO_MIXED_FROM => LinearSolver::Cholesky,
             LinearSolver::Auto if unknowns <= AUTO_DIRECT_LIMIT => MIXED_DEFAULT,
             LinearSolver::Auto => CG_DEFAULT,
             other => other,
@@ -96,4 +102,22 @@ pub enum LinearError {
     /// The factorisation could not allocate or failed otherwise.
     #[error("the sparse factorisation failed: {0}")]
     Factorisation(String),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_picks_by_size_and_other_choices_stand() {
+        let auto = LinearSolver::Auto;
+        assert_eq!(auto.resolve(AUTO_MIXED_FROM - 1), LinearSolver::Cholesky);
+        assert_eq!(auto.resolve(AUTO_MIXED_FROM), MIXED_DEFAULT);
+        assert_eq!(auto.resolve(AUTO_DIRECT_LIMIT), MIXED_DEFAULT);
+        assert_eq!(auto.resolve(AUTO_DIRECT_LIMIT + 1), CG_DEFAULT);
+        for chosen in [LinearSolver::Cholesky, MIXED_DEFAULT, CG_DEFAULT] {
+            assert_eq!(chosen.resolve(10), chosen);
+            assert_eq!(chosen.resolve(10 * AUTO_DIRECT_LIMIT), chosen);
+        }
+    }
 }
