@@ -5,7 +5,9 @@
 //! (Baraff–Witkin) and BDF2 at one step per frame (1/60 s). Each against a reference (velocity
 //! Verlet at 0.3 of the stable step): wall time, steps, the cost of a step in force evaluations
 //! (the fastest of 20 timed at the start), Newton iterations per step (and how many of them
-//! factorised), and the largest distance of a node from the reference's at t = 1 s.
+//! factorised), and the largest distance of a node from the reference's at t = 1 s. Every run
+//! advances a frame in turn, each frame starting with the next run, so that a change of the
+//! machine's speed during the bench falls on all runs alike.
 //!
 //! ```text
 //! cargo bench --bench implicit_vs_explicit
@@ -32,56 +34,98 @@ fn main() -> ExitCode {
     common::main("implicit_vs_explicit", run)
 }
 
-/// What one run did.
-struct Outcome {
+/// One integrator's run, advanced a frame at a time.
+struct Run {
+    name: &'static str,
+    stepper: Stepper,
+    dt: f64,
+    steps_per_frame: usize,
+    state: State<f64, 3>,
     wall: f64,
-    steps: usize,
     /// Newton iterations of each step, and how many of them factorised (empty for explicit
     /// runs).
     iterations: Vec<usize>,
     factorisations: Vec<usize>,
-    state: State<f64, 3>,
 }
 
-fn explicit(model: &Model<f64, 2, 3>, dt: f64) -> frechet::Result<Outcome> {
-    let steps = (DURATION / dt).ceil() as usize;
-    let dt = DURATION / steps as f64;
-    let mut state = model.rest_state();
-    let mut verlet = VelocityVerlet::new(model);
-    let start = Instant::now();
-    for _ in 0..steps {
-        verlet.step(model, &mut state, dt)?;
-    }
-    Ok(Outcome {
-        wall: start.elapsed().as_secs_f64(),
-        steps,
-        iterations: Vec::new(),
-        factorisations: Vec::new(),
-        state,
-    })
+enum Stepper {
+    Explicit(VelocityVerlet<f64, 3>),
+    Implicit(Box<Implicit<f64, 3>>),
 }
 
-fn implicit(
-    model: &Model<f64, 2, 3>,
-    mut integrator: Implicit<f64, 3>,
-) -> frechet::Result<Outcome> {
-    let steps = (DURATION / FRAME).round() as usize;
-    let mut state = model.rest_state();
-    let (mut iterations, mut factorisations) = (Vec::new(), Vec::new());
-    let start = Instant::now();
-    for _ in 0..steps {
-        integrator.step(model, &mut state, FRAME)?;
-        let report = integrator.last_report().unwrap_or_default();
-        iterations.push(report.iterations);
-        factorisations.push(report.iterations - report.chord_steps);
+impl Run {
+    /// Velocity Verlet at `fraction` of the stable step at most, a whole number of steps a
+    /// frame.
+    fn explicit(name: &'static str, model: &Model<f64, 2, 3>, stable: f64, fraction: f64) -> Self {
+        let steps_per_frame = (FRAME / (fraction * stable)).ceil() as usize;
+        Self::new(
+            name,
+            model,
+            Stepper::Explicit(VelocityVerlet::new(model)),
+            FRAME / steps_per_frame as f64,
+            steps_per_frame,
+        )
     }
-    Ok(Outcome {
-        wall: start.elapsed().as_secs_f64(),
-        steps,
-        iterations,
-        factorisations,
-        state,
-    })
+
+    fn implicit(
+        name: &'static str,
+        model: &Model<f64, 2, 3>,
+        integrator: Implicit<f64, 3>,
+    ) -> Self {
+        Self::new(
+            name,
+            model,
+            Stepper::Implicit(Box::new(integrator)),
+            FRAME,
+            1,
+        )
+    }
+
+    fn new(
+        name: &'static str,
+        model: &Model<f64, 2, 3>,
+        stepper: Stepper,
+        dt: f64,
+        steps_per_frame: usize,
+    ) -> Self {
+        Self {
+            name,
+            stepper,
+            dt,
+            steps_per_frame,
+            state: model.rest_state(),
+            wall: 0.0,
+            iterations: Vec::new(),
+            factorisations: Vec::new(),
+        }
+    }
+
+    fn steps(&self) -> usize {
+        self.steps_per_frame * frames()
+    }
+
+    /// One frame's steps, timed.
+    fn frame(&mut self, model: &Model<f64, 2, 3>) -> frechet::Result<()> {
+        let start = Instant::now();
+        for _ in 0..self.steps_per_frame {
+            match &mut self.stepper {
+                Stepper::Explicit(v) => v.step(model, &mut self.state, self.dt)?,
+                Stepper::Implicit(i) => {
+                    i.step(model, &mut self.state, self.dt)?;
+                    let report = i.last_report().unwrap_or_default();
+                    self.iterations.push(report.iterations);
+                    self.factorisations
+                        .push(report.iterations - report.chord_steps);
+                }
+            }
+        }
+        self.wall += start.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+fn frames() -> usize {
+    (DURATION / FRAME).round() as usize
 }
 
 fn deviation(a: &State<f64, 3>, b: &State<f64, 3>) -> f64 {
@@ -107,49 +151,53 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
          {:.1} µs",
         one_force * 1e6
     );
-    let reference = explicit(&model, 0.3 * stable)?;
-    let runs: Vec<(&str, Outcome)> = vec![
-        (
-            "velocity Verlet, 0.9 × stable",
-            explicit(&model, 0.9 * stable)?,
-        ),
-        (
+    let mut runs = vec![
+        Run::explicit("velocity Verlet, 0.9 × stable", &model, stable, 0.9),
+        Run::implicit(
             "backward Euler, 1/60 s",
-            implicit(&model, Implicit::backward_euler(&model))?,
+            &model,
+            Implicit::backward_euler(&model),
         ),
-        (
+        Run::implicit(
             "backward Euler, 1/60 s, f64 factorisations",
-            implicit(
-                &model,
-                Implicit::backward_euler(&model).with_options(NewtonOptions {
-                    solver: LinearSolver::Cholesky,
-                    ..NewtonOptions::default()
-                }),
-            )?,
+            &model,
+            Implicit::backward_euler(&model).with_options(NewtonOptions {
+                solver: LinearSolver::Cholesky,
+                ..NewtonOptions::default()
+            }),
         ),
-        (
+        Run::implicit(
             "backward Euler, 1/60 s, no chord steps",
-            implicit(
-                &model,
-                Implicit::backward_euler(&model).with_options(NewtonOptions {
-                    chord_below: 0.0,
-                    ..NewtonOptions::default()
-                }),
-            )?,
+            &model,
+            Implicit::backward_euler(&model).with_options(NewtonOptions {
+                chord_below: 0.0,
+                ..NewtonOptions::default()
+            }),
         ),
-        (
+        Run::implicit(
             "linearised backward Euler, 1/60 s",
-            implicit(&model, Implicit::linearised(&model))?,
+            &model,
+            Implicit::linearised(&model),
         ),
-        ("BDF2, 1/60 s", implicit(&model, Implicit::bdf2(&model))?),
+        Run::implicit("BDF2, 1/60 s", &model, Implicit::bdf2(&model)),
+        Run::explicit("reference", &model, stable, 0.3),
     ];
-    let verlet_wall = runs[0].1.wall;
+    // Frame by frame, every run in turn (the first of each frame rotating), so that a change
+    // of the machine's speed falls on all of them alike.
+    for frame in 0..frames() {
+        let count = runs.len();
+        for k in 0..count {
+            runs[(frame + k) % count].frame(&model)?;
+        }
+    }
+    let reference = runs.pop().expect("the reference run");
+    let verlet_wall = runs[0].wall;
     println!(
         "| run | steps | wall (s) | speed-up over Verlet | force evaluations a step | median \
          Newton iterations (factorisations) | deviation at 1 s (m) |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for (name, o) in &runs {
+    for o in &runs {
         let median = |v: &[usize]| {
             let mut v = v.to_vec();
             v.sort_unstable();
@@ -160,17 +208,19 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
             _ => "–".to_string(),
         };
         println!(
-            "| {name} | {} | {:.2} | {:.1} | {:.0} | {median} | {:.2e} |",
-            o.steps,
+            "| {} | {} | {:.2} | {:.1} | {:.0} | {median} | {:.2e} |",
+            o.name,
+            o.steps(),
             o.wall,
             verlet_wall / o.wall,
-            o.wall / o.steps as f64 / one_force,
+            o.wall / o.steps() as f64 / one_force,
             deviation(&o.state, &reference.state)
         );
     }
     println!(
         "reference: velocity Verlet at 0.3 × stable, {} steps in {:.2} s",
-        reference.steps, reference.wall
+        reference.steps(),
+        reference.wall
     );
     Ok(())
 }
