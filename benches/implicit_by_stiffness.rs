@@ -1,8 +1,8 @@
 //! Where an implicit step pays: the cloth of the `stiff_cloth` example (64 × 64, shear a tenth
 //! of stretch) at stretch stiffness 1e4, 1e5 and 1e6 N/m, a quarter of a simulated second,
-//! run side by side: velocity Verlet at 0.9 of its stable step (the reference: it resolves
-//! every frequency), backward Euler converged and linearised (Baraff–Witkin) at one step per
-//! frame (1/60 s). Wall time of each, the implicit ones' speed-up over Verlet, backward
+//! run side by side, a frame of each in turn: velocity Verlet at 0.9 of its stable step (the
+//! reference: it resolves every frequency), backward Euler converged and linearised
+//! (Baraff–Witkin) at one step per frame (1/60 s). Wall time of each, the implicit ones' speed-up over Verlet, backward
 //! Euler's median Newton iterations a step, and the largest distance of a node from Verlet's
 //! at the end.
 //!
@@ -21,28 +21,13 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use frechet::{Implicit, Integrator, Model, State, VelocityVerlet};
+use frechet::{Implicit, Integrator, State, VelocityVerlet};
 
 const DURATION: f64 = 0.25;
 const FRAME: f64 = 1.0 / 60.0;
 
 fn main() -> ExitCode {
     common::main("implicit_by_stiffness", run)
-}
-
-/// Wall time of `steps` steps of `dt` from rest, and the end state.
-fn timed(
-    model: &Model<f64, 2, 3>,
-    integrator: &mut dyn Integrator<f64, 2, 3>,
-    dt: f64,
-    steps: usize,
-) -> frechet::Result<(f64, State<f64, 3>)> {
-    let mut state = model.rest_state();
-    let start = Instant::now();
-    for _ in 0..steps {
-        integrator.step(model, &mut state, dt)?;
-    }
-    Ok((start.elapsed().as_secs_f64(), state))
 }
 
 fn deviation(a: &State<f64, 3>, b: &State<f64, 3>) -> f64 {
@@ -63,33 +48,49 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
     for stretch in [1e4, 1e5, 1e6] {
         let model = common::stiff_cloth_of(stretch, common::STIFF_CLOTH_NODES)?;
         let stable = model.stable_time_step(&model.rest_state())?;
-        let steps = (DURATION / (0.9 * stable)).ceil() as usize;
-        let (verlet, reference) = timed(
-            &model,
-            &mut VelocityVerlet::new(&model),
-            DURATION / steps as f64,
-            steps,
-        )?;
+        // Verlet in a whole number of steps a frame, at most 0.9 of the stable step.
+        let per_frame = (FRAME / (0.9 * stable)).ceil() as usize;
+        let dt = FRAME / per_frame as f64;
+        let steps = per_frame * frames;
+        let mut verlet = VelocityVerlet::new(&model);
         let mut be = Implicit::backward_euler(&model);
-        let start = Instant::now();
-        let mut state = model.rest_state();
+        let mut lin = Implicit::linearised(&model);
+        let mut states = [model.rest_state(), model.rest_state(), model.rest_state()];
+        let mut wall = [0.0f64; 3];
         let mut iterations = Vec::new();
-        for _ in 0..frames {
-            be.step(&model, &mut state, FRAME)?;
-            iterations.push(be.last_report().map_or(0, |r| r.iterations));
+        // Frame by frame, the three in turn (the first of each frame rotating), so that a
+        // change of the machine's speed falls on all of them alike.
+        for frame in 0..frames {
+            for k in 0..3 {
+                let which = (frame + k) % 3;
+                let state = &mut states[which];
+                let start = Instant::now();
+                match which {
+                    0 => {
+                        for _ in 0..per_frame {
+                            verlet.step(&model, state, dt)?;
+                        }
+                    }
+                    1 => {
+                        be.step(&model, state, FRAME)?;
+                        iterations.push(be.last_report().map_or(0, |r| r.iterations));
+                    }
+                    _ => lin.step(&model, state, FRAME)?,
+                }
+                wall[which] += start.elapsed().as_secs_f64();
+            }
         }
-        let converged = start.elapsed().as_secs_f64();
         iterations.sort_unstable();
-        let (linearised, lin_state) =
-            timed(&model, &mut Implicit::linearised(&model), FRAME, frames)?;
+        let [explicit, converged, linearised] = wall;
+        let [reference, state, lin_state] = &states;
         println!(
-            "| {stretch:.0e} | {stable:.2e} | {steps}, {verlet:.2} | {converged:.2}, {:.2}×, {} | \
+            "| {stretch:.0e} | {stable:.2e} | {steps}, {explicit:.2} | {converged:.2}, {:.2}×, {} | \
              {linearised:.2}, {:.1}× | {:.2e}, {:.2e} |",
-            verlet / converged,
+            explicit / converged,
             iterations[iterations.len() / 2],
-            verlet / linearised,
-            deviation(&state, &reference),
-            deviation(&lin_state, &reference),
+            explicit / linearised,
+            deviation(state, reference),
+            deviation(lin_state, reference),
         );
     }
     Ok(())
