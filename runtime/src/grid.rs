@@ -6,7 +6,7 @@
 //! `q = origin + Σ_a p_a h_a e_a`.
 
 use crate::error::{Error, Result, StatePart};
-use crate::real::Real;
+use crate::real::{all_finite, Real};
 
 /// A regular grid in `M` dimensions with a mask of the nodes that belong to Q.
 #[derive(Clone, Debug)]
@@ -272,7 +272,7 @@ impl<T: Real, const M: usize> Grid<T, M> {
     pub(crate) fn first_non_finite<const N: usize>(&self, a: &[[T; N]]) -> Option<(usize, usize)> {
         // One branch-free pass over every node first (it vectorises); the mask is read only
         // when something is not finite, since nodes outside Q may hold anything.
-        if all_finite(a) {
+        if all_finite(a.as_flattened()) {
             return None;
         }
         self.nodes().find_map(|node| {
@@ -316,21 +316,6 @@ impl<T: Real, const M: usize> Grid<T, M> {
         }
         vol
     }
-}
-
-/// Whether every component of `a` is finite. `c · 0` is 0 for a finite `c` and NaN
-/// otherwise; summed in eight independent lanes without an early exit, it vectorises, so the
-/// check reads `a` at about the speed of memory.
-fn all_finite<T: Real, const N: usize>(a: &[[T; N]]) -> bool {
-    let flat = a.as_flattened();
-    let mut lanes = [T::ZERO; 8];
-    let mut chunks = flat.chunks_exact(8);
-    for c in &mut chunks {
-        for k in 0..8 {
-            lanes[k] += c[k] * T::ZERO;
-        }
-    }
-    lanes.iter().all(|l| l.is_finite()) && chunks.remainder().iter().all(|c| c.is_finite())
 }
 
 #[cfg(test)]

@@ -26,8 +26,8 @@ use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::real::Real;
 use crate::solve::cg::ConjugateGradient;
-use crate::solve::cholesky::{Cholesky, FactorPrecision};
-use crate::solve::{FreeSystem, LinearError, LinearReport, LinearSolver};
+use crate::solve::cholesky::Cholesky;
+use crate::solve::{FactorPrecision, FreeSystem, LinearError, LinearReport, LinearSolver};
 use crate::sparse::SparseHessian;
 
 /// When Newton's method stops, and how it searches.
@@ -329,10 +329,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
             self.solution.resize(self.rhs.len(), 0.0);
             let chord_step = chord
                 && !shifting
-                && matches!(
-                    solver,
-                    LinearSolver::Cholesky | LinearSolver::MixedCholesky { .. }
-                )
+                && solver.factor_precision().is_some()
                 && self.cholesky.solve_factored(&self.rhs, &mut self.solution);
             let linear = if chord_step {
                 report.chord_steps += 1;
@@ -376,17 +373,11 @@ impl<T: Real, const N: usize> Newton<T, N> {
                         relative_tolerance,
                         max_iterations,
                     ),
-                    LinearSolver::MixedCholesky { relative_tolerance } => self.cholesky.solve(
+                    direct => self.cholesky.solve(
                         system,
                         &self.rhs,
                         &mut self.solution,
-                        FactorPrecision::Mixed { relative_tolerance },
-                    ),
-                    _ => self.cholesky.solve(
-                        system,
-                        &self.rhs,
-                        &mut self.solution,
-                        FactorPrecision::Double,
+                        direct.factor_precision().unwrap_or(FactorPrecision::Double),
                     ),
                 };
                 match solved {

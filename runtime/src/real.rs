@@ -154,3 +154,17 @@ macro_rules! impl_real {
 
 impl_real!(f64);
 impl_real!(f32);
+
+/// Whether every entry of `values` is finite. `c · 0` is 0 for a finite `c` and NaN
+/// otherwise; summed in eight independent lanes without an early exit, it vectorises, so the
+/// check reads `values` at about the speed of memory.
+pub(crate) fn all_finite<T: Real>(values: &[T]) -> bool {
+    let mut lanes = [T::ZERO; 8];
+    let mut chunks = values.chunks_exact(8);
+    for c in &mut chunks {
+        for k in 0..8 {
+            lanes[k] += c[k] * T::ZERO;
+        }
+    }
+    lanes.iter().all(|l| l.is_finite()) && chunks.remainder().iter().all(|c| c.is_finite())
+}

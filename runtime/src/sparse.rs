@@ -156,15 +156,12 @@ impl<T: Real, const N: usize> SparseHessian<T, N> {
 
     /// The first stored entry that is not finite, as (row node, component of the row).
     pub(crate) fn first_non_finite(&self) -> Option<(usize, usize)> {
-        // Chunks tested whole (a test without an early exit vectorises), searched only where
-        // one fails: a search entry by entry was a tenth of an exact Hessian's assembly.
-        const CHUNK: usize = 512;
-        let (k, chunk) = self
-            .values
-            .chunks(CHUNK)
-            .enumerate()
-            .find(|(_, c)| c.iter().fold(false, |bad, v| bad | !v.is_finite()))?;
-        let b = k * CHUNK + chunk.iter().position(|v| !v.is_finite())?;
+        // One pass without an early exit first (it vectorises): a search entry by entry was a
+        // tenth of an exact Hessian's assembly.
+        if crate::real::all_finite(&self.values) {
+            return None;
+        }
+        let b = self.values.iter().position(|v| !v.is_finite())?;
         let block = b / (N * N);
         let row = self.row_ptr.partition_point(|&start| start <= block) - 1;
         Some((row, (b % (N * N)) / N))

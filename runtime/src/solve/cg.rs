@@ -2,7 +2,7 @@
 //! its `N × N` diagonal blocks (block Jacobi), which carry each node's stiffness across its
 //! components, as cloth's stretch does.
 
-use super::{FreeSystem, LinearError, LinearReport};
+use super::{norm, FreeSystem, LinearError, LinearReport};
 
 /// Reusable buffers of a conjugate-gradient solve.
 #[derive(Clone, Debug, Default)]
@@ -78,7 +78,7 @@ impl ConjugateGradient {
         }
         x.iter_mut().for_each(|v| *v = 0.0);
         self.r.copy_from_slice(b);
-        let norm_b = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let norm_b = norm(b);
         if norm_b == 0.0 {
             return Ok(LinearReport {
                 iterations: 0,
@@ -112,7 +112,7 @@ impl ConjugateGradient {
                 x[i] += alpha * self.p[i];
                 self.r[i] -= alpha * self.ap[i];
             }
-            residual = self.r.iter().map(|v| v * v).sum::<f64>().sqrt() / norm_b;
+            residual = norm(&self.r) / norm_b;
             if residual <= tol {
                 return Ok(LinearReport {
                     iterations: it + 1,

@@ -26,17 +26,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::traits::ComplexField;
 use faer::{Conj, MatMut, Par, Side};
 
-use super::{FreeSystem, LinearError, LinearReport};
-
-/// The precision a [`Cholesky`] factorises in.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum FactorPrecision {
-    /// `f64` throughout: the solution exact to the rounding of `f64`.
-    Double,
-    /// An `f32` factorisation, refined in `f64` until `|b − A x| ≤ relative_tolerance |b|`
-    /// (an `f64` factorisation where that fails).
-    Mixed { relative_tolerance: f64 },
-}
+use super::{norm, FactorPrecision, FreeSystem, LinearError, LinearReport};
 
 /// The most refinements of a mixed solve before it factorises in `f64` instead.
 const MAX_REFINEMENTS: usize = 8;
@@ -325,22 +315,19 @@ impl Analysis {
                 return None;
             }
             last = relative;
-            let (residual, mut correction) = (
-                std::mem::take(&mut self.residual),
-                std::mem::take(&mut self.correction),
+            self.single.substitute(
+                &self.symbolic,
+                &self.forward,
+                &self.residual,
+                &mut self.correction,
+                &mut self.stack,
             );
-            self.substitute(Held::Single, &residual, &mut correction);
-            for (x, c) in x.iter_mut().zip(&correction) {
+            for (x, c) in x.iter_mut().zip(&self.correction) {
                 *x += c;
             }
-            (self.residual, self.correction) = (residual, correction);
         }
         None
     }
-}
-
-fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 /// `(column, row, value index)` entries of an `n × n` pattern compressed by columns, rows

@@ -63,7 +63,29 @@ pub const MIXED_DEFAULT: LinearSolver = LinearSolver::MixedCholesky {
     relative_tolerance: 1e-8,
 };
 
+/// The precision a [`cholesky::Cholesky`] factorises in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FactorPrecision {
+    /// `f64` throughout: the solution exact to the rounding of `f64`.
+    Double,
+    /// An `f32` factorisation, refined in `f64` until `|b − A x| ≤ relative_tolerance |b|`
+    /// (an `f64` factorisation where that fails).
+    Mixed { relative_tolerance: f64 },
+}
+
 impl LinearSolver {
+    /// The precision of a direct solver's factorisations; `None` for conjugate gradients (and
+    /// for [`LinearSolver::Auto`], which is resolved first).
+    pub fn factor_precision(self) -> Option<FactorPrecision> {
+        match self {
+            LinearSolver::Cholesky => Some(FactorPrecision::Double),
+            LinearSolver::MixedCholesky { relative_tolerance } => {
+                Some(FactorPrecision::Mixed { relative_tolerance })
+            }
+            LinearSolver::Auto | LinearSolver::ConjugateGradient { .. } => None,
+        }
+    }
+
     /// The solver [`LinearSolver::Auto`] stands for at `unknowns` unknowns; others as they are.
     pub fn resolve(self, unknowns: usize) -> Self {
         match self {
@@ -73,6 +95,11 @@ impl LinearSolver {
             other => other,
         }
     }
+}
+
+/// The Euclidean norm.
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
 /// What a linear solve reports.
