@@ -21,20 +21,13 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use frechet::{Implicit, Integrator, State, VelocityVerlet};
+use frechet::{Implicit, Integrator, VelocityVerlet};
 
 const DURATION: f64 = 0.25;
 const FRAME: f64 = 1.0 / 60.0;
 
 fn main() -> ExitCode {
     common::main("implicit_by_stiffness", run)
-}
-
-fn deviation(a: &State<f64, 3>, b: &State<f64, 3>) -> f64 {
-    a.x.iter()
-        .zip(&b.x)
-        .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>().sqrt())
-        .fold(0.0, f64::max)
 }
 
 fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
@@ -89,8 +82,8 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
             explicit / converged,
             iterations[iterations.len() / 2],
             explicit / linearised,
-            deviation(state, reference),
-            deviation(lin_state, reference),
+            common::largest_distance(state, reference),
+            common::largest_distance(lin_state, reference),
         );
     }
     Ok(())

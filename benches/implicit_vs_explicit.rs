@@ -128,13 +128,6 @@ fn frames() -> usize {
     (DURATION / FRAME).round() as usize
 }
 
-fn deviation(a: &State<f64, 3>, b: &State<f64, 3>) -> f64 {
-    a.x.iter()
-        .zip(&b.x)
-        .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>().sqrt())
-        .fold(0.0, f64::max)
-}
-
 fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let model = common::stiff_cloth()?;
     let rest = model.rest_state();
@@ -214,7 +207,7 @@ fn run(_: &Path) -> Result<(), Box<dyn std::error::Error>> {
             o.wall,
             verlet_wall / o.wall,
             o.wall / o.steps() as f64 / one_force,
-            deviation(&o.state, &reference.state)
+            common::largest_distance(&o.state, &reference.state)
         );
     }
     println!(

@@ -124,3 +124,12 @@ pub fn stiff_cloth_of(stretch: f64, nodes: usize) -> frechet::Result<frechet::Mo
         .pin_where(move |q: &[f64; 2]| q[1] < tol && (q[0] < tol || q[0] > SIDE - tol))
         .build()
 }
+
+/// The largest distance between a node of `a` and the same node of `b`.
+#[allow(dead_code)]
+pub fn largest_distance(a: &frechet::State<f64, 3>, b: &frechet::State<f64, 3>) -> f64 {
+    a.x.iter()
+        .zip(&b.x)
+        .map(|(p, q)| (0..3).map(|c| (p[c] - q[c]).powi(2)).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
+}

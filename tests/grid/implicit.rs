@@ -272,6 +272,38 @@ fn direct_and_iterative_solvers_agree() {
 /// An `f32` factorisation refined in `f64` (the direct solver `Auto` picks for large systems)
 /// takes backward Euler on a stiff sheet to the minimisers `f64` factorisations reach, in as
 /// many iterations give or take one a step, and reports its refinements.
+/// Ten backward Euler steps of 1/60 s from `start` with `options`, every one converged as
+/// Newton's steps converge (below the default tolerance, or at the rounding): the end state
+/// and each step's report.
+fn converged_frames(
+    model: &Model<f64, 2, 3>,
+    start: &State<f64, 3>,
+    options: NewtonOptions,
+) -> (State<f64, 3>, Vec<NewtonReport>) {
+    let mut be = Implicit::backward_euler(model).with_options(options);
+    let mut state = start.clone();
+    let mut reports = Vec::new();
+    for _ in 0..10 {
+        be.step(model, &mut state, 1.0 / 60.0).unwrap();
+        let report = be.last_report().unwrap();
+        let tolerance = NewtonOptions::default().relative * report.scale;
+        assert!(
+            report.residual <= tolerance || report.at_rounding,
+            "{options:?}: {report:?}"
+        );
+        reports.push(report);
+    }
+    (state, reports)
+}
+
+/// The largest difference of a position component between `a` and `b`.
+fn largest_gap(a: &State<f64, 3>, b: &State<f64, 3>) -> f64 {
+    a.x.iter()
+        .zip(&b.x)
+        .flat_map(|(a, b)| (0..3).map(move |d| (a[d] - b[d]).abs()))
+        .fold(0.0f64, f64::max)
+}
+
 #[test]
 fn mixed_precision_factorisations_reach_the_double_precision_answer() {
     let (model, start) = sheet::<f64>(1e4, 12);
@@ -280,20 +312,9 @@ fn mixed_precision_factorisations_reach_the_double_precision_answer() {
             solver,
             ..NewtonOptions::default()
         };
-        let mut be = Implicit::backward_euler(&model).with_options(options);
-        let mut state = start.clone();
-        let (mut iterations, mut refinements) = (Vec::new(), 0);
-        for _ in 0..10 {
-            be.step(&model, &mut state, 1.0 / 60.0).unwrap();
-            let report = be.last_report().unwrap();
-            let tolerance = NewtonOptions::default().relative * report.scale;
-            assert!(
-                report.residual <= tolerance || report.at_rounding,
-                "{solver:?}: {report:?}"
-            );
-            iterations.push(report.iterations);
-            refinements += report.linear_iterations;
-        }
+        let (state, reports) = converged_frames(&model, &start, options);
+        let iterations: Vec<usize> = reports.iter().map(|r| r.iterations).collect();
+        let refinements: usize = reports.iter().map(|r| r.linear_iterations).sum();
         (state, iterations, refinements)
     };
     let (double, double_iterations, none) = run(LinearSolver::Cholesky);
@@ -308,12 +329,7 @@ fn mixed_precision_factorisations_reach_the_double_precision_answer() {
             "{double_iterations:?} vs {mixed_iterations:?}"
         );
     }
-    let gap = double
-        .x
-        .iter()
-        .zip(&mixed.x)
-        .flat_map(|(a, b)| (0..3).map(move |d| (a[d] - b[d]).abs()))
-        .fold(0.0f64, f64::max);
+    let gap = largest_gap(&double, &mixed);
     assert!(gap < 1e-8, "positions differ by {gap:e}");
 }
 
@@ -421,21 +437,9 @@ fn chord_steps_reach_newtons_answer_with_fewer_factorisations() {
             chord_below,
             ..NewtonOptions::default()
         };
-        let mut be = Implicit::backward_euler(&model).with_options(options);
-        let mut state = start.clone();
-        let (mut iterations, mut chords) = (0, 0);
-        for _ in 0..10 {
-            be.step(&model, &mut state, 1.0 / 60.0).unwrap();
-            let report = be.last_report().unwrap();
-            // Converged as Newton's steps converge: below the tolerance, or at the rounding.
-            let tolerance = NewtonOptions::default().relative * report.scale;
-            assert!(
-                report.residual <= tolerance || report.at_rounding,
-                "{report:?}"
-            );
-            iterations += report.iterations;
-            chords += report.chord_steps;
-        }
+        let (state, reports) = converged_frames(&model, &start, options);
+        let iterations: usize = reports.iter().map(|r| r.iterations).sum();
+        let chords: usize = reports.iter().map(|r| r.chord_steps).sum();
         (state, iterations - chords, chords)
     };
     let (newton, factorisations, none) = run(0.0);
@@ -447,11 +451,6 @@ fn chord_steps_reach_newtons_answer_with_fewer_factorisations() {
     );
     // Both stop within the same tolerance of the same minimisers: the states agree to
     // far below the sheet's size (1) and motion (0.1).
-    let gap = newton
-        .x
-        .iter()
-        .zip(&chorded.x)
-        .flat_map(|(a, b)| (0..3).map(move |d| (a[d] - b[d]).abs()))
-        .fold(0.0f64, f64::max);
+    let gap = largest_gap(&newton, &chorded);
     assert!(gap < 1e-8, "positions differ by {gap:e}");
 }
