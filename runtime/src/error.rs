@@ -173,7 +173,9 @@ pub enum Error {
     },
     /// A time step reached positions whose internal energy is not finite (they grow without
     /// bound: the energy overflows well before the positions do); the state is left as it
-    /// was before the step. `node` and `component` locate the largest position.
+    /// was before the step. `node` and `component` locate the largest position. Only steps
+    /// that evaluate the energy (the implicit ones) report this; an explicit step, which needs
+    /// the force alone, reports its non-finite accelerations ([`Error::NonFiniteStep`]).
     #[error(
         "the step from t = {t:?} by dt = {dt:?} gives a non-finite internal energy ({value:?}); the \
          largest position is at node {node}, component {component} (state left as it was; is \

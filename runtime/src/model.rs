@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use crate::assemble::{
     check_finite, check_matrix, check_positions, check_product, matrix_result, product_result,
-    Assembly, PotentialSet, Projection, Quadrature, Workspace, WorkspacePool,
+    Assembly, EnergySum, PotentialSet, Projection, Quadrature, Workspace, WorkspacePool,
 };
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
@@ -588,7 +588,10 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         check_time(t)?;
         self.grid.check_len(x.len(), StatePart::Position)?;
         self.grid.check_len(force.len(), StatePart::Force)?;
-        let e = self.potentials.force(ws, x, t, force);
+        let e = self
+            .potentials
+            .force(ws, x, t, force, EnergySum::Summed)
+            .expect("an energy summed");
         finite_internal_energy(&self.grid, e, x, t)
     }
 
@@ -724,25 +727,35 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         })
     }
 
-    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> T {
-        self.workspaces
-            .with(|ws| self.potentials.force(ws, x, t, force))
+    /// The internal force without its energy, and unchecked: for a caller that checks it in
+    /// a pass of its own.
+    fn internal_force_unchecked(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) {
+        self.workspaces.with(|ws| {
+            self.potentials.force(ws, x, t, force, EnergySum::Skipped);
+        });
     }
 
     /// Accelerations at positions `x`, velocities `v`, time `t`: internal force over mass plus
-    /// gravity and damping at free nodes, zero at pinned nodes and outside Q. Returns the
-    /// internal energy.
+    /// gravity and damping at free nodes, zero at pinned nodes and outside Q.
     ///
-    /// Fails unless `t`, every acceleration and the energy are finite; a non-finite result is
-    /// reported as the first non-finite position or velocity in Q if there is one. The
-    /// energy costs nothing to check and overflows (near |x| ~ 1e154 in f64) long before
-    /// positions do, so a step that blows up is stopped early.
-    pub fn accelerations(&self, x: &[[T; N]], v: &[[T; N]], t: T, acc: &mut [[T; N]]) -> Result<T> {
+    /// The internal energy is not computed: an explicit step needs the force alone, and
+    /// summing every site's density would cost 3–7 % of the evaluation
+    /// ([`Model::internal_force`] returns both, [`Model::potential_energy`] the energy).
+    ///
+    /// Fails unless `t` and every acceleration are finite; a non-finite result is reported as
+    /// the first non-finite position or velocity in Q if there is one.
+    pub fn accelerations(
+        &self,
+        x: &[[T; N]],
+        v: &[[T; N]],
+        t: T,
+        acc: &mut [[T; N]],
+    ) -> Result<()> {
         check_time(t)?;
         self.grid.check_len(x.len(), StatePart::Position)?;
         self.grid.check_len(v.len(), StatePart::Velocity)?;
         self.grid.check_len(acc.len(), StatePart::Acceleration)?;
-        let e = self.internal_force_unchecked(x, t, acc);
+        self.internal_force_unchecked(x, t, acc);
         let loads = self.loads;
         // The finiteness check rides along this pass over the accelerations.
         let mut finite = true;
@@ -757,20 +770,23 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
                 *a = [T::ZERO; N];
             }
         }
-        if finite && e.is_finite() {
-            return Ok(e);
+        if finite {
+            return Ok(());
         }
         self.check_positions(x, StatePart::Position)?;
         self.check_positions(v, StatePart::Velocity)?;
-        match self.grid.first_non_finite(acc) {
-            Some((node, component)) => Err(Error::NonFiniteForce {
-                part: StatePart::Acceleration,
-                t: t.to_f64(),
-                node,
-                component,
-            }),
-            None => finite_energy("internal energy", e, t),
-        }
+        // `finite` was cleared by one of these.
+        let (node, component) = acc
+            .iter()
+            .enumerate()
+            .find_map(|(i, a)| a.iter().position(|c| !c.is_finite()).map(|c| (i, c)))
+            .expect("a non-finite acceleration");
+        Err(Error::NonFiniteForce {
+            part: StatePart::Acceleration,
+            t: t.to_f64(),
+            node,
+            component,
+        })
     }
 
     /// Zeroes the velocity of every node held in place, so that it keeps its position over a

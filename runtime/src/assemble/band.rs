@@ -6,6 +6,8 @@ pub(super) struct Band<'a> {
     pub(super) b: isize,
     pub(super) w: usize,
     pub(super) own: &'a Range<usize>,
+    /// Whether the densities of `own`'s rows are summed.
+    pub(super) sums_energy: bool,
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
@@ -44,6 +46,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             fluxes,
             ..
         } = scratch;
+        let sums_energy = energy.sum == EnergySum::Summed;
         band_energy.clear();
         band_energy.resize(lay.band, T::ZERO);
         for kind in &self.kinds {
@@ -67,7 +70,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             if valid.is_empty() {
                 continue;
             }
-            let band = Band { b, w, own };
+            let band = Band {
+                b,
+                w,
+                own,
+                sums_energy,
+            };
             if !kind.batch.is_empty() && kind.same_lines {
                 let bufs = BlockBuffers {
                     ring,
@@ -79,7 +87,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             }
             for r in valid {
                 let rho = (r as isize - b) as usize;
-                let counted = own.contains(&r);
+                let counted = sums_energy && own.contains(&r);
                 let zero = |ring: &mut [T], pad: usize, from: usize, to: usize| {
                     if from < to && !kind.same_lines {
                         self.zero_places(kind, ring, w, rho, pad + from..pad + to);
@@ -190,6 +198,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     self.add_rows_density::<1>(kind, densities, rho, runs, &mut band_energy[rho..]);
                 }
             }
+        }
+        if !sums_energy {
+            return;
         }
         for (rho, r) in (b..e).enumerate() {
             if r >= 0 && own.contains(&(r as usize)) {

@@ -246,6 +246,9 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
         }
+        if !band.sums_energy {
+            return;
+        }
         // The chunk's own rows of these, two to a call, then any last.
         let own = valid.start.max(band.own.start)..valid.end.min(band.own.end);
         let mut rho = rho0 + own.start.saturating_sub(valid.start);

@@ -54,7 +54,8 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         write: ForceWrite,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
-    ) -> T;
+        sum: EnergySum,
+    ) -> Option<T>;
 
     /// [`Plan::boundary_correction`] of every assembly, in order.
     fn boundary(
@@ -75,7 +76,8 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-    ) -> T;
+        sum: EnergySum,
+    ) -> Option<T>;
 
     fn hessian_vec(
         &self,
@@ -151,8 +153,9 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         write: ForceWrite,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
-    ) -> T {
-        assembly.force_of(x, t, force, write, ws, k)
+        sum: EnergySum,
+    ) -> Option<T> {
+        assembly.force_of(x, t, force, write, ws, k, sum)
     }
 
     fn boundary(
@@ -183,8 +186,9 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-    ) -> T {
-        fused.force(assemblies, ws, x, t, force)
+        sum: EnergySum,
+    ) -> Option<T> {
+        fused.force(assemblies, ws, x, t, force, sum)
     }
 
     fn hessian_vec(

@@ -125,7 +125,7 @@ impl<T: Real> Fused<T> {
     }
 
     /// Writes `-∇E_h(x)` of all `assemblies` (those this pass was made for) into `force` and
-    /// returns their summed energy, in the order of `assemblies`.
+    /// returns their summed energy, in the order of `assemblies`, where `sum` asks for it.
     pub(super) fn force<const M: usize, const N: usize>(
         &self,
         assemblies: &[Assembly<T, M, N>],
@@ -133,7 +133,8 @@ impl<T: Real> Fused<T> {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-    ) -> T {
+        sum: EnergySum,
+    ) -> Option<T> {
         let lay = &assemblies[0].plan.layout;
         let chunk_rows = lay.chunk_rows();
         let (potentials, workers) = (ws.potentials, ws.workers);
@@ -148,14 +149,18 @@ impl<T: Real> Fused<T> {
                     first_row: own.start,
                     potentials,
                     potential: 0,
+                    sum,
                 };
                 workers.with(|worker| self.chunk(assemblies, worker, x, t, own, f, energy));
             });
+        if sum == EnergySum::Skipped {
+            return None;
+        }
         let mut e = T::ZERO;
         for (k, a) in assemblies.iter().enumerate() {
             e += ws.energy(k, a.plan.volume);
         }
-        e
+        Some(e)
     }
 
     #[allow(clippy::too_many_arguments)]

@@ -133,8 +133,8 @@ pub(crate) use second_variation::{check_product, product_result, Free};
 use site_by_site::*;
 use walk::*;
 pub use workspace::Workspace;
-pub(crate) use workspace::WorkspacePool;
 use workspace::*;
+pub(crate) use workspace::{EnergySum, WorkspacePool};
 
 use std::ops::Range;
 use std::sync::Mutex;
@@ -333,7 +333,9 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
         let exec = executors();
-        let e = exec.force(self, x, t, force, write, &mut parts, 0)
+        let e = exec
+            .force(self, x, t, force, write, &mut parts, 0, EnergySum::Summed)
+            .expect("an energy summed")
             + exec.boundary(std::slice::from_ref(self), x, t, Some(force));
         finite_internal_energy(&self.plan.grid, e, x, t)
     }
@@ -413,8 +415,9 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         ws.energy(k, plan.volume)
     }
 
-    /// `-∇E_h` into `force` (overwriting or adding), and `E_h`, of potential `k` of the
-    /// workspace's potentials.
+    /// `-∇E_h` into `force` (overwriting or adding), and `E_h` where `sum` asks for it, of
+    /// potential `k` of the workspace's potentials.
+    #[allow(clippy::too_many_arguments)]
     fn force_of(
         &self,
         x: &[[T; N]],
@@ -423,7 +426,8 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         write: ForceWrite,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
-    ) -> T {
+        sum: EnergySum,
+    ) -> Option<T> {
         let (plan, kernels) = (&self.plan, &*self.kernels.inner);
         let chunk_rows = plan.layout.chunk_rows();
         let (potentials, workers) = (ws.potentials, ws.workers);
@@ -438,13 +442,14 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
                     first_row: own.start,
                     potentials,
                     potential: k,
+                    sum,
                 };
                 workers.with(|worker| {
                     let scratch = &mut worker.scratch[k];
                     plan.chunk_force(kernels, x, t, own, f, write, scratch, energy)
                 });
             });
-        ws.energy(k, plan.volume)
+        (sum == EnergySum::Summed).then(|| ws.energy(k, plan.volume))
     }
 }
 

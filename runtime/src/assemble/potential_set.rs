@@ -48,26 +48,28 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
     }
 
     /// Writes the summed `-∇E_h` of every potential into `force` (zero without potentials)
-    /// and returns the summed energy. Lengths have been checked.
+    /// and returns the summed energy where `sum` asks for it. Lengths have been checked.
     pub(crate) fn force(
         &self,
         ws: &mut Workspace<T, M, N>,
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-    ) -> T {
+        sum: EnergySum,
+    ) -> Option<T> {
         if self.assemblies.is_empty() {
             force.fill([T::ZERO; N]);
-            return T::ZERO;
+            return (sum == EnergySum::Summed).then_some(T::ZERO);
         }
         let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
         let exec = executors();
         let e = match &self.fused {
-            Some(fused) => exec.fused_force(fused, &self.assemblies, &mut parts, x, t, force),
-            None => self.force_one_by_one(&mut parts, x, t, force),
+            Some(fused) => exec.fused_force(fused, &self.assemblies, &mut parts, x, t, force, sum),
+            None => self.force_one_by_one(&mut parts, x, t, force, sum),
         };
         // After every potential's pass, so that fused and one by one stay the same sums.
-        e + exec.boundary(&self.assemblies, x, t, Some(force))
+        let boundary = exec.boundary(&self.assemblies, x, t, Some(force));
+        e.map(|e| e + boundary)
     }
 
     /// [`PotentialSet::force`] without the fused pass, one potential after another.
@@ -77,7 +79,8 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-    ) -> T {
+        sum: EnergySum,
+    ) -> Option<T> {
         let mut e = T::ZERO;
         for (k, a) in self.assemblies.iter().enumerate() {
             let write = if k == 0 {
@@ -85,9 +88,11 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
             } else {
                 ForceWrite::Add
             };
-            e += executors().force(a, x, t, force, write, parts, k);
+            if let Some(ek) = executors().force(a, x, t, force, write, parts, k, sum) {
+                e += ek;
+            }
         }
-        e
+        (sum == EnergySum::Summed).then_some(e)
     }
 
     /// The summed `H v` of every potential into `out` ([`hessian_vec`]); returns whether it

@@ -148,6 +148,16 @@ impl<T: Real, const M: usize, const N: usize> Worker<T, M, N> {
     }
 }
 
+/// Whether a force evaluation also sums the energy `E_h`. The explicit integrators use the
+/// force alone, and summing every site's density is several percent of an evaluation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum EnergySum {
+    /// Every row's energy summed and `E_h` returned.
+    Summed,
+    /// No energy summed; the force is the same, bit for bit.
+    Skipped,
+}
+
 /// The energies of a chunk's own rows, for one potential: [`Parts::row_energy`]'s rows
 /// `first_row..`.
 pub(super) struct RowEnergy<'a, T> {
@@ -155,6 +165,8 @@ pub(super) struct RowEnergy<'a, T> {
     pub(super) first_row: usize,
     pub(super) potentials: usize,
     pub(super) potential: usize,
+    /// Whether the rows' energies are summed at all.
+    pub(super) sum: EnergySum,
 }
 
 impl<T: Copy> RowEnergy<'_, T> {

@@ -473,9 +473,9 @@ fn steps_far_above_stability_are_rejected_and_shrunk() {
     let tol = 1e-6;
     let t_end = 0.5;
     // A first step 100 times the stability limit. From the unit start, the trial steps are
-    // finite garbage; from the start scaled by 1e150 (an energy near 1e303), they overflow
-    // and the integrator refuses them (`StepEnergy`): both are rejections.
-    for amplitude in [1.0, 1e150] {
+    // finite garbage; from the start scaled by 1e302, their accelerations overflow and the
+    // integrator refuses them (`NonFiniteStep`): both are rejections.
+    for amplitude in [1.0, 1e302] {
         for name in INTEGRATORS {
             let mut state = start.clone();
             for y in state.x.iter_mut().chain(&mut state.v) {

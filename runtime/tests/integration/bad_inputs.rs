@@ -92,12 +92,16 @@ fn short_and_empty_states_are_length_errors() {
     assert_eq!(s, short_v, "constrain changes nothing on an error");
     let mut acc = vec![[0.0; 3]; n];
     is_len(
-        model.accelerations(&good.x, &good.v[..1], 0.0, &mut acc),
+        model
+            .accelerations(&good.x, &good.v[..1], 0.0, &mut acc)
+            .map(|()| 0.0),
         StatePart::Velocity,
         1,
     );
     is_len(
-        model.accelerations(&good.x, &good.v, 0.0, &mut acc[..2]),
+        model
+            .accelerations(&good.x, &good.v, 0.0, &mut acc[..2])
+            .map(|()| 0.0),
         StatePart::Acceleration,
         2,
     );

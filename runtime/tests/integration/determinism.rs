@@ -11,6 +11,30 @@ fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
     for threads in [2, 3] {
         assert_same_bits(&one, &internal_in_pool(model, &x, threads), threads);
     }
+    accelerations_carry_the_force(model, &x);
+}
+
+/// `Model::accelerations` evaluates the force without summing the energy: at every free
+/// node it is `F / m` (plus loads, none here), with `F` the force of `internal_force` bit for
+/// bit.
+fn accelerations_carry_the_force<const M: usize, const N: usize>(
+    model: &Model<f64, M, N>,
+    x: &[[f64; N]],
+) {
+    let mut force = vec![[0.0; N]; x.len()];
+    model.internal_force(x, 0.0, &mut force).unwrap();
+    let (v, mut acc) = (vec![[0.0; N]; x.len()], vec![[f64::NAN; N]; x.len()]);
+    model.accelerations(x, &v, 0.0, &mut acc).unwrap();
+    for i in model.grid().nodes().filter(|&i| model.is_free(i)) {
+        let inv = 1.0 / model.masses()[i];
+        for d in 0..N {
+            assert_eq!(
+                acc[i][d].to_bits(),
+                (force[i][d] * inv).to_bits(),
+                "node {i}, component {d}"
+            );
+        }
+    }
 }
 
 /// Rows of 121 nodes share gather passes; rows of 141 are gathered one by one, straight into
