@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use crate::assemble::{
     check_finite, check_matrix, check_positions, check_product, matrix_result, product_result,
-    Assembly, EnergySum, PotentialSet, Projection, Quadrature, Workspace, WorkspacePool,
+    slot_order, Assembly, EnergySum, PotentialSet, Projection, Quadrature, Workspace,
+    WorkspacePool,
 };
 use crate::error::{Error, Result, StatePart};
 use crate::external::{Loads, Pin, PinPath, PinSelection};
@@ -33,8 +34,12 @@ pub struct State<T, const N: usize> {
     pub v: Vec<[T; N]>,
 }
 
-type Deferred<T, const M: usize, const N: usize> =
-    Box<dyn FnOnce(&Grid<T, M>, &[[T; N]], Quadrature) -> Result<Assembly<T, M, N>>>;
+/// A potential to plan once the rest shape is known, and the highest order of the slots it
+/// reads (known before: the precision check needs it, and runs before any planning).
+struct Deferred<T: Real, const M: usize, const N: usize> {
+    slot_order: u32,
+    plan: Box<dyn FnOnce(&Grid<T, M>, &[[T; N]], Quadrature) -> Result<Assembly<T, M, N>>>,
+}
 
 enum Rest<T, const M: usize, const N: usize> {
     Function(Box<dyn Fn(&[T; M]) -> [T; N]>),
@@ -62,10 +67,12 @@ pub struct ModelBuilder<T: Real, const M: usize, const N: usize> {
 impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
     /// Adds a potential (any `Potential`, generated or hand-written) with its coefficients.
     pub fn potential<P: Potential<T, M, N> + 'static>(mut self, potential: P) -> Self {
-        self.potentials
-            .push(Box::new(move |grid, rest, quadrature| {
+        self.potentials.push(Deferred {
+            slot_order: slot_order(potential.terms()),
+            plan: Box::new(move |grid, rest, quadrature| {
                 Assembly::with_quadrature(grid, potential, rest, quadrature)
-            }));
+            }),
+        });
         self
     }
 
@@ -185,16 +192,8 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                 .collect(),
         };
         check_positions(&grid, &rest)?;
-        let potentials = self
-            .potentials
-            .into_iter()
-            .map(|p| {
-                let mut assembly = p(&grid, &rest, self.quadrature)?;
-                assembly.set_vector_width(self.vector_width);
-                Ok(assembly)
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let order = potentials.iter().map(Assembly::slot_order).max();
+        // Before any planning, which takes long on the fine grids this refuses.
+        let order = self.potentials.iter().map(|p| p.slot_order).max();
         let slot_rounding = SlotRounding::of(&grid, &rest, order.unwrap_or(0));
         if self.precision_check && slot_rounding.estimate > MAX_SLOT_ROUNDING {
             return Err(Error::Unresolved {
@@ -206,6 +205,15 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
                 limit: 100.0 * MAX_SLOT_ROUNDING,
             });
         }
+        let potentials = self
+            .potentials
+            .into_iter()
+            .map(|p| {
+                let mut assembly = (p.plan)(&grid, &rest, self.quadrature)?;
+                assembly.set_vector_width(self.vector_width);
+                Ok(assembly)
+            })
+            .collect::<Result<Vec<_>>>()?;
 
         for (what, v) in self.loads.gravity.iter().map(|g| ("gravity", *g)) {
             if !v.is_finite() {

@@ -211,14 +211,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
 
     /// The highest derivative order any of the potential's terms reads (0, 1 or 2).
     pub fn slot_order(&self) -> u32 {
-        let order = |slot: &Slot| match slot {
-            Slot::Value => 0,
-            Slot::D1(_) => 1,
-            Slot::D2(..) => 2,
-        };
-        let terms = self.kernels.potential().terms();
-        let reads = terms.iter().flat_map(|t| t.reads.iter());
-        reads.map(order).max().unwrap_or(0)
+        slot_order(self.kernels.potential().terms())
     }
 
     /// Replaces the rest shape (recomputing the rest jets at every site).
@@ -451,6 +444,18 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
             });
         (sum == EnergySum::Summed).then(|| ws.energy(k, plan.volume))
     }
+}
+
+/// The highest order of the slots `terms` read (0 for values, 1 for first derivatives, 2 for
+/// second).
+pub(crate) fn slot_order(terms: &[crate::potential::TermInfo]) -> u32 {
+    let order = |slot: &Slot| match slot {
+        Slot::Value => 0,
+        Slot::D1(_) => 1,
+        Slot::D2(..) => 2,
+    };
+    let reads = terms.iter().flat_map(|t| t.reads.iter());
+    reads.map(order).max().unwrap_or(0)
 }
 
 /// Checks a per-node position array: the right length, finite at every node in Q.
