@@ -748,7 +748,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     ///
     /// The internal energy is not computed: an explicit step needs the force alone, and
     /// summing every site's density would cost 3–7 % of the evaluation
-    /// ([`Model::internal_force`] returns both, [`Model::potential_energy`] the energy).
+    /// ([`Model::internal_force`] returns both, [`Model::internal_energy`] the energy alone).
     ///
     /// Fails unless `t` and every acceleration are finite; a non-finite result is reported as
     /// the first non-finite position or velocity in Q if there is one.
