@@ -6,10 +6,10 @@
 //! makes, and AVX2 + FMA or AVX-512 where the CPU has them), each on one and two threads; the
 //! operations of one force evaluation of stretch + shear + bending (`cloth_scene.rs`),
 //! counted by running it on a scalar that counts what it does; and the bytes it must move at
-//! least (positions read, force written with its write-allocate, rest data read). Then the
-//! force is timed (f64, N = 64, 256, 1024, one and two threads) and printed against
-//! `max(bytes / bandwidth, flops / throughput)`, with the widest multiply-adds and with the
-//! portable ones.
+//! least (positions read, force written with its write-allocate, rest data read). The force
+//! is timed (f64, N = 64, 256, 1024, one and two threads) in the same rounds as the machine's
+//! measures, all in turn, and printed against `max(bytes / bandwidth, flops / throughput)`,
+//! with the widest multiply-adds and with the portable ones.
 //!
 //! ```text
 //! cargo bench --bench machine_limit
@@ -28,27 +28,48 @@ use rayon::prelude::*;
 use std::hint::black_box;
 
 fn main() {
-    let bandwidth = [1, 2].map(triad_bandwidth);
-    let portable = [1, 2].map(|t| throughput(t, madd_portable));
-    let wide = wide_madd().map(|(name, f)| (name, [1, 2].map(|t| throughput(t, f))));
+    let ops = counted_operations(256);
+    let models: Vec<_> = SIZES
+        .iter()
+        .map(|&n| cloth_scene::cloth::<f64>(n).expect("the scene builds"))
+        .collect();
+    // Every measure is taken once a round, the rounds in turn, and the best of the rounds
+    // kept (the highest bandwidth and throughput, the lowest time): a change of the
+    // machine's speed during the run then falls on the limit and on the force alike.
+    let mut bandwidth = [0.0f64; 2];
+    let mut portable = [0.0f64; 2];
+    let mut peak = [0.0f64; 2];
+    let mut times = vec![[f64::INFINITY; 2]; SIZES.len()];
+    let wide = wide_madd();
+    for _ in 0..ROUNDS {
+        for (k, threads) in [1, 2].into_iter().enumerate() {
+            bandwidth[k] = bandwidth[k].max(triad_bandwidth(threads));
+            portable[k] = portable[k].max(throughput(threads, madd_portable));
+            if let Some((_, f)) = wide {
+                peak[k] = peak[k].max(throughput(threads, f));
+            }
+            for (t, (model, x)) in times.iter_mut().zip(&models) {
+                t[k] = t[k].min(force_time(model, x, threads));
+            }
+        }
+    }
     println!("memory bandwidth (triad, write-allocate counted): 1 thread {:.2} GB/s, 2 threads {:.2} GB/s", bandwidth[0] / 1e9, bandwidth[1] / 1e9);
     println!(
         "multiply-add throughput, portable code: 1 thread {:.2} Gflop/s, 2 threads {:.2} Gflop/s",
         portable[0] / 1e9,
         portable[1] / 1e9
     );
-    let peak = match &wide {
-        Some((name, w)) => {
+    let peak = match wide {
+        Some((name, _)) => {
             println!(
                 "multiply-add throughput, {name}: 1 thread {:.2} Gflop/s, 2 threads {:.2} Gflop/s",
-                w[0] / 1e9,
-                w[1] / 1e9
+                peak[0] / 1e9,
+                peak[1] / 1e9
             );
-            *w
+            peak
         }
         None => portable,
     };
-    let ops = counted_operations(256);
     println!(
         "one force evaluation, per node (N = 256): {:.1} add/sub/mul, {:.2} div, {:.2} sqrt, {:.2} other",
         ops.per_node[0], ops.per_node[1], ops.per_node[2], ops.per_node[3]
@@ -58,8 +79,7 @@ fn main() {
         "| N | threads | time | bytes/node | flops/node | memory bound | compute bound | time / limit | time / portable limit |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
-    for n in [64, 256, 1024] {
-        let (model, x) = cloth_scene::cloth::<f64>(n).expect("the scene builds");
+    for ((&n, (model, _)), time) in SIZES.iter().zip(&models).zip(&times) {
         let nodes = (n * n) as f64;
         // Positions read once, the force written once with its write-allocate, and every
         // potential's rest data read once.
@@ -69,7 +89,7 @@ fn main() {
         // flop each, the compute bound is a lower bound.
         let flops = nodes * ops.per_node.iter().sum::<f64>();
         for (k, threads) in [1, 2].into_iter().enumerate() {
-            let time = force_time(&model, &x, threads);
+            let time = time[k];
             let memory = bytes / bandwidth[k];
             let compute = flops / peak[k];
             // What code of the default build's width could reach at best.
@@ -84,6 +104,12 @@ fn main() {
         }
     }
 }
+
+/// The grid sizes timed.
+const SIZES: [usize; 3] = [64, 256, 1024];
+
+/// Rounds of every measure, in turn.
+const ROUNDS: usize = 3;
 
 /// Bytes a second of `a = b + s c` moves over arrays of 2²⁵ f64 each (768 MiB in all),
 /// counting the write-allocate of `a` (32 bytes an element); best of five.
