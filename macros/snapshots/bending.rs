@@ -338,6 +338,7 @@ impl<
         S: ::frechet::SlotSource<'a, T, N>,
         W: ::frechet::block::FluxWrite,
         F: ::frechet::block::FacePairing,
+        D: ::frechet::block::SiteDensities,
     >(&self, call: ::frechet::block::BlockCall<'_, T, S>) -> ::core::option::Option<()> {
         let ::frechet::block::BlockCall {
             term,
@@ -394,10 +395,14 @@ impl<
                     0,
                     sites,
                 );
-                if densities.len() < sites {
+                if D::WRITTEN && densities.len() < sites {
                     ::frechet::kernel::short_density_row(0, sites, densities.len());
                 }
-                let densities: &mut [T] = &mut densities[..sites];
+                let densities: &mut [T] = if D::WRITTEN {
+                    &mut densities[..sites]
+                } else {
+                    &mut []
+                };
                 for i in 0..sites {
                     let x0: T = self.c[ix_j_0];
                     let x1: [T; N] = ::frechet::SlotRows::<T, N>::at(&r0, i);
@@ -420,7 +425,9 @@ impl<
                     for c in 0..N {
                         flux[f0[c] + i] = a0[c];
                     }
-                    densities[i] = x6;
+                    if D::WRITTEN {
+                        densities[i] = x6;
+                    }
                 }
                 ::core::option::Option::Some(())
             }

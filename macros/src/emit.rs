@@ -569,6 +569,26 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) 
         } else {
             quote!()
         };
+        // The force's kernel writes densities where its caller asks (`D`: otherwise their
+        // arithmetic and stores are compiled out); the linearised one always writes its first
+        // variation.
+        let (check_densities, densities_row, store_density) = if linear {
+            (
+                quote!(densities.len() < sites),
+                quote!(&mut densities[..sites]),
+                quote!(densities[i] = #value;),
+            )
+        } else {
+            (
+                quote!(D::WRITTEN && densities.len() < sites),
+                quote!(if D::WRITTEN {
+                    &mut densities[..sites]
+                } else {
+                    &mut []
+                }),
+                quote!(if D::WRITTEN { densities[i] = #value; }),
+            )
+        };
         // Only a term of two reads stores them paired.
         let check_paired = if nr == 2 || linear {
             quote!()
@@ -605,13 +625,13 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) 
             #(let #f: [usize; N] = ::frechet::kernel::flux_starts(flux.len(), flux_at, #r_at, sites);)*
             // Each site's density goes to its place in a row and the caller sums the row as it
             // needs: a running sum here would keep the loop from being vectorised.
-            if densities.len() < sites {
+            if #check_densities {
                 ::frechet::kernel::short_density_row(#i, sites, densities.len());
             }
-            let densities: &mut [T] = &mut densities[..sites];
+            let densities: &mut [T] = #densities_row;
             for i in 0..sites {
                 #(#stmts)*
-                densities[i] = #value;
+                #store_density
             }
             ::core::option::Option::Some(())
         }
@@ -838,6 +858,7 @@ pub fn potential(c: &Compiled) -> TokenStream {
                 S: ::frechet::SlotSource<'a, T, N>,
                 W: ::frechet::block::FluxWrite,
                 F: ::frechet::block::FacePairing,
+                D: ::frechet::block::SiteDensities,
             >(
                 &self,
                 call: ::frechet::block::BlockCall<'_, T, S>,

@@ -38,6 +38,28 @@ impl FluxWrite for Accumulate {
     const FRESH: bool = false;
 }
 
+/// Whether a block kernel writes each site's density: [`WithDensities`] or
+/// [`NoDensities`].
+pub trait SiteDensities {
+    /// Whether `densities` is written; otherwise it is never touched and may be empty.
+    const WRITTEN: bool;
+}
+
+/// Each site's density written to `densities`, for a caller that sums the energy.
+pub struct WithDensities;
+
+/// No densities: for a caller that needs the force alone (an explicit step), which then
+/// pays for no density arithmetic. The fluxes are the same, bit for bit.
+pub struct NoDensities;
+
+impl SiteDensities for WithDensities {
+    const WRITTEN: bool = true;
+}
+
+impl SiteDensities for NoDensities {
+    const WRITTEN: bool = false;
+}
+
 /// How a term of two reads stores its two fluxes: [`Separate`] or [`SumAndDifference`].
 pub trait FacePairing {
     /// Whether read 0's rows take the sum and read 1's the difference.
@@ -81,8 +103,9 @@ pub struct BlockCall<'c, T, S> {
     /// discretisation folds its transposed stencil's weight into the flux. A scale of 1
     /// gives the fluxes unchanged, bit for bit.
     pub flux_scale: &'c [T],
-    /// Each site's density, written whatever it held (at least `sites` long): a
-    /// discretisation keeps one such row and sums the sites in the groups it needs.
+    /// Each site's density, written whatever it held (at least `sites` long) where the
+    /// kernel writes densities ([`SiteDensities`]; untouched otherwise): a discretisation
+    /// keeps one such row and sums the sites in the groups it needs.
     pub densities: &'c mut [T],
     pub sites: usize,
 }
@@ -115,10 +138,17 @@ pub trait BlockKernels<T: Real, const M: usize, const N: usize>: Potential<T, M,
 
     /// The fluxes of one term at a block of sites, its body slots read from any
     /// [`SlotSource`] (a discretisation passes one that forms each slot value from its
-    /// stencil inside the kernel's site loop), written or added as `W` says and paired as `F`
-    /// says. Generated potentials answer `None` for a term that reads a slot of an order `S`
-    /// does not stand for ([`SlotSource::ORDERS`]), and have no code for the term there.
-    fn term_flux_block<'a, S: SlotSource<'a, T, N>, W: FluxWrite, F: FacePairing>(
+    /// stencil inside the kernel's site loop), written or added as `W` says, paired as `F`
+    /// says, and each site's density written where `D` says. Generated potentials answer
+    /// `None` for a term that reads a slot of an order `S` does not stand for
+    /// ([`SlotSource::ORDERS`]), and have no code for the term there.
+    fn term_flux_block<
+        'a,
+        S: SlotSource<'a, T, N>,
+        W: FluxWrite,
+        F: FacePairing,
+        D: SiteDensities,
+    >(
         &self,
         call: BlockCall<'_, T, S>,
     ) -> Option<()>;
@@ -171,7 +201,7 @@ pub fn flux_block<T: Real, const M: usize, const N: usize, P: BlockKernels<T, M,
         densities: &mut densities,
         sites,
     };
-    let done = potential.term_flux_block::<_, Accumulate, Separate>(call);
+    let done = potential.term_flux_block::<_, Accumulate, Separate, WithDensities>(call);
     flux_buffer_to_rows(&buffer, flux, sites);
     done.map(|()| sum_in_lanes(&densities))
 }

@@ -746,8 +746,8 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// Accelerations at positions `x`, velocities `v`, time `t`: internal force over mass plus
     /// gravity and damping at free nodes, zero at pinned nodes and outside Q.
     ///
-    /// The internal energy is not computed: an explicit step needs the force alone, and
-    /// summing every site's density would cost 3–7 % of the evaluation
+    /// The internal energy is not computed: an explicit step needs the force alone, and each
+    /// site's density and their sum would cost 4–16 % of the evaluation
     /// ([`Model::internal_force`] returns both, [`Model::internal_energy`] the energy alone).
     ///
     /// Fails unless `t` and every acceleration are finite; a non-finite result is reported as

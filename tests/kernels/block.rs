@@ -14,8 +14,8 @@ use crate::common::custom::{
 use crate::common::jets::{jet_pair, Rng, SHAPES};
 use crate::common::{bending, shear, stretch};
 use frechet::block::{
-    flux_block, Accumulate, BlockCall, BlockKernels, FacePairing, FluxWrite, Overwrite, Separate,
-    SumAndDifference,
+    flux_block, Accumulate, BlockCall, BlockKernels, FacePairing, FluxWrite, NoDensities,
+    Overwrite, Separate, SiteDensities, SumAndDifference, WithDensities,
 };
 use frechet::kernel::{sum_in_lanes, RowSlots};
 use frechet::{Axis, Flux, Jet, Slot, SlotOrders, SlotSource};
@@ -294,7 +294,12 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                 flux_at: &flux_at,
                 sites: SITES,
             };
-            block.run::<_, M, N, Overwrite, Separate>(p, &mut buffer, &ones, &mut densities);
+            block.run::<_, M, N, Overwrite, Separate, WithDensities>(
+                p,
+                &mut buffer,
+                &ones,
+                &mut densities,
+            );
             for k in 0..rows {
                 let before = &buffer[flux_at[k] - gap..flux_at[k]];
                 assert!(
@@ -309,6 +314,30 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                 .collect();
             assert_eq!(sum_in_lanes(&densities).to_bits(), density.to_bits());
 
+            // Without densities (a caller that sums no energy): the same fluxes, bit for bit,
+            // and the density row left as it was.
+            let mut alone = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
+            let mut untouched = vec![f64::NAN; SITES];
+            block.run::<_, M, N, Overwrite, Separate, NoDensities>(
+                p,
+                &mut alone,
+                &ones,
+                &mut untouched,
+            );
+            assert!(
+                alone
+                    .iter()
+                    .zip(&buffer)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{}: term {term}: fluxes without densities differ",
+                p.name()
+            );
+            assert!(
+                untouched.iter().all(|d| d.is_nan()),
+                "{}: densities written",
+                p.name()
+            );
+
             // Scaled fluxes: read `k`'s rows come out times its scale. Powers of two (of
             // either sign) scale every rounding exactly, so the rows are bitwise the scale
             // times the unscaled ones; the densities are not scaled.
@@ -317,7 +346,7 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                 .collect();
             let mut scaled = vec![f64::from_bits(UNWRITTEN); rows * (SITES + gap)];
             let mut scaled_densities = vec![f64::NAN; SITES];
-            block.run::<_, M, N, Overwrite, Separate>(
+            block.run::<_, M, N, Overwrite, Separate, WithDensities>(
                 p,
                 &mut scaled,
                 &scales,
@@ -346,11 +375,11 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                     let mut out = start.to_vec();
                     let mut dens = vec![f64::NAN; SITES];
                     if fresh {
-                        block.run::<_, M, N, Overwrite, SumAndDifference>(
+                        block.run::<_, M, N, Overwrite, SumAndDifference, WithDensities>(
                             p, &mut out, &ones, &mut dens,
                         );
                     } else {
-                        block.run::<_, M, N, Accumulate, SumAndDifference>(
+                        block.run::<_, M, N, Accumulate, SumAndDifference, WithDensities>(
                             p, &mut out, &ones, &mut dens,
                         );
                     }
@@ -407,14 +436,16 @@ struct Block<'b> {
 }
 
 impl Block<'_> {
-    /// The call with these flux rows, scales and densities, written or added (`W`) and
-    /// paired or not (`F`); panics where the term offers no block kernel.
+    /// The call with these flux rows, scales and densities, written or added (`W`), paired
+    /// or not (`F`), the densities written or not (`D`); panics where the term offers no
+    /// block kernel.
     fn run<
         P: BlockKernels<f64, M, N>,
         const M: usize,
         const N: usize,
         W: FluxWrite,
         F: FacePairing,
+        D: SiteDensities,
     >(
         &self,
         p: &P,
@@ -434,7 +465,7 @@ impl Block<'_> {
             densities,
             sites: self.sites,
         };
-        p.term_flux_block::<_, W, F>(call)
+        p.term_flux_block::<_, W, F, D>(call)
             .unwrap_or_else(|| panic!("{}: term {term} offers no flux block", p.name()));
     }
 }
@@ -487,7 +518,8 @@ fn stretch_block<F: FacePairing>(flux_at: &[usize], flux_scale: &[f64]) {
         densities: &mut densities,
         sites,
     };
-    let _ = <_ as BlockKernels<f64, 2, 3>>::term_flux_block::<_, Overwrite, F>(&p, call);
+    let _ =
+        <_ as BlockKernels<f64, 2, 3>>::term_flux_block::<_, Overwrite, F, WithDensities>(&p, call);
 }
 
 /// A block kernel given the wrong number of flux rows stops with a message naming the term
@@ -570,8 +602,10 @@ fn stretch_from<'a, S: SlotSource<'a, f64, 3>>(
         densities: &mut densities,
         sites,
     };
-    <_ as BlockKernels<f64, 2, 3>>::term_flux_block::<_, Overwrite, Separate>(&p, call)
-        .map(|()| (flux, densities))
+    <_ as BlockKernels<f64, 2, 3>>::term_flux_block::<_, Overwrite, Separate, WithDensities>(
+        &p, call,
+    )
+    .map(|()| (flux, densities))
 }
 
 /// A source that does not stand for a term's reads gets no kernel for it (`None`, so the

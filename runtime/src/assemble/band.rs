@@ -81,6 +81,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     ring,
                     values,
                     densities,
+                    write_densities: sums_energy,
                 };
                 self.rows_batched(p, kind, &band, valid, nodes, bufs, band_energy);
                 continue;
@@ -123,6 +124,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                                     ring,
                                     values,
                                     densities,
+                                    write_densities: sums_energy,
                                 };
                                 self.block_batched(p, kind, w, &at, nodes, bufs);
                                 b0 += len;

@@ -11,18 +11,21 @@ pub(super) struct Block {
 }
 
 /// What one block of a batched kind writes: the ring of site-row fluxes, the slot values of
-/// stencils formed before the kernel, and the kernels' density scratch.
+/// stencils formed before the kernel, and the kernels' density scratch (written only where
+/// `write_densities`: the energy is summed).
 pub(super) struct BlockBuffers<'a, T> {
     pub(super) ring: &'a mut [T],
     pub(super) values: &'a mut [T],
     pub(super) densities: &'a mut [T],
+    pub(super) write_densities: bool,
 }
 
-/// What the block-kernel calls of one block write: the site ring's flux rows and each
-/// evaluation's row of site densities.
+/// What the block-kernel calls of one block write: the site ring's flux rows and, where the
+/// energy is summed, each evaluation's row of site densities.
 pub(super) struct KernelOut<'a, T> {
     pub(super) ring: &'a mut [T],
     pub(super) densities: &'a mut [T],
+    pub(super) write_densities: bool,
 }
 
 /// The node rows of one block: component `c` of the node row a tap reads, over the block's
@@ -205,6 +208,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             ring,
             values,
             densities,
+            write_densities,
         } = bufs;
         let rho0 = (valid.start as isize - band.b) as usize;
         let rho1 = rho0 + valid.len();
@@ -225,6 +229,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 ring,
                 values,
                 densities,
+                write_densities,
             };
             self.block_batched(p, kind, band.w, &at, nodes, bufs);
             o += len;
@@ -281,6 +286,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             ring,
             values,
             densities,
+            write_densities,
         } = bufs;
         let lay = &self.layout;
         let len = at.len;
@@ -290,7 +296,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 ring[base..base + len].fill(T::ZERO);
             }
         }
-        let rows = KernelOut { ring, densities };
+        let rows = KernelOut {
+            ring,
+            densities,
+            write_densities,
+        };
         let block = BlockRows {
             nodes,
             at: at.node_at,
@@ -354,7 +364,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         let lay = &self.layout;
         let (len, cache_len) = (at.len, lay.cache_len());
         let band_places = lay.band_places;
-        let KernelOut { ring, densities } = out;
+        let KernelOut {
+            ring,
+            densities,
+            write_densities,
+        } = out;
         let row_base =
             |s: usize, c: usize| lay.ring_row(kind.first_slot + s, c, w, 0, N) + at.ring_at;
         let empty: &[T] = &[];
@@ -388,7 +402,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 densities: dens,
                 sites: len,
             };
-            S::call(p, call, be.fresh).expect("a block kernel offered at set-up");
+            S::call(p, call, be.fresh, write_densities).expect("a block kernel offered at set-up");
         }
     }
 }

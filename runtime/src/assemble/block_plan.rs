@@ -67,7 +67,7 @@ pub(super) fn batch_evals<T: Real, const M: usize, const N: usize>(
         let offered = kernels
             .rest_block(*term, index, &rests, &mut cache_out, 0)
             .is_some()
-            && kernels.values(probe(), false).is_some();
+            && kernels.values(probe(), false, true).is_some();
         if !offered {
             return Vec::new();
         }

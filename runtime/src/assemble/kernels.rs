@@ -9,7 +9,8 @@
 
 use super::*;
 use crate::block::{
-    Accumulate, BlockCall, BlockKernels, Overwrite, Separate, SiteBlock, SumAndDifference,
+    Accumulate, BlockCall, BlockKernels, NoDensities, Overwrite, Separate, SiteBlock,
+    SumAndDifference, WithDensities,
 };
 use crate::vector_width::VectorWidth;
 
@@ -38,7 +39,8 @@ macro_rules! erased_kernels {
     ($($method:ident: $source:ty, $pairing:ty;)*) => {
         /// What the assembly calls of a potential. A block call answers as
         /// [`BlockKernels::term_flux_block`] (`fresh` picks [`Overwrite`] over
-        /// [`Accumulate`]), `None` where the potential has no block kernels.
+        /// [`Accumulate`], `densities` [`WithDensities`] over [`NoDensities`]), `None` where
+        /// the potential has no block kernels.
         pub(crate) trait ErasedKernels<T: Real, const M: usize, const N: usize>: Send + Sync {
             fn potential(&self) -> &dyn Potential<T, M, N>;
             /// The vector width the block kernels run at ([`VectorWidth::Portable`] where there
@@ -60,7 +62,7 @@ macro_rules! erased_kernels {
             /// added to `density` in site order.
             fn flux_sites(&self, term: usize, index: &[usize], block: SiteBlock<'_, T, M, N>, density: &mut T);
             $(
-                fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool) -> Option<()>;
+                fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool, densities: bool) -> Option<()>;
             )*
             /// [`BlockKernels::term_flux_linear_block`] on rows of slot values.
             fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>) -> Option<()>;
@@ -111,11 +113,13 @@ macro_rules! erased_kernels {
             }
 
             $(
-                fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool) -> Option<()> {
-                    if fresh {
-                        flux_at::<_, _, _, _, _, Overwrite, $pairing>(&self.potential, self.width, call)
-                    } else {
-                        flux_at::<_, _, _, _, _, Accumulate, $pairing>(&self.potential, self.width, call)
+                fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool, densities: bool) -> Option<()> {
+                    let (p, width) = (&self.potential, self.width);
+                    match (fresh, densities) {
+                        (true, true) => flux_at::<_, _, _, _, _, Overwrite, $pairing, WithDensities>(p, width, call),
+                        (false, true) => flux_at::<_, _, _, _, _, Accumulate, $pairing, WithDensities>(p, width, call),
+                        (true, false) => flux_at::<_, _, _, _, _, Overwrite, $pairing, NoDensities>(p, width, call),
+                        (false, false) => flux_at::<_, _, _, _, _, Accumulate, $pairing, NoDensities>(p, width, call),
                     }
                 }
             )*
@@ -152,7 +156,7 @@ macro_rules! erased_kernels {
             }
 
             $(
-                fn $method<'a>(&self, _: BlockCall<'_, T, $source>, _: bool) -> Option<()> {
+                fn $method<'a>(&self, _: BlockCall<'_, T, $source>, _: bool, _: bool) -> Option<()> {
                     None
                 }
             )*
@@ -169,8 +173,9 @@ macro_rules! erased_kernels {
                     kernels: &dyn ErasedKernels<T, M, N>,
                     call: BlockCall<'_, T, Self>,
                     fresh: bool,
+                    densities: bool,
                 ) -> Option<()> {
-                    kernels.$method(call, fresh)
+                    kernels.$method(call, fresh, densities)
                 }
             }
         )*
@@ -196,6 +201,7 @@ pub(super) trait KernelSource<'a, T: Real, const N: usize>:
         kernels: &dyn ErasedKernels<T, M, N>,
         call: BlockCall<'_, T, Self>,
         fresh: bool,
+        densities: bool,
     ) -> Option<()>;
 }
 
@@ -220,7 +226,7 @@ fn flux_sites<T: Real, const M: usize, const N: usize, P: Potential<T, M, N>>(
 
 /// [`BlockKernels::term_flux_block`] at `width`.
 #[inline(always)]
-fn flux_at<'a, T, const M: usize, const N: usize, P, S, W, F>(
+fn flux_at<'a, T, const M: usize, const N: usize, P, S, W, F, D>(
     p: &P,
     width: VectorWidth,
     call: BlockCall<'_, T, S>,
@@ -231,15 +237,16 @@ where
     S: SlotSource<'a, T, N>,
     W: crate::block::FluxWrite,
     F: crate::block::FacePairing,
+    D: crate::block::SiteDensities,
 {
     match width {
         // SAFETY: `width` is one the CPU runs (see `Blocked`).
         #[cfg(target_arch = "x86_64")]
-        VectorWidth::Avx512 => unsafe { wide::flux_avx512::<T, M, N, P, S, W, F>(p, call) },
+        VectorWidth::Avx512 => unsafe { wide::flux_avx512::<T, M, N, P, S, W, F, D>(p, call) },
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
-        VectorWidth::Avx2 => unsafe { wide::flux_avx2::<T, M, N, P, S, W, F>(p, call) },
-        _ => p.term_flux_block::<S, W, F>(call),
+        VectorWidth::Avx2 => unsafe { wide::flux_avx2::<T, M, N, P, S, W, F, D>(p, call) },
+        _ => p.term_flux_block::<S, W, F, D>(call),
     }
 }
 
@@ -249,12 +256,12 @@ where
 #[cfg(target_arch = "x86_64")]
 mod wide {
     use super::*;
-    use crate::block::{FacePairing, FluxWrite};
+    use crate::block::{FacePairing, FluxWrite, SiteDensities};
 
     macro_rules! wide_kernels {
         ($($flux:ident, $linear:ident: $features:literal;)*) => {$(
             #[target_feature(enable = $features)]
-            pub(super) fn $flux<'a, T, const M: usize, const N: usize, P, S, W, F>(
+            pub(super) fn $flux<'a, T, const M: usize, const N: usize, P, S, W, F, D>(
                 p: &P,
                 call: BlockCall<'_, T, S>,
             ) -> Option<()>
@@ -264,8 +271,9 @@ mod wide {
                 S: SlotSource<'a, T, N>,
                 W: FluxWrite,
                 F: FacePairing,
+                D: SiteDensities,
             {
-                p.term_flux_block::<S, W, F>(call)
+                p.term_flux_block::<S, W, F, D>(call)
             }
 
             #[target_feature(enable = $features)]

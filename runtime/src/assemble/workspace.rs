@@ -149,12 +149,13 @@ impl<T: Real, const M: usize, const N: usize> Worker<T, M, N> {
 }
 
 /// Whether a force evaluation also sums the energy `E_h`. The explicit integrators use the
-/// force alone, and summing every site's density is several percent of an evaluation.
+/// force alone, and each site's density and their sum are several percent of an evaluation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum EnergySum {
     /// Every row's energy summed and `E_h` returned.
     Summed,
-    /// No energy summed; the force is the same, bit for bit.
+    /// No energy: the kernels compute no densities ([`crate::block::NoDensities`]) and none
+    /// are summed; the force is the same, bit for bit.
     Skipped,
 }
 
