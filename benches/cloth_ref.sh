@@ -8,6 +8,8 @@
 #   benches/cloth_ref.sh CLOTH_REF_DIR [ROUNDS] [SIZES]
 #
 # CLOTH_REF_DIR is the baseline's source folder; ROUNDS defaults to 3, SIZES to 64,256,1024.
+# frechet is timed twice: `internal_force` (force and energy) and `internal_force_only` (the
+# force alone, as the baseline's timed evaluation).
 # The project does not need the baseline to build or test: only this script does.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,14 +41,14 @@ function field(s,    kv) { split(s, kv, "="); return kv[2] }
     energy[key] = e; force[key] = f; sizes[n] = 1
 }
 END {
-    print "| N | threads | frechet (s) | cloth_ref (s) | frechet / cloth_ref | E: frechet, cloth_ref | sum |F|: frechet, cloth_ref |"
-    print "|---|---|---|---|---|---|---|"
+    print "| N | threads | frechet (s) | force only (s) | cloth_ref (s) | frechet / cloth_ref | force only / cloth_ref | E: frechet, cloth_ref | sum |F|: frechet, cloth_ref |"
+    print "|---|---|---|---|---|---|---|---|---|"
     for (n in sizes) {
         split("serial rayon2", kinds, " ")
         for (k = 1; k <= 2; k++) {
-            a = "frechet_" kinds[k] " " n; b = "rust_" kinds[k] " " n
-            if (!(a in best) || !(b in best)) continue
-            printf "| %s | %d | %.3e | %.3e | %.2f | %s, %s | %s, %s |\n", n, k, best[a], best[b], best[a] / best[b], energy[a], energy[b], force[a], force[b]
+            a = "frechet_" kinds[k] " " n; o = "frechet_force_only_" kinds[k] " " n; b = "rust_" kinds[k] " " n
+            if (!(a in best) || !(o in best) || !(b in best)) continue
+            printf "| %s | %d | %.3e | %.3e | %.3e | %.2f | %.2f | %s, %s | %s, %s |\n", n, k, best[a], best[o], best[b], best[a] / best[b], best[o] / best[b], energy[a], energy[b], force[a], force[b]
         }
     }
 }' "$log" | sort -t'|' -k2,2n -k3,3n

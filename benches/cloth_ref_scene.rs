@@ -11,7 +11,9 @@
 //!
 //! Prints `RESULT frechet_serial|frechet_rayon2 N=… E=… sumabsF=… sec=… reps=…` per `N`, the
 //! energy and the sum over nodes and components of `|F|` being what the baseline prints too
-//! (the two programs must agree on them before their times mean anything).
+//! (the two programs must agree on them before their times mean anything); and the same for
+//! `frechet_force_only_serial|frechet_force_only_rayon2`, the force without the energy
+//! (`Model::internal_force_only`: the baseline's timed evaluation computes no energy either).
 
 mod cloth_scene;
 
@@ -50,18 +52,26 @@ fn measure(n: usize, reps: usize) -> Result<(), Box<dyn std::error::Error>> {
     } else {
         (2_000_000 / (n * n)).clamp(5, 400)
     };
-    for (name, threads) in [("frechet_serial", 1), ("frechet_rayon2", 2)] {
+    for (kind, threads) in [("serial", 1), ("rayon2", 2)] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()?;
-        let (energy, median) = pool.install(|| -> frechet::Result<(f64, f64)> {
-            let energy = model.internal_force(&x, 0.0, &mut force)?;
-            Ok((energy, cloth_scene::median_force_time(&model, &x, reps)?))
-        })?;
+        let (energy, with_energy, alone) =
+            pool.install(|| -> frechet::Result<(f64, f64, f64)> {
+                let energy = model.internal_force(&x, 0.0, &mut force)?;
+                Ok((
+                    energy,
+                    cloth_scene::median_force_time(&model, &x, reps)?,
+                    cloth_scene::median_force_only_time(&model, &x, reps)?,
+                ))
+            })?;
         let sum_abs: f64 = force.iter().flatten().map(|f| f.abs()).sum();
-        println!(
-            "RESULT {name} N={n} E={energy:.15} sumabsF={sum_abs:.13} sec={median:.6e} reps={reps}"
-        );
+        for (name, median) in [("frechet", with_energy), ("frechet_force_only", alone)] {
+            println!(
+                "RESULT {name}_{kind} N={n} E={energy:.15} sumabsF={sum_abs:.13} sec={median:.6e} \
+                 reps={reps}"
+            );
+        }
     }
     Ok(())
 }

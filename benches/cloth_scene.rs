@@ -66,19 +66,44 @@ fn cloth_with<T: Real>(
     Ok((model, x))
 }
 
-/// The median seconds of `reps` force evaluations of `model` at `x`, after one to warm up,
-/// on the calling thread's pool.
+/// The median seconds of `reps` force evaluations of `model` at `x` (with the energy,
+/// `Model::internal_force`), after one to warm up, on the calling thread's pool.
 pub fn median_force_time<T: Real>(
     model: &Model<T, 2, 3>,
     x: &[[T; 3]],
     reps: usize,
 ) -> frechet::Result<f64> {
-    let mut force = vec![[T::ZERO; 3]; x.len()];
-    model.internal_force(x, T::ZERO, &mut force)?;
+    median_time(x.len(), reps, |force| {
+        model.internal_force(std::hint::black_box(x), T::ZERO, force)?;
+        Ok(())
+    })
+}
+
+/// [`median_force_time`] of the force alone (`Model::internal_force_only`, no energy).
+#[allow(dead_code)]
+pub fn median_force_only_time<T: Real>(
+    model: &Model<T, 2, 3>,
+    x: &[[T; 3]],
+    reps: usize,
+) -> frechet::Result<f64> {
+    median_time(x.len(), reps, |force| {
+        model.internal_force_only(std::hint::black_box(x), T::ZERO, force)
+    })
+}
+
+/// The median seconds of `reps` calls of `evaluate` on a force buffer of `nodes`, after one
+/// to warm up.
+fn median_time<T: Real>(
+    nodes: usize,
+    reps: usize,
+    mut evaluate: impl FnMut(&mut [[T; 3]]) -> frechet::Result<()>,
+) -> frechet::Result<f64> {
+    let mut force = vec![[T::ZERO; 3]; nodes];
+    evaluate(&mut force)?;
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let start = std::time::Instant::now();
-        std::hint::black_box(model.internal_force(std::hint::black_box(x), T::ZERO, &mut force)?);
+        evaluate(std::hint::black_box(&mut force))?;
         times.push(start.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);

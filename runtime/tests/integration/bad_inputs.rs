@@ -246,11 +246,25 @@ fn huge_positions_and_non_finite_inputs_are_rejected() {
             ..
         })
     ));
+    // Without the energy, the overflow shows in the force.
+    let r = model.internal_force_only(&huge, 0.0, &mut f);
+    assert!(
+        matches!(
+            r,
+            Err(Error::NonFiniteForce {
+                part: StatePart::Force,
+                t,
+                ..
+            }) if t == 0.0
+        ),
+        "{r:?}"
+    );
     let mut x = model.rest_state().x;
     x[12][1] = f64::NAN;
     for r in [
         model.internal_force(&x, 0.0, &mut f),
         model.internal_energy(&x, 0.0),
+        model.internal_force_only(&x, 0.0, &mut f).map(|()| 0.0),
     ] {
         assert!(matches!(
             r,
@@ -265,6 +279,9 @@ fn huge_positions_and_non_finite_inputs_are_rejected() {
     for r in [
         model.internal_force(&x, f64::NAN, &mut f),
         model.internal_energy(&x, f64::NAN),
+        model
+            .internal_force_only(&x, f64::NAN, &mut f)
+            .map(|()| 0.0),
     ] {
         assert!(matches!(r, Err(Error::NonFiniteTime { t }) if t.is_nan()));
     }
@@ -346,6 +363,25 @@ fn internal_force_checks_the_energy_and_steps_check_every_acceleration() {
     let mut f = vec![[0.0; 3]; state.x.len()];
     let e = model.internal_force(&state.x, 0.0, &mut f).unwrap();
     assert!(e.is_finite() && f.iter().flatten().any(|c| !c.is_finite()));
+    // `internal_force_only` checks the force itself, and names its first non-finite entry.
+    let r = model.internal_force_only(&state.x, 0.0, &mut f);
+    let first = f
+        .iter()
+        .flatten()
+        .position(|c| !c.is_finite())
+        .expect("a non-finite force");
+    assert!(
+        matches!(
+            r,
+            Err(Error::NonFiniteForce {
+                part: StatePart::Force,
+                node,
+                component,
+                ..
+            }) if node * 3 + component == first
+        ),
+        "{r:?}"
+    );
     // An integrator does not take that force.
     let before = state.clone();
     let r = SymplecticEuler::new(&model).step(&model, &mut state, 1e-3);

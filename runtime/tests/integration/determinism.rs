@@ -14,15 +14,22 @@ fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
     accelerations_carry_the_force(model, &x);
 }
 
-/// `Model::accelerations` evaluates the force without summing the energy: at every free
-/// node it is `F / m` (plus loads, none here), with `F` the force of `internal_force` bit for
-/// bit.
+/// `Model::internal_force_only` and `Model::accelerations` evaluate the force without the
+/// energy: the first gives the force of `internal_force` bit for bit, the second `F / m` at
+/// every free node (plus loads, none here).
 fn accelerations_carry_the_force<const M: usize, const N: usize>(
     model: &Model<f64, M, N>,
     x: &[[f64; N]],
 ) {
     let mut force = vec![[0.0; N]; x.len()];
     model.internal_force(x, 0.0, &mut force).unwrap();
+    let mut alone = vec![[f64::NAN; N]; x.len()];
+    model.internal_force_only(x, 0.0, &mut alone).unwrap();
+    for (i, (a, b)) in force.iter().zip(&alone).enumerate() {
+        for d in 0..N {
+            assert_eq!(a[d].to_bits(), b[d].to_bits(), "node {i}, component {d}");
+        }
+    }
     let (v, mut acc) = (vec![[0.0; N]; x.len()], vec![[f64::NAN; N]; x.len()]);
     model.accelerations(x, &v, 0.0, &mut acc).unwrap();
     for i in model.grid().nodes().filter(|&i| model.is_free(i)) {
