@@ -604,14 +604,15 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     }
 
     /// The internal force `-∇E_h(x)` at every node, without the energy: each site's density
-    /// and their sum are left out, which [`Model::internal_force`] pays for (13–16 % of an
-    /// evaluation of the built-ins that runs from cache, 4–5 % on grids that wait on
-    /// memory); the force is the same, bit for bit. For an integrator of your own that needs
-    /// the force alone.
+    /// and their sum are left out, which [`Model::internal_force`] pays for; the force is the
+    /// same, bit for bit. For an integrator of your own that needs the force alone: on the
+    /// built-ins 9–19 % faster than `internal_force` where the evaluation runs from cache
+    /// (64² and 256² nodes), no faster on grids that wait on memory (1024²), where the pass
+    /// that checks the force costs what the energy did.
     ///
-    /// Fails unless `t` and every component of the force are finite (one pass over the force
-    /// checks it); a non-finite force is reported as the first non-finite position in Q if
-    /// there is one. Any number of threads may call this on one model at once.
+    /// Fails unless `t` and every component of the force are finite (that pass); a
+    /// non-finite force is reported as the first non-finite position in Q if there is one.
+    /// Any number of threads may call this on one model at once.
     pub fn internal_force_only(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<()> {
         self.workspaces
             .with(|ws| self.internal_force_only_in(ws, x, t, force))
