@@ -3,7 +3,7 @@
 #![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
 use crate::common::*;
-use frechet_runtime::{Field, Grid, Model};
+use frechet_runtime::{Field, Grid, Model, Quadrature};
 
 fn check<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u64) {
     let x = near_rest(model, seed);
@@ -126,6 +126,37 @@ fn f32_forces_are_thread_independent() {
         .iter()
         .zip(&f2)
         .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
+    // The force alone is the same bits in f32 too.
+    let mut alone = vec![[f32::NAN; 3]; model.grid().len()];
+    model.internal_force_only(&x, 0.0, &mut alone).unwrap();
+    assert!(f1
+        .iter()
+        .zip(&alone)
+        .all(|(a, b)| a.map(f32::to_bits) == b.map(f32::to_bits)));
+}
+
+/// With second-order boundary weights the force gets a correction at the boundary sites
+/// after the fast pass; the force alone gets the same one.
+#[test]
+fn the_force_alone_keeps_the_boundary_correction() {
+    let grid: Grid<f64, 2> = Grid::from_box_cells([0.0; 2], [1.0; 2], [40, 30]).unwrap();
+    let grid = grid
+        .with_mask(|q| (q[0] - 0.5).hypot(q[1] - 0.5) > 0.2)
+        .unwrap();
+    let mut rng = Rng::new(9);
+    let model = Model::<f64, 2, 3>::builder(grid)
+        .quadrature(Quadrature::SecondOrder)
+        .potential(Stretch {
+            c: per_axis::<2>(&mut rng),
+        })
+        .potential(Bending {
+            c: per_axis::<2>(&mut rng),
+        })
+        .rest_shape(|q| smooth_map(q, 0.1))
+        .build()
+        .unwrap();
+    let x = near_rest(&model, 3);
+    accelerations_carry_the_force(&model, &x);
 }
 
 /// A model with several potentials evaluates them in one fused pass over the grid; the
@@ -148,6 +179,7 @@ fn check_fused<const M: usize, const N: usize>(model: &Model<f64, M, N>, seed: u
     for (i, (a, b)) in fused.iter().zip(&apart).enumerate() {
         assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "node {i}");
     }
+    accelerations_carry_the_force(model, &x);
 }
 
 #[test]
