@@ -13,7 +13,7 @@ use crate::external::{Loads, Pin, PinPath, PinSelection};
 use crate::field::Field;
 use crate::grid::Grid;
 use crate::potential::Potential;
-use crate::real::{all_finite, Real};
+use crate::real::Real;
 use crate::resolution::{farthest, placement, SlotRounding, MAX_SLOT_ROUNDING};
 use crate::sparse::SparseHessian;
 use crate::stable_step::{largest_eigenvalue, start_vector};
@@ -610,8 +610,9 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// (64² and 256² nodes), no faster on grids that wait on memory (1024²), where the pass
     /// that checks the force costs what the energy did.
     ///
-    /// Fails unless `t` and every component of the force are finite (that pass); a
-    /// non-finite force is reported as the first non-finite position in Q if there is one.
+    /// Fails unless `t` and every component of the force in Q are finite (that pass; the
+    /// force outside Q is zero); a non-finite force is reported as the first non-finite
+    /// position in Q if there is one.
     /// Any number of threads may call this on one model at once.
     pub fn internal_force_only(&self, x: &[[T; N]], t: T, force: &mut [[T; N]]) -> Result<()> {
         self.workspaces
@@ -630,11 +631,10 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         self.grid.check_len(x.len(), StatePart::Position)?;
         self.grid.check_len(force.len(), StatePart::Force)?;
         self.potentials.force(ws, x, t, force, EnergySum::Skipped);
-        if all_finite(force.as_flattened()) {
+        let Some((node, component)) = self.grid.first_non_finite(force) else {
             return Ok(());
-        }
+        };
         self.check_positions(x, StatePart::Position)?;
-        let (node, component) = first_non_finite_of(force);
         Err(Error::NonFiniteForce {
             part: StatePart::Force,
             t: t.to_f64(),
@@ -823,8 +823,11 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         }
         self.check_positions(x, StatePart::Position)?;
         self.check_positions(v, StatePart::Velocity)?;
-        // `finite` was cleared by one of these.
-        let (node, component) = first_non_finite_of(acc);
+        // `finite` was cleared at a free node, which lies in Q.
+        let (node, component) = self
+            .grid
+            .first_non_finite(acc)
+            .expect("a non-finite acceleration in Q");
         Err(Error::NonFiniteForce {
             part: StatePart::Acceleration,
             t: t.to_f64(),
@@ -877,15 +880,6 @@ pub(crate) fn check_time<T: Real>(t: T) -> Result<()> {
 /// `e`, the internal energy at `x` and `t`, where it is finite; otherwise the first
 /// non-finite position of Q if there is one, or the energy. `x` is scanned only then, so that
 /// a finite evaluation costs no pass over it.
-/// The first non-finite component of `values` (node, component), which has one.
-fn first_non_finite_of<T: Real, const N: usize>(values: &[[T; N]]) -> (usize, usize) {
-    values
-        .iter()
-        .enumerate()
-        .find_map(|(i, v)| v.iter().position(|c| !c.is_finite()).map(|c| (i, c)))
-        .expect("a non-finite component")
-}
-
 pub(crate) fn finite_internal_energy<T: Real, const M: usize, const N: usize>(
     grid: &Grid<T, M>,
     e: T,
