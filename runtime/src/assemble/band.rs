@@ -6,8 +6,6 @@ pub(super) struct Band<'a> {
     pub(super) b: isize,
     pub(super) w: usize,
     pub(super) own: &'a Range<usize>,
-    /// Whether the densities of `own`'s rows are summed.
-    pub(super) sums_energy: bool,
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
@@ -70,12 +68,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             if valid.is_empty() {
                 continue;
             }
-            let band = Band {
-                b,
-                w,
-                own,
-                sums_energy,
-            };
+            let band = Band { b, w, own };
             if !kind.batch.is_empty() && kind.same_lines {
                 let bufs = BlockBuffers {
                     ring,

@@ -251,7 +251,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 }
             }
         }
-        if !band.sums_energy {
+        // Densities not written: the energy is not summed.
+        if !write_densities {
             return;
         }
         // The chunk's own rows of these, two to a call, then any last.
