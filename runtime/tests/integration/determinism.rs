@@ -25,11 +25,7 @@ fn accelerations_carry_the_force<const M: usize, const N: usize>(
     model.internal_force(x, 0.0, &mut force).unwrap();
     let mut alone = vec![[f64::NAN; N]; x.len()];
     model.internal_force_only(x, 0.0, &mut alone).unwrap();
-    for (i, (a, b)) in force.iter().zip(&alone).enumerate() {
-        for d in 0..N {
-            assert_eq!(a[d].to_bits(), b[d].to_bits(), "node {i}, component {d}");
-        }
-    }
+    assert_same_force_bits(&force, &alone, "the force alone");
     let (v, mut acc) = (vec![[0.0; N]; x.len()], vec![[f64::NAN; N]; x.len()]);
     model.accelerations(x, &v, 0.0, &mut acc).unwrap();
     for i in model.grid().nodes().filter(|&i| model.is_free(i)) {

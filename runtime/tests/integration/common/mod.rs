@@ -891,13 +891,16 @@ pub fn assert_same_bits<const N: usize>(
         "energy from force, {threads} threads"
     );
     assert_eq!(g1.to_bits(), g2.to_bits(), "energy, {threads} threads");
-    for (i, (a, b)) in f1.iter().zip(f2).enumerate() {
+    assert_same_force_bits(f1, f2, &format!("{threads} threads"));
+}
+
+/// Asserts that two per-node arrays agree bit for bit (and in length); `what` names the
+/// second in the messages.
+pub fn assert_same_force_bits<const N: usize>(one: &[[f64; N]], other: &[[f64; N]], what: &str) {
+    assert_eq!(one.len(), other.len(), "{what}: lengths");
+    for (i, (a, b)) in one.iter().zip(other).enumerate() {
         for d in 0..N {
-            assert_eq!(
-                a[d].to_bits(),
-                b[d].to_bits(),
-                "node {i} comp {d}, {threads} threads"
-            );
+            assert_eq!(a[d].to_bits(), b[d].to_bits(), "node {i} comp {d}, {what}");
         }
     }
 }
