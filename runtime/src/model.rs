@@ -593,9 +593,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         t: T,
         force: &mut [[T; N]],
     ) -> Result<T> {
-        check_time(t)?;
-        self.grid.check_len(x.len(), StatePart::Position)?;
-        self.grid.check_len(force.len(), StatePart::Force)?;
+        check_force_inputs(&self.grid, x, t, force)?;
         let e = self
             .potentials
             .force(ws, x, t, force, EnergySum::Summed)
@@ -627,9 +625,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         t: T,
         force: &mut [[T; N]],
     ) -> Result<()> {
-        check_time(t)?;
-        self.grid.check_len(x.len(), StatePart::Position)?;
-        self.grid.check_len(force.len(), StatePart::Force)?;
+        check_force_inputs(&self.grid, x, t, force)?;
         self.potentials.force(ws, x, t, force, EnergySum::Skipped);
         let Some((node, component)) = self.grid.first_non_finite(force) else {
             return Ok(());
@@ -875,6 +871,19 @@ pub(crate) fn check_time<T: Real>(t: T) -> Result<()> {
     } else {
         Err(Error::NonFiniteTime { t: t.to_f64() })
     }
+}
+
+/// What every force evaluation checks of its inputs before it runs: a finite time, and a
+/// position and a force entry for every node of `grid`.
+pub(crate) fn check_force_inputs<T: Real, const M: usize, const N: usize>(
+    grid: &Grid<T, M>,
+    x: &[[T; N]],
+    t: T,
+    force: &[[T; N]],
+) -> Result<()> {
+    check_time(t)?;
+    grid.check_len(x.len(), StatePart::Position)?;
+    grid.check_len(force.len(), StatePart::Force)
 }
 
 /// `e`, the internal energy at `x` and `t`, where it is finite; otherwise the first

@@ -147,7 +147,7 @@ use crate::error::{Error, Result, StatePart};
 use crate::grid::Grid;
 use crate::jet::{Flux, Jet};
 use crate::kernel::sums_in_lanes;
-use crate::model::{check_time, finite_internal_energy};
+use crate::model::{check_force_inputs, check_time, finite_internal_energy};
 use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
 use crate::real::Real;
 use crate::signed_sum::{
@@ -320,9 +320,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         force: &mut [[T; N]],
         write: ForceWrite,
     ) -> Result<T> {
-        check_time(t)?;
-        self.plan.grid.check_len(x.len(), StatePart::Position)?;
-        self.plan.grid.check_len(force.len(), StatePart::Force)?;
+        check_force_inputs(&self.plan.grid, x, t, force)?;
         let rows = self.plan.layout.rows;
         let mut parts = ws.prepare(self.id, 1, rows);
         let exec = executors();
