@@ -832,6 +832,13 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         })
     }
 
+    /// Tells this model from every other (its grid, pins and potentials are fixed at build):
+    /// what a solver keeps between calls (its system's pattern, its factorisation) holds
+    /// for the model it was made for only.
+    pub(crate) fn id(&self) -> u64 {
+        self.potentials.id()
+    }
+
     /// Zeroes the velocity of every node held in place, so that it keeps its position over a
     /// step (its acceleration is zero) whatever velocity the state gave it.
     pub(crate) fn hold_pinned(&self, v: &mut [[T; N]]) {

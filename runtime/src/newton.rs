@@ -188,6 +188,9 @@ pub(crate) struct Increment<'a, T, const N: usize> {
 /// Buffers of Newton's method, sized on first use.
 #[derive(Debug, Default)]
 pub(crate) struct Newton<T, const N: usize> {
+    /// The model ([`Model::id`]) the system, the Hessian and the factorisation below are
+    /// laid out for: an integrator handed another model starts them afresh.
+    model: Option<u64>,
     force: Vec<[T; N]>,
     gradient: Vec<[T; N]>,
     trial: Vec<[T; N]>,
@@ -262,6 +265,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
         options: &NewtonOptions,
     ) -> Result<NewtonReport> {
         options.check()?;
+        if self.model != Some(model.id()) {
+            *self = Self {
+                model: Some(model.id()),
+                ..Self::default()
+            };
+        }
         let n = x.len();
         for v in [
             &mut self.force,

@@ -12,6 +12,7 @@ use catenary::catenary_sag;
 use frechet::potentials::{Bending, Shear, Stretch};
 use frechet::{
     Error, Grid, Implicit, Integrator, LinearSolver, Model, NewtonOptions, NewtonReport, State,
+    VelocityVerlet,
 };
 
 /// A small sheet in R^3 (stretch, shear, bending of stiffness `k`), pinned along one edge,
@@ -453,4 +454,66 @@ fn chord_steps_reach_newtons_answer_with_fewer_factorisations() {
     // far below the sheet's size (1) and motion (0.1).
     let gap = largest_gap(&newton, &chorded);
     assert!(gap < 1e-8, "positions differ by {gap:e}");
+}
+
+/// An integrator keeps buffers between steps: Newton's system and factorisation, BDF2's
+/// history, velocity Verlet's last accelerations. Handed another model (another grid, other
+/// pins on the same grid, another stiffness on the same grid and state), it must step that
+/// model bit for bit as a fresh integrator does.
+#[test]
+fn an_integrator_handed_another_model_steps_it_as_a_fresh_one() {
+    let dt = 1e-2;
+    let (first, start) = sheet::<f64>(100.0, 6);
+    let (larger, larger_start) = sheet::<f64>(100.0, 8);
+    let (stiffer, _) = sheet::<f64>(1e4, 6);
+    let corner = Model::builder(first.grid().clone())
+        .rest_shape(|q: &[f64; 2]| [q[0], 0.0, q[1]])
+        .potential(Stretch::new([100.0; 2]))
+        .potential(Bending::new([0.1; 2]))
+        .gravity([0.0, -9.81, 0.0])
+        .pin_nodes([0])
+        .build()
+        .unwrap();
+    let makers: [fn(&Model<f64, 2, 3>) -> Implicit<f64, 3>; 3] = [
+        Implicit::backward_euler,
+        Implicit::linearised,
+        Implicit::bdf2,
+    ];
+    for make in makers {
+        let mut used = make(&first);
+        let mut reached = start.clone();
+        for _ in 0..2 {
+            used.step(&first, &mut reached, dt).unwrap();
+        }
+        // The stiffer sheet from the state the first one reached: BDF2's history of that
+        // state belongs to the first model, not to this one.
+        for (model, state) in [
+            (&larger, &larger_start),
+            (&corner, &start),
+            (&stiffer, &reached),
+        ] {
+            let (mut reused, mut fresh) = (state.clone(), state.clone());
+            used.step(model, &mut reused, dt).unwrap();
+            make(model).step(model, &mut fresh, dt).unwrap();
+            let name = Integrator::<f64, 2, 3>::name(&used);
+            assert!(
+                reused == fresh,
+                "{name}: the reused integrator stepped otherwise"
+            );
+        }
+    }
+    // Velocity Verlet reuses the accelerations of the state it reached, which the stiffer
+    // sheet's forces do not give.
+    let mut used = VelocityVerlet::new(&first);
+    let mut reached = start.clone();
+    used.step(&first, &mut reached, 1e-4).unwrap();
+    let (mut reused, mut fresh) = (reached.clone(), reached.clone());
+    used.step(&stiffer, &mut reused, 1e-4).unwrap();
+    VelocityVerlet::new(&stiffer)
+        .step(&stiffer, &mut fresh, 1e-4)
+        .unwrap();
+    assert!(
+        reused == fresh,
+        "velocity Verlet kept the first model's accelerations"
+    );
 }

@@ -29,6 +29,11 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         &self.assemblies
     }
 
+    /// Unique to this set, so to the model that owns it.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
+    }
+
     /// Replaces the rest shape of every potential; `rest` has been checked.
     pub(crate) fn set_rest_shape(&mut self, rest: &[[T; N]]) -> Result<()> {
         for a in &mut self.assemblies {

@@ -35,7 +35,8 @@ pub struct Implicit<T, const N: usize> {
     /// BDF2's history: the state before the last step, that step, and the state it reached
     /// (a step continues the history only from that state, at the same step).
     previous: State<T, N>,
-    previous_dt: Option<T>,
+    /// The model and step of that history: another model's history is none.
+    previous_dt: Option<(u64, T)>,
     current: State<T, N>,
     saved: State<T, N>,
     last: Option<NewtonReport>,
@@ -108,8 +109,8 @@ impl<T: Real, const N: usize> Implicit<T, N> {
     }
 
     /// Whether the remembered previous state belongs to `state` reached by a step of `dt`.
-    fn has_history(&self, state: &State<T, N>, dt: T) -> bool {
-        self.previous_dt == Some(dt)
+    fn has_history(&self, model: u64, state: &State<T, N>, dt: T) -> bool {
+        self.previous_dt == Some((model, dt))
             && self.current.t == state.t
             && self.current.x == state.x
             && self.current.v == state.v
@@ -178,7 +179,7 @@ impl<T: Real, const N: usize> Implicit<T, N> {
         size_state(&mut self.next, n);
         self.target.resize(n, [T::ZERO; N]);
         self.anchor.resize(n, [T::ZERO; N]);
-        let bdf2 = self.method == Method::Bdf2 && self.has_history(state, dt);
+        let bdf2 = self.method == Method::Bdf2 && self.has_history(model.id(), state, dt);
         // `h` is the step of the incremental potential, `anchor` the position the step's
         // velocity is measured from: `v_{n+1} = (x_{n+1} − anchor) / h`.
         let h = if bdf2 {
@@ -243,7 +244,7 @@ impl<T: Real, const N: usize> Implicit<T, N> {
         if self.method == Method::Bdf2 {
             // The state this step started from is the previous one of the next step.
             core::mem::swap(&mut self.previous, &mut self.saved);
-            self.previous_dt = Some(dt);
+            self.previous_dt = Some((model.id(), dt));
             self.current.clone_from(state);
         }
         Ok(())

@@ -15,9 +15,10 @@ pub struct VelocityVerlet<T, const N: usize> {
     /// and the state until the result is known to be finite.
     acc_next: Vec<[T; N]>,
     next: State<T, N>,
-    /// The state the accelerations in `acc` belong to (time and positions, and velocities for
-    /// damping), if they are still valid.
-    cached_t: Option<T>,
+    /// The model and state the accelerations in `acc` belong to (time and positions, and
+    /// velocities for damping), if they are still valid: another model of the same grid
+    /// gives the same state other accelerations.
+    cached_for: Option<(u64, T)>,
     cached_x: Vec<[T; N]>,
     cached_v: Vec<[T; N]>,
 }
@@ -34,20 +35,20 @@ impl<T: Real, const N: usize> VelocityVerlet<T, N> {
                 x: vec![[T::ZERO; N]; n],
                 v: vec![[T::ZERO; N]; n],
             },
-            cached_t: None,
+            cached_for: None,
             cached_x: vec![[T::ZERO; N]; n],
             cached_v: vec![[T::ZERO; N]; n],
         }
     }
 
-    fn remember(&mut self, state: &State<T, N>) {
-        self.cached_t = Some(state.t);
+    fn remember(&mut self, model: u64, state: &State<T, N>) {
+        self.cached_for = Some((model, state.t));
         self.cached_x.clone_from(&state.x);
         self.cached_v.clone_from(&state.v);
     }
 
-    fn still_valid(&self, state: &State<T, N>) -> bool {
-        self.cached_t.is_some_and(|t| t == state.t)
+    fn still_valid(&self, model: u64, state: &State<T, N>) -> bool {
+        self.cached_for == Some((model, state.t))
             && self.cached_x == state.x
             && self.cached_v == state.v
     }
@@ -61,9 +62,9 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for VelocityVe
     fn step(&mut self, model: &Model<T, M, N>, state: &mut State<T, N>, dt: T) -> Result<()> {
         check_step(model, state, dt)?;
         let n = state.x.len();
-        if !self.still_valid(state) {
+        if !self.still_valid(model.id(), state) {
             // `acc` is about to be overwritten: it belongs to no state until this succeeds.
-            self.cached_t = None;
+            self.cached_for = None;
             self.acc.resize(n, [T::ZERO; N]);
             model
                 .accelerations(&state.x, &state.v, state.t, &mut self.acc)
@@ -85,9 +86,9 @@ impl<T: Real, const M: usize, const N: usize> Integrator<T, M, N> for VelocityVe
         core::mem::swap(&mut self.acc, &mut self.acc_next);
         if model.has_moving_pins() {
             // Moved pins invalidate the accelerations of their neighbours.
-            self.cached_t = None;
+            self.cached_for = None;
         } else {
-            self.remember(state);
+            self.remember(model.id(), state);
         }
         Ok(())
     }
