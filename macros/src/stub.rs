@@ -144,6 +144,8 @@ fn stub(h: &Header) -> TokenStream {
     };
     quote! {
         /// Stand-in for a potential whose declaration has errors.
+        // The derives of the real struct, so that code relying on them adds no errors.
+        #[derive(Clone, Debug)]
         #allows
         #vis struct #name<T, const M: usize> {
             #(#fields)*

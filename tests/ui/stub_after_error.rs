@@ -11,4 +11,6 @@ fn main() {
     use frechet::Potential;
     let p = Bad::<f64, 2>::new([1.0, 2.0]);
     let _ = Potential::<f64, 2, 3>::name(&p);
+    // The real struct derives `Clone` and `Debug`; the stand-in does too.
+    let _ = format!("{:?}", p.clone());
 }
