@@ -184,6 +184,71 @@ fn backward_euler_is_first_order() {
 }
 
 #[test]
+fn linearised_backward_euler_is_first_order() {
+    let p = observed_order(Implicit::linearised, 0.02);
+    assert!((p - 1.0).abs() <= 0.1, "observed order {p}");
+}
+
+frechet::potential! {
+    /// Springs to the rest shape's value and first derivatives: quadratic in `r`, so its
+    /// force is linear and its Hessian the same at every state.
+    struct Quadratic {
+        c: scalar,
+        w: scalar,
+    }
+    density = sum(j) c * |d(r, j) - d(s, j)|^2 + w * |r - s|^2;
+}
+
+/// Where the force is linear, one Newton step from `x_n` (Baraff–Witkin's linearised step)
+/// is backward Euler's step itself, and like it dissipates energy at any step: a sheet of the
+/// quadratic potential, deformed and swirling, no loads, at a thousand times the explicit
+/// stable step.
+#[test]
+fn the_linearised_step_is_backward_euler_where_the_force_is_linear() {
+    let (deformed, _) = sheet::<f64>(1.0, 8);
+    let model = Model::builder(deformed.grid().clone())
+        .rest_shape(|q: &[f64; 2]| [q[0], 0.0, q[1]])
+        .potential(Quadratic::new(1e4, 10.0))
+        .pin_nodes([0, 1, 2])
+        .build()
+        .unwrap();
+    let mut start = model.rest_state();
+    for i in model.grid().nodes().filter(|&i| model.is_free(i)) {
+        let q = model.grid().q(i);
+        start.x[i][1] = 0.1 * (3.0 * q[0]).sin() * q[1];
+        start.v[i] = [-0.3 * q[1], 0.5 * q[0] * q[1], 0.2];
+    }
+    let dt = 1e3 * model.stable_time_step(&start).unwrap();
+    let tight = NewtonOptions {
+        relative: 1e-13,
+        absolute: 1e-15,
+        ..NewtonOptions::default()
+    };
+    let (mut linearised, mut converged) = (start.clone(), start.clone());
+    let mut one_step = Implicit::linearised(&model);
+    let mut newton = Implicit::backward_euler(&model).with_options(tight);
+    let mut energy = model.total_energy(&start).unwrap();
+    for step in 0..50 {
+        one_step.step(&model, &mut linearised, dt).unwrap();
+        newton.step(&model, &mut converged, dt).unwrap();
+        let gap = largest_gap(&linearised, &converged);
+        assert!(
+            gap <= 1e-9,
+            "step {step}: {gap:e} from backward Euler's step"
+        );
+        let e = model.total_energy(&linearised).unwrap();
+        assert!(
+            e <= energy * (1.0 + 1e-12),
+            "step {step}: energy {e:e} after {energy:e}"
+        );
+        energy = e;
+    }
+    // Dissipated, not merely bounded: backward Euler damps what a step this long cannot
+    // resolve.
+    assert!(energy < 0.5 * model.total_energy(&start).unwrap());
+}
+
+#[test]
 fn bdf2_is_second_order() {
     // Steps of 5 ms and less: BDF2 reaches its asymptotic regime later than backward Euler.
     let p = observed_order(Implicit::bdf2, 0.01);
@@ -474,7 +539,8 @@ fn an_integrator_handed_another_model_steps_it_as_a_fresh_one() {
         .pin_nodes([0])
         .build()
         .unwrap();
-    let makers: [fn(&Model<f64, 2, 3>) -> Implicit<f64, 3>; 3] = [
+    type Make = fn(&Model<f64, 2, 3>) -> Implicit<f64, 3>;
+    let makers: [Make; 3] = [
         Implicit::backward_euler,
         Implicit::linearised,
         Implicit::bdf2,
