@@ -440,7 +440,12 @@ impl<
         }
     }
     #[inline(always)]
-    fn term_flux_linear_block<'a, S: ::frechet::SlotSource<'a, T, N>>(
+    fn term_flux_linear_block<
+        'a,
+        S: ::frechet::SlotSource<'a, T, N>,
+        W: ::frechet::block::FluxWrite,
+        D: ::frechet::block::SiteDensities,
+    >(
         &self,
         call: ::frechet::block::BlockCall<'_, T, S>,
         dirs: &S,
@@ -502,10 +507,14 @@ impl<
                     0,
                     sites,
                 );
-                if densities.len() < sites {
+                if D::WRITTEN && densities.len() < sites {
                     ::frechet::kernel::short_density_row(0, sites, densities.len());
                 }
-                let densities: &mut [T] = &mut densities[..sites];
+                let densities: &mut [T] = if D::WRITTEN {
+                    &mut densities[..sites]
+                } else {
+                    &mut []
+                };
                 for i in 0..sites {
                     let x0: T = self.c[ix_j_0];
                     let x1: [T; N] = ::frechet::SlotRows::<T, N>::at(&r0, i);
@@ -517,7 +526,11 @@ impl<
                     let x7: [T; N] = ::frechet::kernel::scaled_unit(x6, x1, x2);
                     let x8: [T; N] = ::frechet::SlotRows::<T, N>::at(&d0, i);
                     let x9: T = ::frechet::kernel::dot(x7, x8);
-                    let mut a0: [T; N] = ::core::array::from_fn(|c| flux[f0[c] + i]);
+                    let mut a0: [T; N] = if W::FRESH {
+                        [-T::ZERO; N]
+                    } else {
+                        ::core::array::from_fn(|c| flux[f0[c] + i])
+                    };
                     let x10: T = ::frechet::kernel::recip_or_zero(x2);
                     ::frechet::kernel::axpy(
                         &mut a0,
@@ -536,7 +549,9 @@ impl<
                     for c in 0..N {
                         flux[f0[c] + i] = a0[c];
                     }
-                    densities[i] = x9;
+                    if D::WRITTEN {
+                        densities[i] = x9;
+                    }
                 }
                 ::core::option::Option::Some(())
             }

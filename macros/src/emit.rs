@@ -442,8 +442,8 @@ fn rest_match(c: &Compiled, coeffs: &[(Ident, CoefKind)]) -> TokenStream {
 ///
 /// The linearised kernel (`term_flux_linear_block`) is the same loop over the linearised
 /// flux plan, with the direction slots read from rows of their own (`dirs`, read `k` as
-/// `d{k}`), always adding into the flux rows and never paired; its density row takes the
-/// first variation `⟨flux, δJ⟩`.
+/// `d{k}`), written or added as `W` says and never paired; its density row takes the first
+/// variation `⟨flux, δJ⟩` where `D` asks for it.
 fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) -> TokenStream {
     let linear = kernel == BlockKernel::Linear;
     block_arms(c, |i, ct, cache| {
@@ -495,7 +495,11 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) 
         let value = g.value(value_node);
         if linear {
             g.push(quote!(#(
-                let mut #a: [T; N] = ::core::array::from_fn(|c| flux[#fw[c] + i]);
+                let mut #a: [T; N] = if W::FRESH {
+                    [-T::ZERO; N]
+                } else {
+                    ::core::array::from_fn(|c| flux[#fw[c] + i])
+                };
             )*));
         } else {
             g.push(quote!(#(
@@ -516,7 +520,7 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) 
             #(if W::FRESH { for c in 0..N { flux[#unwritten[c] + i] = T::ZERO; } })*
         };
         let store = if linear {
-            quote!(#(for c in 0..N { flux[#fw[c] + i] = #a[c]; })*)
+            plain
         } else if nr == 2 {
             // Both reads' fluxes, a read without any being zero.
             let site_flux = |k: usize| match written.iter().position(|&w| w == k) {
@@ -569,26 +573,18 @@ fn block_match(c: &Compiled, coeffs: &[(Ident, CoefKind)], kernel: BlockKernel) 
         } else {
             quote!()
         };
-        // The force's kernel writes densities where its caller asks (`D`: otherwise their
-        // arithmetic and stores are compiled out); the linearised one always writes its first
-        // variation.
-        let (check_densities, densities_row, store_density) = if linear {
-            (
-                quote!(densities.len() < sites),
-                quote!(&mut densities[..sites]),
-                quote!(densities[i] = #value;),
-            )
-        } else {
-            (
-                quote!(D::WRITTEN && densities.len() < sites),
-                quote!(if D::WRITTEN {
-                    &mut densities[..sites]
-                } else {
-                    &mut []
-                }),
-                quote!(if D::WRITTEN { densities[i] = #value; }),
-            )
-        };
+        // Each kernel writes its site values (the force's densities, the linearised one's
+        // first variations) where its caller asks (`D`: otherwise their arithmetic and
+        // stores are compiled out).
+        let (check_densities, densities_row, store_density) = (
+            quote!(D::WRITTEN && densities.len() < sites),
+            quote!(if D::WRITTEN {
+                &mut densities[..sites]
+            } else {
+                &mut []
+            }),
+            quote!(if D::WRITTEN { densities[i] = #value; }),
+        );
         // Only a term of two reads stores them paired.
         let check_paired = if nr == 2 || linear {
             quote!()
@@ -868,7 +864,12 @@ pub fn potential(c: &Compiled) -> TokenStream {
             }
 
             #[inline(always)]
-            fn term_flux_linear_block<'a, S: ::frechet::SlotSource<'a, T, N>>(
+            fn term_flux_linear_block<
+                'a,
+                S: ::frechet::SlotSource<'a, T, N>,
+                W: ::frechet::block::FluxWrite,
+                D: ::frechet::block::SiteDensities,
+            >(
                 &self,
                 call: ::frechet::block::BlockCall<'_, T, S>,
                 dirs: &S,

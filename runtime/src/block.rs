@@ -156,12 +156,13 @@ pub trait BlockKernels<T: Real, const M: usize, const N: usize>: Potential<T, M,
     /// The linearised fluxes of one term at a block of sites
     /// ([`Potential::term_flux_linear`] there): the body slots from `call.reads`, the
     /// direction's slots (the same reads) from `dirs`, the rest cache as for
-    /// [`BlockKernels::term_flux_block`] (one cache serves both). The fluxes are **added** to
-    /// the rows, times `flux_scale` as there, never paired; each site's first variation
-    /// `⟨flux, δJ⟩` is written to `densities`. Each site's fluxes equal
-    /// [`Potential::term_flux_linear`]'s bit for bit. `None` (the provided answer) where the
+    /// [`BlockKernels::term_flux_block`] (one cache serves both). The fluxes are written or
+    /// added to the rows as `W` says, times `flux_scale` as there, never paired; each site's
+    /// first variation `⟨flux, δJ⟩` is written to `densities` where `D` says. Each site's
+    /// fluxes equal [`Potential::term_flux_linear`]'s bit for bit (added to a zero `Flux`
+    /// with `Overwrite`, up to the sign of a zero). `None` (the provided answer) where the
     /// potential has no such kernel for the term; a discretisation then runs it site by site.
-    fn term_flux_linear_block<'a, S: SlotSource<'a, T, N>>(
+    fn term_flux_linear_block<'a, S: SlotSource<'a, T, N>, W: FluxWrite, D: SiteDensities>(
         &self,
         call: BlockCall<'_, T, S>,
         dirs: &S,

@@ -651,8 +651,11 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// [`Assembly::hessian_vec`] for what is exact; this is `−d/dε F(x + εv)` for the
     /// internal force `F` of [`Model::internal_force`] at the free nodes.
     ///
-    /// Fails on wrong lengths, a non-finite `t`, a non-finite `x` or `v` at a node of Q
-    /// (`NonFiniteState`), or a non-finite result (`NonFiniteHessian`).
+    /// Fails on wrong lengths, a non-finite `t`, or a non-finite result: reported as the
+    /// first non-finite `x`, or `v` at a free node, in Q where there is one
+    /// (`NonFiniteState`), as `NonFiniteHessian` otherwise. Neither input is scanned before
+    /// (a pass over each costs a few percent of the product), so a non-finite entry no
+    /// potential reads, and `v` at a pinned node (read as zero), is not an error.
     pub fn hessian_vec(&self, x: &[[T; N]], t: T, v: &[[T; N]], out: &mut [[T; N]]) -> Result<()> {
         self.workspaces
             .with(|ws| self.hessian_vec_in(ws, x, t, v, out))
@@ -671,7 +674,7 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
         check_product(&self.grid, x, t, v, out)?;
         let free = (!self.pinned.is_empty()).then_some(&self.free[..]);
         let finite = self.potentials.hessian_vec(ws, x, t, v, out, free);
-        product_result(&self.grid, finite, out, t)
+        product_result(&self.grid, (x, v, free), finite, out, t)
     }
 
     /// The second variation of the internal energy at `x`, time `t`, assembled as a sparse

@@ -1033,9 +1033,34 @@ fn group_pass<'a, T: Real, E, const STEP: usize>(
 
 /// `out (=|+=) scale · (Σ pos − Σ neg)` over `P` and `Q` rows of `rows.len`, for every
 /// component of `rows`, as [`combine_points`] forms it; out of line for the reason
-/// [`two_runs_of`] is.
+/// [`two_runs_of`] is, and run at `rows.width` as it is.
 #[inline(never)]
 fn signed_pass<T: Real, const P: usize, const Q: usize, const STEP: usize>(
+    scale: T,
+    pos: [&[T]; P],
+    neg: [&[T]; Q],
+    out: &mut [T],
+    rows: Rows,
+    overwrite: bool,
+) {
+    match rows.width {
+        // SAFETY: `rows.width` is one the CPU runs (`VectorWidth::supported`).
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx512 => unsafe {
+            wide::signed_avx512::<T, P, Q, STEP>(scale, pos, neg, out, rows, overwrite)
+        },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx2 => unsafe {
+            wide::signed_avx2::<T, P, Q, STEP>(scale, pos, neg, out, rows, overwrite)
+        },
+        _ => signed_body::<T, P, Q, STEP>(scale, pos, neg, out, rows, overwrite),
+    }
+}
+
+/// [`signed_pass`]'s pass, inlined into each width's copy.
+#[inline(always)]
+fn signed_body<T: Real, const P: usize, const Q: usize, const STEP: usize>(
     scale: T,
     pos: [&[T]; P],
     neg: [&[T]; Q],
@@ -1403,6 +1428,27 @@ mod wide {
         two_runs_avx2: "avx2";
         two_runs_avx512: "avx512f";
     }
+
+    macro_rules! wide_signed {
+        ($($name:ident: $features:literal;)*) => {$(
+            #[target_feature(enable = $features)]
+            pub(super) fn $name<T: Real, const P: usize, const Q: usize, const STEP: usize>(
+                scale: T,
+                pos: [&[T]; P],
+                neg: [&[T]; Q],
+                out: &mut [T],
+                rows: Rows,
+                overwrite: bool,
+            ) {
+                signed_body::<T, P, Q, STEP>(scale, pos, neg, out, rows, overwrite)
+            }
+        )*};
+    }
+
+    wide_signed! {
+        signed_avx2: "avx2";
+        signed_avx512: "avx512f";
+    }
 }
 
 #[cfg(test)]
@@ -1467,6 +1513,60 @@ mod tests {
             }
         }
     }
+    /// A group's pass compiled for AVX2 and AVX-512 gives the portable pass's bits, writing
+    /// and adding, contiguous and interleaved, at lengths that leave remainders.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_signed_passes_match_the_portable_bits() {
+        let mut next = crate::test_random::centred_uniform(0x9e37_79b9_7f4a_7c15u64);
+        let wide = [
+            ("avx2", std::arch::is_x86_feature_detected!("avx2")),
+            ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
+        ];
+        for len in [1, 7, 8, 17, 64, 131] {
+            let data: Vec<Vec<f64>> = (0..5)
+                .map(|_| (0..3 * (len + 4)).map(|_| next()).collect())
+                .collect();
+            let r = |k: usize| &data[k][..];
+            let (pos, neg) = ([r(0), r(1), r(2)], [r(3), r(4)]);
+            let scale = next() * 1e3;
+            for (stride, components) in [(len + 4, 3), (1, 3)] {
+                let rows = Rows {
+                    len,
+                    components,
+                    out_stride: stride,
+                    src_stride: len + 4,
+                    width: VectorWidth::Portable,
+                };
+                for overwrite in [true, false] {
+                    let start: Vec<f64> = (0..3 * len + 12).map(|_| next()).collect();
+                    let run = |width: &str| {
+                        let mut out = start.clone();
+                        macro_rules! pass {
+                            ($($f:ident)::+, $step:literal) => {
+                                $($f)::+::<f64, 3, 2, $step>(scale, pos, neg, &mut out, rows, overwrite)
+                            };
+                        }
+                        // SAFETY: each wide copy runs only where the CPU reports its features.
+                        match (width, stride) {
+                            ("avx2", 1) => unsafe { pass!(wide::signed_avx2, 3) },
+                            ("avx2", _) => unsafe { pass!(wide::signed_avx2, 1) },
+                            ("avx512f", 1) => unsafe { pass!(wide::signed_avx512, 3) },
+                            ("avx512f", _) => unsafe { pass!(wide::signed_avx512, 1) },
+                            (_, 1) => pass!(signed_body, 3),
+                            _ => pass!(signed_body, 1),
+                        }
+                        out.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+                    };
+                    let portable = run("portable");
+                    for (width, _) in wide.iter().filter(|(_, has)| *has) {
+                        assert_eq!(run(width), portable, "{width}, len {len}, stride {stride}");
+                    }
+                }
+            }
+        }
+    }
+
     use super::*;
 
     /// `count` rows of `n` deterministic values `((k a + i b) mod m) · step − shift`.

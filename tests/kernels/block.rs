@@ -250,9 +250,33 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                 densities: &mut variations,
                 sites: SITES,
             };
-            p.term_flux_linear_block(call, &dir_source)
+            p.term_flux_linear_block::<_, Accumulate, WithDensities>(call, &dir_source)
                 .unwrap_or_else(|| panic!("{}: term {term} offers no linearised block", p.name()));
             let linear: Vec<Vec<f64>> = buffer.chunks(SITES).map(<[f64]>::to_vec).collect();
+            // `Overwrite` without first variations: every row written over what it held with
+            // what `term_flux_linear` adds to a zero `Flux` (up to the sign of a zero), the
+            // variations' row untouched.
+            let mut written = vec![f64::from_bits(UNWRITTEN); rows * SITES];
+            let mut untouched = vec![f64::from_bits(UNWRITTEN); SITES];
+            let call = BlockCall {
+                term,
+                index: &index,
+                reads: &source,
+                cache: &cache_refs,
+                flux: &mut written,
+                flux_at: &flux_at,
+                flux_scale: &vec![1.0; info.reads.len()],
+                densities: &mut untouched,
+                sites: SITES,
+            };
+            p.term_flux_linear_block::<_, Overwrite, NoDensities>(call, &dir_source)
+                .unwrap_or_else(|| panic!("{}: term {term} offers no linearised block", p.name()));
+            let overwritten: Vec<Vec<f64>> = written.chunks(SITES).map(<[f64]>::to_vec).collect();
+            assert!(
+                untouched.iter().all(|d| d.to_bits() == UNWRITTEN),
+                "{}: term {term} {index:?}: first variations written without `WithDensities`",
+                p.name()
+            );
             for (i, (jet, rest)) in pairs.iter().enumerate() {
                 let mut flux = flux_holding::<M, N>(&prior, i, info.reads, &index);
                 let g = p.term_flux_linear(term, &index, jet, rest, &dirs[i], &mut flux);
@@ -263,6 +287,10 @@ fn check<P: BlockKernels<f64, M, N>, const M: usize, const N: usize>(p: &P, seed
                     g.to_bits(),
                     "{what}: first variation"
                 );
+                let mut fresh = Flux::<f64, M, N>::zero();
+                p.term_flux_linear(term, &index, jet, rest, &dirs[i], &mut fresh);
+                let what = format!("{what}, overwritten");
+                rows_equal_flux(&what, &overwritten, i, &fresh, info.reads, &index, true);
             }
 
             // The block sums its sites in a fixed order of its own: the two sums agree to a

@@ -71,7 +71,7 @@ pub(super) fn batch_evals<T: Real, const M: usize, const N: usize>(
         if !offered {
             return Vec::new();
         }
-        let linear = kernels.linear_values(probe(), &reads).is_some();
+        let linear = kernels.linear_values(probe(), &reads, true).is_some();
         let fresh = !out
             .iter()
             .any(|e: &BatchEval| e.body.iter().any(|s| b.contains(s)));

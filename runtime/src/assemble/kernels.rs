@@ -64,8 +64,10 @@ macro_rules! erased_kernels {
             $(
                 fn $method<'a>(&self, call: BlockCall<'_, T, $source>, fresh: bool, densities: bool) -> Option<()>;
             )*
-            /// [`BlockKernels::term_flux_linear_block`] on rows of slot values.
-            fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>) -> Option<()>;
+            /// [`BlockKernels::term_flux_linear_block`] on rows of slot values, no first
+            /// variations written (`H v` needs none); `fresh` picks [`Overwrite`] over
+            /// [`Accumulate`].
+            fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>, fresh: bool) -> Option<()>;
         }
 
         impl<T: Real, const M: usize, const N: usize, P: BlockKernels<T, M, N>> ErasedKernels<T, M, N>
@@ -99,16 +101,11 @@ macro_rules! erased_kernels {
                 flux_sites(&self.potential, term, index, block, density)
             }
 
-            fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>) -> Option<()> {
-                let p = &self.potential;
-                match self.width {
-                    // SAFETY: `width` is one the CPU runs (see `Blocked`).
-                    #[cfg(target_arch = "x86_64")]
-                    VectorWidth::Avx512 => unsafe { wide::linear_avx512(p, call, dirs) },
-                    // SAFETY: as above.
-                    #[cfg(target_arch = "x86_64")]
-                    VectorWidth::Avx2 => unsafe { wide::linear_avx2(p, call, dirs) },
-                    _ => p.term_flux_linear_block(call, dirs),
+            fn linear_values<'a>(&self, call: BlockCall<'_, T, ValueRows<'a, T>>, dirs: &ValueRows<'a, T>, fresh: bool) -> Option<()> {
+                let (p, width) = (&self.potential, self.width);
+                match fresh {
+                    true => linear_at::<_, _, _, _, Overwrite>(p, width, call, dirs),
+                    false => linear_at::<_, _, _, _, Accumulate>(p, width, call, dirs),
                 }
             }
 
@@ -161,7 +158,7 @@ macro_rules! erased_kernels {
                 }
             )*
 
-            fn linear_values<'a>(&self, _: BlockCall<'_, T, ValueRows<'a, T>>, _: &ValueRows<'a, T>) -> Option<()> {
+            fn linear_values<'a>(&self, _: BlockCall<'_, T, ValueRows<'a, T>>, _: &ValueRows<'a, T>, _: bool) -> Option<()> {
                 None
             }
         }
@@ -250,6 +247,31 @@ where
     }
 }
 
+/// [`BlockKernels::term_flux_linear_block`] at `width`, written as `W` says, no first
+/// variations.
+#[inline(always)]
+fn linear_at<'a, T, const M: usize, const N: usize, P, W>(
+    p: &P,
+    width: VectorWidth,
+    call: BlockCall<'_, T, ValueRows<'a, T>>,
+    dirs: &ValueRows<'a, T>,
+) -> Option<()>
+where
+    T: Real,
+    P: BlockKernels<T, M, N>,
+    W: crate::block::FluxWrite,
+{
+    match width {
+        // SAFETY: `width` is one the CPU runs (see `Blocked`).
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx512 => unsafe { wide::linear_avx512::<T, M, N, P, W>(p, call, dirs) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        VectorWidth::Avx2 => unsafe { wide::linear_avx2::<T, M, N, P, W>(p, call, dirs) },
+        _ => p.term_flux_linear_block::<_, W, NoDensities>(call, dirs),
+    }
+}
+
 /// The block kernels compiled for wider vectors: each function here is the kernel inlined
 /// (generated kernels are `#[inline(always)]`) into a function with the target's features, so
 /// the compiler vectorises its loops over sites with them.
@@ -277,12 +299,17 @@ mod wide {
             }
 
             #[target_feature(enable = $features)]
-            pub(super) fn $linear<'a, T: Real, const M: usize, const N: usize, P: BlockKernels<T, M, N>>(
+            pub(super) fn $linear<'a, T, const M: usize, const N: usize, P, W>(
                 p: &P,
                 call: BlockCall<'_, T, ValueRows<'a, T>>,
                 dirs: &ValueRows<'a, T>,
-            ) -> Option<()> {
-                p.term_flux_linear_block(call, dirs)
+            ) -> Option<()>
+            where
+                T: Real,
+                P: BlockKernels<T, M, N>,
+                W: FluxWrite,
+            {
+                p.term_flux_linear_block::<_, W, crate::block::NoDensities>(call, dirs)
             }
         )*};
     }

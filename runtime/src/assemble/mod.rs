@@ -343,8 +343,9 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     /// Exact where the potential's [`Potential::term_flux_linear`] is (every generated
     /// potential's); central differences of its fluxes where a hand-written potential does
     /// not override it. Each node's result is one sum in a fixed order, so it is bitwise the
-    /// same for any number of threads. Fails on wrong lengths, a non-finite `t`, a
-    /// non-finite `x` or `v` at a node of Q, or a non-finite result.
+    /// same for any number of threads. Fails on wrong lengths, a non-finite `t`, or a
+    /// non-finite result, which names the first non-finite `x` or `v` at a node of Q where
+    /// there is one (neither is scanned before).
     pub fn hessian_vec(&self, x: &[[T; N]], t: T, v: &[[T; N]], out: &mut [[T; N]]) -> Result<()> {
         self.pool.with(|ws| self.hessian_vec_in(ws, x, t, v, out))
     }
@@ -362,7 +363,7 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         check_product(&self.plan.grid, x, t, v, out)?;
         let finite =
             executors().hessian_vec(std::slice::from_ref(self), self.id, ws, x, t, v, out, None);
-        product_result(&self.plan.grid, finite, out, t)
+        product_result(&self.plan.grid, (x, v, None), finite, out, t)
     }
 
     /// The second variation of `E_h` at `x` (time `t`) assembled as a sparse symmetric

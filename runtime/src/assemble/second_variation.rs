@@ -500,8 +500,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
 
     /// The runs `runs` of a kind whose evaluations all have linearised block kernels, in
     /// blocks of [`LINEAR_BLOCK`] sites: the body slots of `x` and of `v` into rows of values
-    /// ([`slot_rows`]), then every evaluation's kernel adding straight into the block's rows
-    /// of `out` (from the site based at node `first` on, slot after slot), cleared first. The
+    /// ([`slot_rows`]), then every evaluation's kernel writing or adding straight into the
+    /// block's rows of `out` (from the site based at node `first` on, slot after slot). The
     /// slot rows live in the band's `scratch`, so a product allocates nothing.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -540,9 +540,12 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                 slot_rows(&sp.points, nodes.xs, g0, &mut xs[at..], rows);
                 slot_rows(&sp.points, nodes.vs, g0, &mut vs[at..], rows);
             }
-            // The kernels add into the band's rows of these sites: cleared first.
-            for row in 0..slots * N {
-                out[row * sites + g0 - first..][..len].fill(T::ZERO);
+            // The first evaluation to write a slot writes its rows (`fresh`); the kernels
+            // add into the rows of the slots none writes first, cleared here.
+            for &s in &kind.cleared {
+                for c in 0..N {
+                    out[(s * N + c) * sites + g0 - first..][..len].fill(T::ZERO);
+                }
             }
             let place = self.layout.cache_place(g0);
             for ((term, range), be) in kind.evals.iter().zip(&kind.batch) {
@@ -580,7 +583,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
                     densities: &mut *densities,
                     sites: len,
                 };
-                p.linear_values(call, &dirs)
+                p.linear_values(call, &dirs, be.fresh)
                     .expect("a linearised block kernel offered at set-up");
             }
             if let Some(weights) = kind.weights.get(run.rest_at + b0..run.rest_at + b0 + len) {
@@ -652,8 +655,9 @@ fn slot_rows<T: Real>(
     combine_rows_planned::<T, isize, 1>(points, row, out, rows, true);
 }
 
-/// The checks of a product's inputs: `t` finite, one entry per node in `x`, `v` and `out`,
-/// `x` and `v` finite at every node of Q.
+/// The checks of a product's inputs before it runs: `t` finite, one entry per node in `x`,
+/// `v` and `out`. Whether `x` and `v` are finite is asked only of a product that is not
+/// ([`product_result`]): a pass over each costs a few percent of the product.
 pub(crate) fn check_product<T: Real, const M: usize, const N: usize>(
     grid: &Grid<T, M>,
     x: &[[T; N]],
@@ -662,9 +666,8 @@ pub(crate) fn check_product<T: Real, const M: usize, const N: usize>(
     out: &[[T; N]],
 ) -> Result<()> {
     check_time(t)?;
-    for (part, a) in [(StatePart::Position, x), (StatePart::Direction, v)] {
-        check_node_array(grid, a, part)?;
-    }
+    grid.check_len(x.len(), StatePart::Position)?;
+    grid.check_len(v.len(), StatePart::Direction)?;
     grid.check_len(out.len(), StatePart::Force)
 }
 
@@ -685,16 +688,31 @@ pub(crate) fn check_node_array<T: Real, const M: usize, const N: usize>(
     }
 }
 
-/// `Ok` where every entry of a product was finite, otherwise the first node of Q where it
-/// is not.
+/// `Ok` where every entry of a product was finite; otherwise the first non-finite entry of
+/// `x`, then of `v`, at a node of Q where there is one (`v` as the product read it: zero at
+/// nodes that are not free), or else the first node of Q where the product is not finite.
 pub(crate) fn product_result<T: Real, const M: usize, const N: usize>(
     grid: &Grid<T, M>,
+    (x, v, free): (&[[T; N]], &[[T; N]], Free<'_>),
     finite: bool,
     out: &[[T; N]],
     t: T,
 ) -> Result<()> {
     if finite {
         return Ok(());
+    }
+    check_node_array(grid, x, StatePart::Position)?;
+    let read = |n: usize| free.is_none_or(|f| f[n]);
+    if let Some((node, component)) = grid
+        .nodes()
+        .filter(|&n| read(n))
+        .find_map(|n| v[n].iter().position(|c| !c.is_finite()).map(|c| (n, c)))
+    {
+        return Err(Error::NonFiniteState {
+            part: StatePart::Direction,
+            node,
+            component,
+        });
     }
     let (node, component) = grid.first_non_finite(out).unwrap_or((0, 0));
     Err(Error::NonFiniteHessian {

@@ -460,8 +460,22 @@ fn bad_inputs_are_refused() {
             component: 1
         })
     ));
+    // A pinned node's direction is read as zero, whatever it holds.
+    let pinned = model.pinned()[0];
+    let mut at_pin = v.clone();
+    at_pin[pinned][0] = f64::NAN;
+    model.hessian_vec(&x, 0.0, &at_pin, &mut out).unwrap();
+    assert!(out.iter().flatten().all(|c| c.is_finite()));
     let mut bad_x = x.clone();
     bad_x[9][2] = f64::INFINITY;
+    assert!(matches!(
+        model.hessian_vec(&bad_x, 0.0, &v, &mut out),
+        Err(Error::NonFiniteState {
+            part: StatePart::Position,
+            node: 9,
+            component: 2
+        })
+    ));
     assert!(matches!(
         model.hessian(&bad_x, 0.0, Projection::None),
         Err(Error::NonFiniteState {
