@@ -270,12 +270,21 @@ impl<T: Real, const M: usize> Grid<T, M> {
     /// The first node of Q (and its component) where the per-node array `a` is not finite;
     /// entries of nodes outside Q, and past `a`'s end, are not looked at.
     pub(crate) fn first_non_finite<const N: usize>(&self, a: &[[T; N]]) -> Option<(usize, usize)> {
+        self.first_non_finite_where(a, |_| true)
+    }
+
+    /// [`Grid::first_non_finite`] among the nodes of Q that `keep` admits.
+    pub(crate) fn first_non_finite_where<const N: usize>(
+        &self,
+        a: &[[T; N]],
+        keep: impl Fn(usize) -> bool,
+    ) -> Option<(usize, usize)> {
         // One branch-free pass over every node first (it vectorises); the mask is read only
         // when something is not finite, since nodes outside Q may hold anything.
         if all_finite(a.as_flattened()) {
             return None;
         }
-        self.nodes().find_map(|node| {
+        self.nodes().filter(|&node| keep(node)).find_map(|node| {
             let component = a.get(node)?.iter().position(|c| !c.is_finite())?;
             Some((node, component))
         })

@@ -702,12 +702,7 @@ pub(crate) fn product_result<T: Real, const M: usize, const N: usize>(
         return Ok(());
     }
     check_node_array(grid, x, StatePart::Position)?;
-    let read = |n: usize| free.is_none_or(|f| f[n]);
-    if let Some((node, component)) = grid
-        .nodes()
-        .filter(|&n| read(n))
-        .find_map(|n| v[n].iter().position(|c| !c.is_finite()).map(|c| (n, c)))
-    {
+    if let Some((node, component)) = grid.first_non_finite_where(v, |n| free.is_none_or(|f| f[n])) {
         return Err(Error::NonFiniteState {
             part: StatePart::Direction,
             node,
