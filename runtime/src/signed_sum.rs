@@ -1454,27 +1454,25 @@ mod wide {
 #[cfg(test)]
 mod tests {
 
-    /// The gather's pass compiled for AVX2 and AVX-512 gives the portable pass's bits, for
-    /// one run and for two, writing and adding, contiguous and interleaved, at lengths that
-    /// leave remainders for every vector width.
+    /// Runs `pass` (given a width's name, `"portable"` for the portable copy, random source
+    /// rows, the rows' shape, whether it overwrites, and the output) for lengths that leave
+    /// remainders for every vector width, into contiguous and into interleaved rows, writing
+    /// and adding, and checks that every width the CPU has gives the portable pass's bits.
     #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn wide_two_runs_match_the_portable_bits() {
-        let mut next = crate::test_random::centred_uniform(0x2545_f491_4f6c_dd1du64);
-        let rows_of = |len: usize, next: &mut dyn FnMut() -> f64| -> Vec<Vec<f64>> {
-            (0..6)
-                .map(|_| (0..3 * (len + 4)).map(|_| next()).collect())
-                .collect()
-        };
+    fn assert_wide_passes_match_the_portable_bits(
+        seed: u64,
+        sources: usize,
+        pass: impl Fn(&str, &[Vec<f64>], Rows, bool, &mut [f64]),
+    ) {
+        let mut next = crate::test_random::centred_uniform(seed);
         let wide = [
             ("avx2", std::arch::is_x86_feature_detected!("avx2")),
             ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
         ];
         for len in [1, 7, 8, 17, 64, 131] {
-            let data = rows_of(len, &mut next);
-            let r = |k: usize| &data[k][..];
-            let first: RunRows<'_, f64, 2, 1, 2> = ([[r(0), r(1)], [r(2), r(3)]], [[r(4)], [r(5)]]);
-            let second: RunRows<'_, f64, 1, 1, 1> = ([[r(3)]], [[r(0)]]);
+            let data: Vec<Vec<f64>> = (0..sources)
+                .map(|_| (0..3 * (len + 4)).map(|_| next()).collect())
+                .collect();
             for (stride, components) in [(len + 4, 3), (1, 3)] {
                 let rows = Rows {
                     len,
@@ -1487,22 +1485,7 @@ mod tests {
                     let start: Vec<f64> = (0..3 * len + 12).map(|_| next()).collect();
                     let run = |width: &str| {
                         let mut out = start.clone();
-                        macro_rules! pass {
-                            ($($f:ident)::+, $step:literal) => {
-                                $($f)::+::<f64, 2, 1, 2, false, 0, 1, 1, 1, false, 0, $step>(
-                                    first, second, &mut out, rows, overwrite,
-                                )
-                            };
-                        }
-                        // SAFETY: each wide copy runs only where the CPU reports its features.
-                        match (width, stride) {
-                            ("avx2", 1) => unsafe { pass!(wide::two_runs_avx2, 3) },
-                            ("avx2", _) => unsafe { pass!(wide::two_runs_avx2, 1) },
-                            ("avx512f", 1) => unsafe { pass!(wide::two_runs_avx512, 3) },
-                            ("avx512f", _) => unsafe { pass!(wide::two_runs_avx512, 1) },
-                            (_, 1) => pass!(two_runs_body, 3),
-                            _ => pass!(two_runs_body, 1),
-                        }
+                        pass(width, &data, rows, overwrite, &mut out);
                         out.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
                     };
                     let portable = run("portable");
@@ -1513,58 +1496,69 @@ mod tests {
             }
         }
     }
+
+    /// The gather's pass compiled for AVX2 and AVX-512 gives the portable pass's bits, for
+    /// one run and for two, writing and adding, contiguous and interleaved, at lengths that
+    /// leave remainders for every vector width.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn wide_two_runs_match_the_portable_bits() {
+        assert_wide_passes_match_the_portable_bits(
+            0x2545_f491_4f6c_dd1du64,
+            6,
+            |width, data, rows, overwrite, out| {
+                let r = |k: usize| &data[k][..];
+                let first: RunRows<'_, f64, 2, 1, 2> =
+                    ([[r(0), r(1)], [r(2), r(3)]], [[r(4)], [r(5)]]);
+                let second: RunRows<'_, f64, 1, 1, 1> = ([[r(3)]], [[r(0)]]);
+                macro_rules! pass {
+                    ($($f:ident)::+, $step:literal) => {
+                        $($f)::+::<f64, 2, 1, 2, false, 0, 1, 1, 1, false, 0, $step>(
+                            first, second, out, rows, overwrite,
+                        )
+                    };
+                }
+                // SAFETY: each wide copy runs only where the CPU reports its features.
+                match (width, rows.out_stride) {
+                    ("avx2", 1) => unsafe { pass!(wide::two_runs_avx2, 3) },
+                    ("avx2", _) => unsafe { pass!(wide::two_runs_avx2, 1) },
+                    ("avx512f", 1) => unsafe { pass!(wide::two_runs_avx512, 3) },
+                    ("avx512f", _) => unsafe { pass!(wide::two_runs_avx512, 1) },
+                    (_, 1) => pass!(two_runs_body, 3),
+                    _ => pass!(two_runs_body, 1),
+                }
+            },
+        );
+    }
+
     /// A group's pass compiled for AVX2 and AVX-512 gives the portable pass's bits, writing
     /// and adding, contiguous and interleaved, at lengths that leave remainders.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn wide_signed_passes_match_the_portable_bits() {
-        let mut next = crate::test_random::centred_uniform(0x9e37_79b9_7f4a_7c15u64);
-        let wide = [
-            ("avx2", std::arch::is_x86_feature_detected!("avx2")),
-            ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
-        ];
-        for len in [1, 7, 8, 17, 64, 131] {
-            let data: Vec<Vec<f64>> = (0..5)
-                .map(|_| (0..3 * (len + 4)).map(|_| next()).collect())
-                .collect();
-            let r = |k: usize| &data[k][..];
-            let (pos, neg) = ([r(0), r(1), r(2)], [r(3), r(4)]);
-            let scale = next() * 1e3;
-            for (stride, components) in [(len + 4, 3), (1, 3)] {
-                let rows = Rows {
-                    len,
-                    components,
-                    out_stride: stride,
-                    src_stride: len + 4,
-                    width: VectorWidth::Portable,
-                };
-                for overwrite in [true, false] {
-                    let start: Vec<f64> = (0..3 * len + 12).map(|_| next()).collect();
-                    let run = |width: &str| {
-                        let mut out = start.clone();
-                        macro_rules! pass {
-                            ($($f:ident)::+, $step:literal) => {
-                                $($f)::+::<f64, 3, 2, $step>(scale, pos, neg, &mut out, rows, overwrite)
-                            };
-                        }
-                        // SAFETY: each wide copy runs only where the CPU reports its features.
-                        match (width, stride) {
-                            ("avx2", 1) => unsafe { pass!(wide::signed_avx2, 3) },
-                            ("avx2", _) => unsafe { pass!(wide::signed_avx2, 1) },
-                            ("avx512f", 1) => unsafe { pass!(wide::signed_avx512, 3) },
-                            ("avx512f", _) => unsafe { pass!(wide::signed_avx512, 1) },
-                            (_, 1) => pass!(signed_body, 3),
-                            _ => pass!(signed_body, 1),
-                        }
-                        out.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+        assert_wide_passes_match_the_portable_bits(
+            0x9e37_79b9_7f4a_7c15u64,
+            5,
+            |width, data, rows, overwrite, out| {
+                let r = |k: usize| &data[k][..];
+                let (pos, neg) = ([r(0), r(1), r(2)], [r(3), r(4)]);
+                let scale = 1e3 * data[0][0];
+                macro_rules! pass {
+                    ($($f:ident)::+, $step:literal) => {
+                        $($f)::+::<f64, 3, 2, $step>(scale, pos, neg, out, rows, overwrite)
                     };
-                    let portable = run("portable");
-                    for (width, _) in wide.iter().filter(|(_, has)| *has) {
-                        assert_eq!(run(width), portable, "{width}, len {len}, stride {stride}");
-                    }
                 }
-            }
-        }
+                // SAFETY: each wide copy runs only where the CPU reports its features.
+                match (width, rows.out_stride) {
+                    ("avx2", 1) => unsafe { pass!(wide::signed_avx2, 3) },
+                    ("avx2", _) => unsafe { pass!(wide::signed_avx2, 1) },
+                    ("avx512f", 1) => unsafe { pass!(wide::signed_avx512, 3) },
+                    ("avx512f", _) => unsafe { pass!(wide::signed_avx512, 1) },
+                    (_, 1) => pass!(signed_body, 3),
+                    _ => pass!(signed_body, 1),
+                }
+            },
+        );
     }
 
     use super::*;
