@@ -51,11 +51,11 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        write: ForceWrite,
+        write: (ForceWrite, bool),
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
         sum: EnergySum,
-    ) -> Option<T>;
+    ) -> (Option<T>, bool);
 
     /// [`Plan::boundary_correction`] of every assembly, in order.
     fn boundary(
@@ -77,7 +77,8 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         t: T,
         force: &mut [[T; N]],
         sum: EnergySum,
-    ) -> Option<T>;
+        check: bool,
+    ) -> (Option<T>, bool);
 
     fn hessian_vec(
         &self,
@@ -150,11 +151,11 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        write: ForceWrite,
+        write: (ForceWrite, bool),
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
         sum: EnergySum,
-    ) -> Option<T> {
+    ) -> (Option<T>, bool) {
         assembly.force_of(x, t, force, write, ws, k, sum)
     }
 
@@ -187,8 +188,9 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         t: T,
         force: &mut [[T; N]],
         sum: EnergySum,
-    ) -> Option<T> {
-        fused.force(assemblies, ws, x, t, force, sum)
+        check: bool,
+    ) -> (Option<T>, bool) {
+        fused.force(assemblies, ws, x, t, force, sum, check)
     }
 
     fn hessian_vec(

@@ -125,7 +125,9 @@ impl<T: Real> Fused<T> {
     }
 
     /// Writes `-∇E_h(x)` of all `assemblies` (those this pass was made for) into `force` and
-    /// returns their summed energy, in the order of `assemblies`, where `sum` asks for it.
+    /// returns their summed energy, in the order of `assemblies`, where `sum` asks for it, and
+    /// with `check` whether the force is finite (see [`walk_chunk`]; `true` without it).
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn force<const M: usize, const N: usize>(
         &self,
         assemblies: &[Assembly<T, M, N>],
@@ -134,15 +136,16 @@ impl<T: Real> Fused<T> {
         t: T,
         force: &mut [[T; N]],
         sum: EnergySum,
-    ) -> Option<T> {
+        check: bool,
+    ) -> (Option<T>, bool) {
         let lay = &assemblies[0].plan.layout;
         let chunk_rows = lay.chunk_rows();
         let (potentials, workers) = (ws.potentials, ws.workers);
-        force
+        let finite = force
             .par_chunks_mut(chunk_rows * lay.row_len)
             .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
             .enumerate()
-            .for_each(|(c, (f, rows))| {
+            .map(|(c, (f, rows))| {
                 let own = assemblies[0].plan.own_rows(c, chunk_rows);
                 let energy = RowEnergy {
                     rows,
@@ -151,16 +154,18 @@ impl<T: Real> Fused<T> {
                     potential: 0,
                     sum,
                 };
-                workers.with(|worker| self.chunk(assemblies, worker, x, t, own, f, energy));
-            });
+                workers.with(|worker| self.chunk(assemblies, worker, x, t, own, f, energy, check))
+            })
+            // Every chunk runs: `&` does not stop at the first non-finite one.
+            .reduce(|| true, |a, b| a & b);
         if sum == EnergySum::Skipped {
-            return None;
+            return (None, finite);
         }
         let mut e = T::ZERO;
         for (k, a) in assemblies.iter().enumerate() {
             e += ws.energy(k, a.plan.volume);
         }
-        Some(e)
+        (Some(e), finite)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -173,7 +178,8 @@ impl<T: Real> Fused<T> {
         own: Range<usize>,
         force: &mut [[T; N]],
         energy: RowEnergy<'_, T>,
-    ) {
+        check: bool,
+    ) -> bool {
         let lay = &assemblies[0].plan.layout;
         let window = lay.node_comp_stride(self.node_lo, self.node_hi) * N;
         let Worker {
@@ -207,7 +213,8 @@ impl<T: Real> Fused<T> {
             buffers,
             force,
             ForceWrite::Overwrite,
+            check,
             &mut all,
-        );
+        )
     }
 }

@@ -149,7 +149,7 @@ use crate::jet::{Flux, Jet};
 use crate::kernel::sums_in_lanes;
 use crate::model::{check_force_inputs, check_time, finite_internal_energy};
 use crate::potential::{Potential, Slot, SlotOrders, SlotSource};
-use crate::real::Real;
+use crate::real::{all_finite, Real};
 use crate::signed_sum::{
     combine_points, combine_rows, combine_rows_planned, signed_orders, CentredSlot, CentredSlots,
     CornerSlots, Group, PlannedSum, Rows, SignedSlot, SignedSlots, SignedSum, CENTRED_ORDERS,
@@ -325,7 +325,17 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
         let mut parts = ws.prepare(self.id, 1, rows);
         let exec = executors();
         let e = exec
-            .force(self, x, t, force, write, &mut parts, 0, EnergySum::Summed)
+            .force(
+                self,
+                x,
+                t,
+                force,
+                (write, false),
+                &mut parts,
+                0,
+                EnergySum::Summed,
+            )
+            .0
             .expect("an energy summed")
             + exec.boundary(std::slice::from_ref(self), x, t, Some(force));
         finite_internal_energy(&self.plan.grid, e, x, t)
@@ -408,26 +418,27 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
     }
 
     /// `-∇E_h` into `force` (overwriting or adding), and `E_h` where `sum` asks for it, of
-    /// potential `k` of the workspace's potentials.
+    /// potential `k` of the workspace's potentials; with `check`, whether the force written
+    /// is finite (checked row by row in the walk, see [`walk_chunk`]; `true` without it).
     #[allow(clippy::too_many_arguments)]
     fn force_of(
         &self,
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        write: ForceWrite,
+        (write, check): (ForceWrite, bool),
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
         sum: EnergySum,
-    ) -> Option<T> {
+    ) -> (Option<T>, bool) {
         let (plan, kernels) = (&self.plan, &*self.kernels.inner);
         let chunk_rows = plan.layout.chunk_rows();
         let (potentials, workers) = (ws.potentials, ws.workers);
-        force
+        let finite = force
             .par_chunks_mut(chunk_rows * plan.layout.row_len)
             .zip(ws.row_energy.par_chunks_mut(chunk_rows * potentials))
             .enumerate()
-            .for_each(|(c, (f, rows))| {
+            .map(|(c, (f, rows))| {
                 let own = plan.own_rows(c, chunk_rows);
                 let energy = RowEnergy {
                     rows,
@@ -438,10 +449,13 @@ impl<T: Real, const M: usize, const N: usize> Assembly<T, M, N> {
                 };
                 workers.with(|worker| {
                     let scratch = &mut worker.scratch[k];
-                    plan.chunk_force(kernels, x, t, own, f, write, scratch, energy)
-                });
-            });
-        (sum == EnergySum::Summed).then(|| ws.energy(k, plan.volume))
+                    plan.chunk_force(kernels, x, t, own, f, write, check, scratch, energy)
+                })
+            })
+            // Every chunk runs: `&` does not stop at the first non-finite one.
+            .reduce(|| true, |a, b| a & b);
+        let energy = (sum == EnergySum::Summed).then(|| ws.energy(k, plan.volume));
+        (energy, finite)
     }
 }
 

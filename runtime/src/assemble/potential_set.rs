@@ -53,7 +53,10 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
     }
 
     /// Writes the summed `-∇E_h` of every potential into `force` (zero without potentials)
-    /// and returns the summed energy where `sum` asks for it. Lengths have been checked.
+    /// and returns the summed energy where `sum` asks for it, and with `check` whether the
+    /// force is finite: each row checked as the walk writes it, while it is in cache (a pass
+    /// over the whole force afterwards reads it back from memory on large grids); `true`
+    /// without `check`. Lengths have been checked.
     pub(crate) fn force(
         &self,
         ws: &mut Workspace<T, M, N>,
@@ -61,23 +64,40 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         t: T,
         force: &mut [[T; N]],
         sum: EnergySum,
-    ) -> Option<T> {
+        check: bool,
+    ) -> (Option<T>, bool) {
         if self.assemblies.is_empty() {
             force.fill([T::ZERO; N]);
-            return (sum == EnergySum::Summed).then_some(T::ZERO);
+            return ((sum == EnergySum::Summed).then_some(T::ZERO), true);
         }
         let mut parts = ws.prepare(self.id, self.assemblies.len(), self.rows);
         let exec = executors();
-        let e = match &self.fused {
-            Some(fused) => exec.fused_force(fused, &self.assemblies, &mut parts, x, t, force, sum),
-            None => self.force_one_by_one(&mut parts, x, t, force, sum),
+        // The boundary correction below changes rows after the walk has checked them.
+        let corrected = self.assemblies.iter().any(|a| a.plan.corrects_boundary());
+        let walk_checks = check && !corrected;
+        let (e, mut finite) = match &self.fused {
+            Some(fused) => exec.fused_force(
+                fused,
+                &self.assemblies,
+                &mut parts,
+                x,
+                t,
+                force,
+                sum,
+                walk_checks,
+            ),
+            None => self.force_one_by_one(&mut parts, x, t, force, sum, walk_checks),
         };
         // After every potential's pass, so that fused and one by one stay the same sums.
         let boundary = exec.boundary(&self.assemblies, x, t, Some(force));
-        e.map(|e| e + boundary)
+        if check && corrected {
+            finite = all_finite(force.as_flattened());
+        }
+        (e.map(|e| e + boundary), finite)
     }
 
-    /// [`PotentialSet::force`] without the fused pass, one potential after another.
+    /// [`PotentialSet::force`] without the fused pass, one potential after another; the last
+    /// one's walk checks the force where `check` asks.
     fn force_one_by_one(
         &self,
         parts: &mut Parts<'_, T, M, N>,
@@ -85,19 +105,24 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
         t: T,
         force: &mut [[T; N]],
         sum: EnergySum,
-    ) -> Option<T> {
-        let mut e = T::ZERO;
+        check: bool,
+    ) -> (Option<T>, bool) {
+        let (mut e, mut finite) = (T::ZERO, true);
+        let last = self.assemblies.len() - 1;
         for (k, a) in self.assemblies.iter().enumerate() {
             let write = if k == 0 {
                 ForceWrite::Overwrite
             } else {
                 ForceWrite::Add
             };
-            if let Some(ek) = executors().force(a, x, t, force, write, parts, k, sum) {
+            let pass = (write, check && k == last);
+            let (ek, fk) = executors().force(a, x, t, force, pass, parts, k, sum);
+            if let Some(ek) = ek {
                 e += ek;
             }
+            finite &= fk;
         }
-        (sum == EnergySum::Summed).then_some(e)
+        ((sum == EnergySum::Summed).then_some(e), finite)
     }
 
     /// The summed `H v` of every potential into `out` ([`hessian_vec`]); returns whether it

@@ -93,6 +93,11 @@ fn axis_weight<T: Real, const M: usize>(
 }
 
 impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
+    /// Whether [`Plan::boundary_correction`] changes anything: some site's weight is not 1.
+    pub(super) fn corrects_boundary(&self) -> bool {
+        self.kinds.iter().any(|k| !k.boundary.is_empty())
+    }
+
     /// What [`Quadrature::SecondOrder`] adds to the energy of the passes that weigh every
     /// site `V`, `Σ_boundary (w − 1) V ℓ`, and, with `force`, adds the gradient's share to it
     /// (sites in a fixed order, one thread). Nothing where the plan has the reference weights.

@@ -44,6 +44,10 @@ pub(super) struct ChunkBuffers<'a, T> {
 /// it into `force` (the chunk's rows), overwriting or adding. Adding starts from the force
 /// row itself, so that each entry of the sum is added to it in the same order whether the
 /// potentials run one by one or in one fused pass.
+///
+/// With `check`, each force row is checked for finiteness as it is written, while it is in
+/// cache (a pass over the whole force afterwards reads it back from memory on large grids);
+/// returns whether every row was finite (`true` without `check`).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn walk_chunk<T: Real, const N: usize>(
     lay: &Layout,
@@ -53,8 +57,9 @@ pub(super) fn walk_chunk<T: Real, const N: usize>(
     buffers: ChunkBuffers<'_, T>,
     force: &mut [[T; N]],
     write: ForceWrite,
+    check: bool,
     work: &mut impl RowWork<T>,
-) {
+) -> bool {
     let ChunkBuffers { nodes, acc } = buffers;
     let (pr, row_len, line_len) = (lay.padded_row, lay.row_len, lay.line_len);
     let (lo, hi) = (reach.0 as isize, reach.1 as isize);
@@ -73,6 +78,7 @@ pub(super) fn walk_chunk<T: Real, const N: usize>(
     let mut filled = first_row;
     let mut next = own.start;
     let (mut b, mut k) = (sites.first, 0);
+    let mut finite = true;
     while b < end {
         let e = (b + lay.band as isize).min(end);
         if e + hi > first_row + capacity as isize {
@@ -138,11 +144,15 @@ pub(super) fn walk_chunk<T: Real, const N: usize>(
                 work.gather_rows(next, rows, &sites, GatherOut::Rows(acc), overwrite);
                 write_rows(lay, acc, f);
             }
+            if check {
+                finite &= all_finite(f.as_flattened());
+            }
             next += rows;
         }
         b = e;
         k += 1;
     }
+    finite
 }
 
 /// One potential's rows.
@@ -195,7 +205,8 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
     }
 
     /// One chunk of [`Assembly::force`]: the force of rows `own` into `force`, their
-    /// energies into `energy`, with a worker's `scratch` of this potential.
+    /// energies into `energy`, with a worker's `scratch` of this potential; whether the rows
+    /// are finite where `check` asks (see [`walk_chunk`]).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn chunk_force(
         &self,
@@ -205,9 +216,10 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
         own: Range<usize>,
         force: &mut [[T; N]],
         write: ForceWrite,
+        check: bool,
         scratch: &mut Scratch<T, M, N>,
         energy: RowEnergy<'_, T>,
-    ) {
+    ) -> bool {
         let lay = &self.layout;
         scratch.ensure(self.scratch_len);
         let mut nodes = std::mem::take(&mut scratch.nodes);
@@ -223,7 +235,7 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             nodes: &mut nodes,
             acc: &mut acc,
         };
-        walk_chunk(
+        let finite = walk_chunk(
             lay,
             (lay.node_lo, lay.node_hi),
             x,
@@ -231,9 +243,11 @@ impl<T: Real, const M: usize, const N: usize> Plan<T, M, N> {
             buffers,
             force,
             write,
+            check,
             &mut one,
         );
         scratch.nodes = nodes;
         scratch.acc = acc;
+        finite
     }
 }

@@ -10,8 +10,8 @@ use crate::common::*;
 use frechet_runtime::kernel::{norm, scale, unit};
 use frechet_runtime::{
     obj_string, Axis, CoefficientError, Error, Flux, FrameWriter, Grid, Integrator, IntegratorKind,
-    Jet, Model, Potential, Scene, Slot, State, StatePart, SymplecticEuler, TermInfo,
-    VelocityVerlet,
+    Jet, Model, ModelBuilder, Potential, Quadrature, Scene, Slot, State, StatePart,
+    SymplecticEuler, TermInfo, VelocityVerlet,
 };
 
 fn flat(q: &[f64; 2]) -> [f64; 3] {
@@ -407,6 +407,68 @@ fn internal_force_checks_the_energy_and_steps_check_every_acceleration() {
     let mut x = bare.rest_state().x;
     x[4][0] = f64::INFINITY;
     assert!(matches!(bare.internal_force(&x, 0.0, &mut f), Ok(e) if e == 0.0));
+}
+
+#[test]
+fn internal_force_only_finds_a_non_finite_force_in_any_row_of_any_pass() {
+    // The force is checked row by row as each pass writes it: in the fused pass of several
+    // potentials, in the last of the passes one after another, after the boundary correction
+    // of second-order weights, and in every thread's chunk of rows.
+    let grid = Grid::from_box_cells([0.0; 2], [1.0; 2], [40, 40]).unwrap();
+    type Add = fn(ModelBuilder<f64, 2, 3>) -> ModelBuilder<f64, 2, 3>;
+    let sets: [(&str, Add); 3] = [
+        ("alone", |b| b.potential(SqrtStretch)),
+        ("first", |b| {
+            b.potential(SqrtStretch).potential(Stretch { c: [1.0; 2] })
+        }),
+        ("last", |b| {
+            b.potential(Bending { c: [1.0; 2] }).potential(SqrtStretch)
+        }),
+    ];
+    // Edges of zero length, where `SqrtStretch`'s flux is unbounded: an interior patch of
+    // rows 30–31, or only the two last nodes of the grid (the boundary's corner).
+    let patches: [&[usize]; 2] = [
+        &[30 * 41 + 7, 30 * 41 + 8, 31 * 41 + 7],
+        &[41 * 41 - 1, 41 * 41 - 2, 41 * 40 - 1],
+    ];
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        for (set, add) in sets {
+            for quadrature in [Quadrature::Reference, Quadrature::SecondOrder] {
+                let builder = Model::builder(grid.clone()).quadrature(quadrature);
+                let model = add(builder).rest_shape(flat).build().unwrap();
+                let rest = model.rest_state().x;
+                let mut f = vec![[0.0; 3]; rest.len()];
+                pool.install(|| model.internal_force_only(&rest, 0.0, &mut f))
+                    .unwrap_or_else(|e| panic!("{set}, {quadrature:?}: {e}"));
+                for patch in patches {
+                    let mut x = rest.clone();
+                    for &i in patch {
+                        x[i] = x[patch[0]];
+                    }
+                    let r = pool.install(|| model.internal_force_only(&x, 0.0, &mut f));
+                    let first = f.iter().flatten().position(|c| !c.is_finite());
+                    let first = first.unwrap_or_else(|| panic!("{set}, {quadrature:?}: finite"));
+                    assert!(
+                        matches!(
+                            r,
+                            Err(Error::NonFiniteForce {
+                                part: StatePart::Force,
+                                node,
+                                component,
+                                ..
+                            }) if node * 3 + component == first
+                        ),
+                        "{set}, {quadrature:?}, {threads} threads, patch at {}: {r:?}",
+                        patch[0]
+                    );
+                }
+            }
+        }
+    }
 }
 
 #[test]
