@@ -52,6 +52,20 @@ pub enum Error {
     /// A grid spacing is not finite or not positive.
     #[error("grid spacing along axis {axis} is {value:?}, but must be finite and positive")]
     BadSpacing { axis: usize, value: f64 },
+    /// A grid spacing the model's scalar cannot difference: the cell volume, or the scale
+    /// `1/h^k` of the stencils of the highest derivative order `k` the potentials read,
+    /// underflows to zero or overflows (a grid of 1e-320 or 1e300 cells; second differences
+    /// over 1e-170 in f64, 1e-20 in f32).
+    #[error(
+        "grid spacing {spacing:e} along axis {axis} makes the {what} {value:e} in {scalar},          which must be finite and non-zero: rescale Q"
+    )]
+    SpacingOutOfRange {
+        axis: usize,
+        spacing: f64,
+        what: &'static str,
+        value: f64,
+        scalar: &'static str,
+    },
     /// A grid origin or box corner is not finite.
     #[error("grid origin along axis {axis} is {value:?}, but must be finite")]
     BadOrigin { axis: usize, value: f64 },

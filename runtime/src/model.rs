@@ -194,6 +194,7 @@ impl<T: Real, const M: usize, const N: usize> ModelBuilder<T, M, N> {
         check_positions(&grid, &rest)?;
         // Before any planning, which takes long on the fine grids this refuses.
         let order = self.potentials.iter().map(|p| p.slot_order).max();
+        check_spacing(&grid, order.unwrap_or(0))?;
         let slot_rounding = SlotRounding::of(&grid, &rest, order.unwrap_or(0));
         if self.precision_check && slot_rounding.estimate > MAX_SLOT_ROUNDING {
             return Err(Error::Unresolved {
@@ -936,4 +937,37 @@ pub(crate) fn finite_energy<T: Real>(what: &'static str, e: T, t: T) -> Result<T
             value: e.to_f64(),
         })
     }
+}
+
+/// Refuses a grid whose cell volume (the masses' factor), or whose stencil scale `1/h^k` at
+/// the highest derivative order `k` the potentials read, is zero or infinite in `T`: the
+/// masses or every slot would be, and the failure would surface later as a zero mass or a
+/// NaN energy instead of naming the spacing.
+fn check_spacing<T: Real, const M: usize>(grid: &Grid<T, M>, order: u32) -> Result<()> {
+    let spacing = grid.spacing();
+    let usable = |v: T| v.is_finite() && v != T::ZERO;
+    let refuse = |axis: usize, what, value: T| Error::SpacingOutOfRange {
+        axis,
+        spacing: spacing[axis].to_f64(),
+        what,
+        value: value.to_f64(),
+        scalar: std::any::type_name::<T>(),
+    };
+    let volume = grid.cell_volume();
+    if !(usable(volume) && usable(T::ONE / volume)) {
+        // Name the axis farthest from 1, which the volume's range ran out on.
+        let far = |a: &usize| spacing[*a].to_f64().ln().abs();
+        let axis = (0..M).max_by(|a, b| far(a).total_cmp(&far(b))).unwrap_or(0);
+        return Err(refuse(axis, "cell volume", volume));
+    }
+    for (axis, &h) in spacing.iter().enumerate() {
+        let scale = T::ONE / h;
+        if order >= 1 && !usable(scale) {
+            return Err(refuse(axis, "first-difference scale 1/h", scale));
+        }
+        if order >= 2 && !usable(scale * scale) {
+            return Err(refuse(axis, "second-difference scale 1/h²", scale * scale));
+        }
+    }
+    Ok(())
 }

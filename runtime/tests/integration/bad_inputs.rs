@@ -410,6 +410,63 @@ fn internal_force_checks_the_energy_and_steps_check_every_acceleration() {
 }
 
 #[test]
+fn a_spacing_the_scalar_cannot_difference_is_refused_naming_it() {
+    let spacing_error = |r: Result<Model<f64, 2, 3>, Error>| match r {
+        Err(Error::SpacingOutOfRange { axis, what, .. }) => (axis, what),
+        other => panic!("{:?}", other.map(|_| ())),
+    };
+    let sheet = |hi: [f64; 2]| {
+        let grid = Grid::from_box_cells([0.0; 2], hi, [4, 4]).unwrap();
+        Model::builder(grid)
+            .potential(Stretch { c: [1.0; 2] })
+            .rest_shape(flat)
+            .build()
+    };
+    // Cells whose volume underflows or overflows: the masses would be zero or infinite.
+    assert_eq!(spacing_error(sheet([1.0, 1e-320])), (1, "cell volume"));
+    assert_eq!(spacing_error(sheet([1e-170, 1e-170])).1, "cell volume");
+    assert_eq!(spacing_error(sheet([1e300, 1e10])), (0, "cell volume"));
+    assert!(sheet([1e-100, 1e-100]).is_ok() && sheet([1e150, 1e150]).is_ok());
+    // A line of cells of 2.5e-171: first differences are fine, second ones overflow (their
+    // energy was NaN at rest before this check).
+    let line = |bending: bool, h: f64| {
+        let grid = Grid::from_box_cells([0.0], [4.0 * h], [4]).unwrap();
+        let builder = Model::<f64, 1, 2>::builder(grid).rest_shape(move |q| [q[0], 0.0]);
+        match bending {
+            true => builder.potential(Bending { c: [1.0] }).build(),
+            false => builder.potential(Stretch { c: [1.0] }).build(),
+        }
+    };
+    assert!(matches!(
+        line(true, 2.5e-171),
+        Err(Error::SpacingOutOfRange {
+            axis: 0,
+            what: "second-difference scale 1/h²",
+            ..
+        })
+    ));
+    let stretched = line(false, 2.5e-171).unwrap();
+    let rest = stretched.rest_state();
+    assert_eq!(stretched.internal_energy(&rest.x, 0.0).unwrap(), 0.0);
+    let bent = line(true, 1e-100).unwrap();
+    assert_eq!(
+        bent.internal_energy(&bent.rest_state().x, 0.0).unwrap(),
+        0.0
+    );
+    // f32 runs out far sooner: second differences over 1e-20.
+    let grid = Grid::from_box_cells([0.0f32], [4e-20], [4]).unwrap();
+    let r = Model::<f32, 1, 2>::builder(grid)
+        .potential(Bending { c: [1.0f32] })
+        .rest_shape(|q| [q[0], 0.0])
+        .build();
+    let message = r.map(|_| ()).unwrap_err().to_string();
+    assert!(
+        message.contains("second-difference scale") && message.contains("f32"),
+        "{message}"
+    );
+}
+
+#[test]
 fn internal_force_only_finds_a_non_finite_force_in_any_row_of_any_pass() {
     // The force is checked row by row as each pass writes it: in the fused pass of several
     // potentials, in the last of the passes one after another, after the boundary correction
@@ -606,12 +663,23 @@ fn masses_with_no_finite_inverse_are_rejected_at_build() {
         "{:?}",
         r.err()
     );
-    // A subnormal cell volume does the same with a plain density.
+    // A subnormal cell volume is refused before, naming the spacing.
     let tiny = Grid::<f64, 1>::from_box_cells([0.0], [1e-310], [10]).unwrap();
     let r = Model::<f64, 1, 3>::builder(tiny)
         .rest_shape(|q| [q[0], 0.0, 0.0])
         .build();
-    assert!(matches!(r, Err(Error::BadMass { .. })), "{:?}", r.err());
+    assert!(
+        matches!(
+            r,
+            Err(Error::SpacingOutOfRange {
+                axis: 0,
+                what: "cell volume",
+                ..
+            })
+        ),
+        "{:?}",
+        r.err()
+    );
 }
 
 #[test]
