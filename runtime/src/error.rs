@@ -213,6 +213,19 @@ pub enum Error {
         residual: f64,
         tolerance: f64,
     },
+    /// Newton's method could lower the residual no further, and it lies above the floor the
+    /// rounding of the positions sets: the system is too ill-conditioned for the scalar (an
+    /// `f32` model whose stiffnesses span more than its precision). A wider scalar, or a
+    /// smaller stiffness ratio, reaches the solution.
+    #[error(
+        "Newton's method at t = {t} stalled after {iterations} iterations with residual {residual:e}, above the rounding floor {floor:e} of its scalar (state left as it was)"
+    )]
+    NewtonStalled {
+        t: f64,
+        iterations: usize,
+        residual: f64,
+        floor: f64,
+    },
     /// No step along Newton's direction decreased the incremental potential.
     #[error(
         "the line search of Newton iteration {iterations} at t = {t} found no decrease (residual {residual:e}; state left as it was)"

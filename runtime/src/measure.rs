@@ -645,6 +645,7 @@ impl Failure {
             | Error::NonFiniteEnergy { .. }
             | Error::NonFiniteHessian { .. } => Some(Failure::BlewUp),
             Error::NewtonNotConverged { .. }
+            | Error::NewtonStalled { .. }
             | Error::LineSearchFailed { .. }
             | Error::LinearSolve { .. } => Some(Failure::NotConverged),
             _ => None,

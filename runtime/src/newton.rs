@@ -20,6 +20,10 @@
 //!
 //! Convergence is on the residual in force units: `max_i |∇Φ_i|_∞ ≤ atol + rtol · scale`, with
 //! `scale` the largest of the forces balanced in `∇Φ` (internal, gravity, inertia, damping).
+//! Where the rounding keeps it above the tolerance, the solve ends at the rounding: when a
+//! step lowers neither `Φ` beyond its rounding nor the residual by half. A residual that then
+//! lies far above the floor a rounding-sized perturbation of the positions sets is a stall
+//! (a system too ill-conditioned for the scalar), reported as an error, not as the floor.
 
 use crate::assemble::Projection;
 use crate::error::{Error, Result};
@@ -161,15 +165,21 @@ pub struct NewtonReport {
     /// Step halvings over all line searches.
     pub halvings: usize,
     /// Whether it stopped because the Newton step fell below
-    /// [`NewtonOptions::step_relative`] of the positions, or its decrease of the potential
-    /// below the potential's rounding (the residual is then at its floor, which may lie above
-    /// the tolerance).
+    /// [`NewtonOptions::step_relative`] of the positions, or lowered the potential by less
+    /// than its rounding while the residual fell by less than half or not at all (the
+    /// residual is then at its floor, which may lie above the tolerance; a residual that
+    /// stops falling well above the floor is [`Error::NewtonStalled`] instead).
     pub at_rounding: bool,
 }
 
 /// The largest Levenberg–Marquardt shift `μ`: a system still singular there (the shift then
 /// dwarfs every stiffness) is reported rather than shifted further.
 const MAX_SHIFT: f64 = 1e30;
+
+/// How far above the rounding floor (see `Newton::rounding_floor`) a residual that can fall
+/// no further may lie and still count as at the rounding: the floor is one sample of the
+/// forces' rounding, not its bound.
+const FLOOR_MARGIN: f64 = 4.0;
 
 /// The coefficients of one incremental potential (see the module docs).
 pub(crate) struct Increment<'a, T, const N: usize> {
@@ -435,8 +445,9 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 for i in 0..n {
                     x[i] = core::array::from_fn(|d| x[i][d] + self.step[i][d]);
                 }
-                evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
+                (_, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
                 report.residual = self.residual(model);
+                report.scale = scale;
                 report.at_rounding = true;
                 return Ok(report);
             }
@@ -482,12 +493,12 @@ impl<T: Real, const N: usize> Newton<T, N> {
                             evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
                         mu *= 0.1;
                     }
-                    // No progress is possible from here: the residual is at its floor.
-                    _ => {
-                        report.residual = before;
-                        report.at_rounding = true;
-                        return Ok(report);
-                    }
+                    // A shifted step is shorter than Newton's, so its decrease can fall below
+                    // the rounding far from the solution: shift less, towards Newton's step.
+                    _ if shifting && mu > 1e-8 => mu *= 0.1,
+                    // Not even the residual falls along the whole step: the solve is at its
+                    // floor, or stalled above it.
+                    _ => return self.at_rounding(model, inc, x, report, options),
                 }
                 continue;
             }
@@ -531,8 +542,17 @@ impl<T: Real, const N: usize> Newton<T, N> {
             stale = true;
             let before = phi;
             (phi, scale) = evaluate(model, inc, x, Some((&mut self.force, &mut self.gradient)))?;
-            if !inc.single_step && before - phi <= noise && mu <= 1e-8 {
+            // A decrease of `Φ` below its rounding ends the solve only where the residual,
+            // which resolves far finer than `Φ`, stopped falling too: Newton's last steps near
+            // the solution lower `Φ` by the square of a residual still well above its floor.
+            if !inc.single_step
+                && before - phi <= noise
+                && mu <= 1e-8
+                && alpha == 1.0
+                && self.residual(model) > 0.5 * last_residual
+            {
                 report.residual = self.residual(model);
+                report.scale = scale;
                 report.at_rounding = true;
                 return Ok(report);
             }
@@ -546,6 +566,86 @@ impl<T: Real, const N: usize> Newton<T, N> {
                 };
             }
         }
+    }
+
+    /// Ends a solve whose whole Newton step lowers neither `Φ` beyond its rounding nor the
+    /// residual at `x` (whose force and gradient are held):
+    /// at the rounding where the residual is within [`FLOOR_MARGIN`] of the floor the
+    /// rounding of the positions sets, [`Error::NewtonStalled`] where it is above (a system
+    /// too ill-conditioned for the scalar: its Newton steps no longer lower the residual).
+    fn at_rounding<const M: usize>(
+        &mut self,
+        model: &Model<T, M, N>,
+        inc: &Increment<'_, T, N>,
+        x: &[[T; N]],
+        mut report: NewtonReport,
+        options: &NewtonOptions,
+    ) -> Result<NewtonReport> {
+        report.at_rounding = true;
+        let residual = self.residual(model);
+        report.residual = residual;
+        if residual <= options.absolute + options.relative * report.scale {
+            return Ok(report);
+        }
+        let floor = self.rounding_floor(model, inc, x)?;
+        if residual <= FLOOR_MARGIN * floor {
+            return Ok(report);
+        }
+        Err(Error::NewtonStalled {
+            t: inc.t.to_f64(),
+            iterations: report.iterations,
+            residual,
+            floor,
+        })
+    }
+
+    /// The residual's floor at `x`: how far `∇Φ` moves when every free coordinate moves by
+    /// one unit of its rounding, `ε |x_i|`, with signs that alternate pseudo-randomly (the
+    /// roughest perturbation, which the stiffest modes answer). Uses the trial buffers.
+    fn rounding_floor<const M: usize>(
+        &mut self,
+        model: &Model<T, M, N>,
+        inc: &Increment<'_, T, N>,
+        x: &[[T; N]],
+    ) -> Result<f64> {
+        let n = x.len();
+        let mut hash = 0x9e37_79b9_7f4a_7c15u64;
+        self.trial.resize(n, [T::ZERO; N]);
+        for i in 0..n {
+            self.trial[i] = core::array::from_fn(|d| {
+                hash = hash.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                let nudge = T::EPSILON * x[i][d].abs();
+                let nudged = if hash >> 63 == 0 {
+                    x[i][d] + nudge
+                } else {
+                    x[i][d] - nudge
+                };
+                if model.is_free(i) {
+                    nudged
+                } else {
+                    x[i][d]
+                }
+            });
+        }
+        self.trial_force.resize(n, [T::ZERO; N]);
+        self.trial_gradient.resize(n, [T::ZERO; N]);
+        evaluate(
+            model,
+            inc,
+            &self.trial,
+            Some((&mut self.trial_force, &mut self.trial_gradient)),
+        )?;
+        Ok(model
+            .grid()
+            .nodes()
+            .flat_map(|i| (0..N).map(move |d| (i, d)))
+            .fold(0.0f64, |m, (i, d)| {
+                m.max(
+                    (self.trial_gradient[i][d] - self.gradient[i][d])
+                        .to_f64()
+                        .abs(),
+                )
+            }))
     }
 
     fn residual<const M: usize>(&self, model: &Model<T, M, N>) -> f64 {

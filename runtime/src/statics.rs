@@ -12,7 +12,8 @@ impl<T: Real, const M: usize, const N: usize> Model<T, M, N> {
     /// has them), starting from `x`; reports iterations and the residual in force units.
     ///
     /// A minimiser of the energy, not any equilibrium: each iteration decreases
-    /// `E_h − Σ m ⟨g, x⟩`. Fails with `NewtonNotConverged` at the iteration cap (`x` then
+    /// `E_h − Σ m ⟨g, x⟩`. Fails with `NewtonNotConverged` at the iteration cap and
+    /// `NewtonStalled` where no step lowers a residual above the rounding floor (`x` then
     /// holds the last iterate), and as the energy and Hessian do on bad input.
     pub fn equilibrium(
         &self,

@@ -61,7 +61,9 @@ fn stability<T: frechet::Real>(stiffnesses: &[f64], steps: &[f64], relative_slac
                     Ok(()) => {}
                     // A typed refusal is allowed (f32 at the extremes); a non-finite state is not.
                     Err(
-                        err @ (Error::NewtonNotConverged { .. } | Error::LineSearchFailed { .. }),
+                        err @ (Error::NewtonNotConverged { .. }
+                        | Error::NewtonStalled { .. }
+                        | Error::LineSearchFailed { .. }),
                     ) => {
                         assert!(
                             T::EPSILON.to_f64() > 1e-10,
@@ -121,6 +123,7 @@ fn folded_and_collapsed_states_converge_or_fail_typed() {
                         matches!(
                             e,
                             Error::NewtonNotConverged { .. }
+                                | Error::NewtonStalled { .. }
                                 | Error::LineSearchFailed { .. }
                                 | Error::LinearSolve { .. }
                         ),
@@ -306,6 +309,75 @@ fn the_stiff_catenary_approaches_the_inextensible_one() {
                 "k {k:e}: sag {sag} against {want} ({error:e})"
             );
         }
+    }
+}
+
+/// A sheet hung by two corners, stiff in stretch (1e4) and soft in bending (1e-4): a
+/// stiffness ratio beyond what `f32` resolves.
+fn hung_sheet<T: frechet::Real>() -> Model<T, 2, 3> {
+    let c = |x: f64| T::from_f64(x);
+    let grid = Grid::<T, 2>::from_box_cells([T::ZERO; 2], [T::ONE; 2], [16, 16]).unwrap();
+    Model::builder(grid)
+        .rest_shape(|q: &[T; 2]| [q[0], T::ZERO, q[1]])
+        .potential(Stretch::new([c(1e4); 2]))
+        .potential(Bending::new([c(1e-4); 2]))
+        .mass_density(c(0.2))
+        .gravity([T::ZERO, c(-9.81), T::ZERO])
+        .pin_nodes([0, 16])
+        .build()
+        .unwrap()
+}
+
+/// The largest component of the net force (internal and weight) on a free node at `x`.
+fn net_force<T: frechet::Real>(model: &Model<T, 2, 3>, x: &[[T; 3]]) -> f64 {
+    let mut force = vec![[T::ZERO; 3]; x.len()];
+    model.internal_force(x, T::ZERO, &mut force).unwrap();
+    let weight = model.loads().gravity;
+    let mut largest = 0.0f64;
+    for i in model.grid().nodes().filter(|&i| model.is_free(i)) {
+        for d in 0..3 {
+            let net = force[i][d] + model.masses()[i] * weight[d];
+            largest = largest.max(net.to_f64().abs());
+        }
+    }
+    largest
+}
+
+/// Statics in `f32` on a system too ill-conditioned for it either reaches the floor the
+/// rounding sets (sampled as the `f32` residual of the `f64` equilibrium rounded to `f32`) or
+/// says it stalled above it: it never calls a residual far above that floor the rounding.
+#[test]
+fn f32_statics_reaches_the_rounding_floor_or_says_it_stalled() {
+    let double = hung_sheet::<f64>();
+    let mut x = double.rest_state().x;
+    let options = NewtonOptions {
+        max_iterations: 400,
+        ..NewtonOptions::default()
+    };
+    let report = double.equilibrium(&mut x, 0.0, &options).unwrap();
+    assert!(!report.at_rounding, "{report:?}");
+    let single = hung_sheet::<f32>();
+    let rounded: Vec<[f32; 3]> = x.iter().map(|p| p.map(|c| c as f32)).collect();
+    let floor = net_force(&single, &rounded);
+    let mut y = single.rest_state().x;
+    match single.equilibrium(&mut y, 0.0, &options) {
+        Ok(report) => {
+            let residual = net_force(&single, &y);
+            let tolerance = options.relative * report.scale;
+            assert!(
+                residual <= tolerance.max(8.0 * floor),
+                "{report:?}: residual {residual:e}, floor {floor:e}"
+            );
+        }
+        Err(Error::NewtonStalled {
+            residual,
+            floor: estimate,
+            ..
+        }) => assert!(
+            residual > 8.0 * floor && residual > estimate,
+            "stalled at {residual:e}, floor {floor:e} (estimated {estimate:e})"
+        ),
+        Err(e) => panic!("{e}"),
     }
 }
 

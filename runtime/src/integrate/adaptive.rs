@@ -654,6 +654,7 @@ fn blown_up(e: Error) -> Result<Estimate> {
             component,
         }),
         Error::NewtonNotConverged { .. }
+        | Error::NewtonStalled { .. }
         | Error::LineSearchFailed { .. }
         | Error::LinearSolve { .. } => Ok(Estimate {
             error: f64::INFINITY,

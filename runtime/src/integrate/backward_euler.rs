@@ -137,6 +137,7 @@ fn not_converged(e: &Error) -> bool {
     matches!(
         e,
         Error::NewtonNotConverged { .. }
+            | Error::NewtonStalled { .. }
             | Error::LineSearchFailed { .. }
             | Error::LinearSolve { .. }
     )

@@ -554,6 +554,7 @@ fn bad_times_and_time_steps() {
                             e,
                             Error::LineSearchFailed { .. }
                                 | Error::NewtonNotConverged { .. }
+                                | Error::NewtonStalled { .. }
                                 | Error::LinearSolve { .. }
                                 | Error::NonFiniteStep { .. }
                                 | Error::StepEnergy { .. }
