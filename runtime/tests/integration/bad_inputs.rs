@@ -55,6 +55,25 @@ fn finite_frames(dir: &Path) -> usize {
     frames
 }
 
+/// That `r`, the result of `internal_force_only` into `f`, is the error naming the first
+/// non-finite entry of `f` (which must have one).
+fn assert_names_first_non_finite(r: &Result<(), Error>, f: &[[f64; 3]], case: &str) {
+    let first = f.iter().flatten().position(|c| !c.is_finite());
+    let first = first.unwrap_or_else(|| panic!("{case}: the force is finite"));
+    assert!(
+        matches!(
+            r,
+            Err(Error::NonFiniteForce {
+                part: StatePart::Force,
+                node,
+                component,
+                ..
+            }) if node * 3 + component == first
+        ),
+        "{case}: {r:?}"
+    );
+}
+
 #[test]
 fn short_and_empty_states_are_length_errors() {
     let model = stiff_sheet();
@@ -365,23 +384,7 @@ fn internal_force_checks_the_energy_and_steps_check_every_acceleration() {
     assert!(e.is_finite() && f.iter().flatten().any(|c| !c.is_finite()));
     // `internal_force_only` checks the force itself, and names its first non-finite entry.
     let r = model.internal_force_only(&state.x, 0.0, &mut f);
-    let first = f
-        .iter()
-        .flatten()
-        .position(|c| !c.is_finite())
-        .expect("a non-finite force");
-    assert!(
-        matches!(
-            r,
-            Err(Error::NonFiniteForce {
-                part: StatePart::Force,
-                node,
-                component,
-                ..
-            }) if node * 3 + component == first
-        ),
-        "{r:?}"
-    );
+    assert_names_first_non_finite(&r, &f, "");
     // An integrator does not take that force.
     let before = state.clone();
     let r = SymplecticEuler::new(&model).step(&model, &mut state, 1e-3);
@@ -507,21 +510,11 @@ fn internal_force_only_finds_a_non_finite_force_in_any_row_of_any_pass() {
                         x[i] = x[patch[0]];
                     }
                     let r = pool.install(|| model.internal_force_only(&x, 0.0, &mut f));
-                    let first = f.iter().flatten().position(|c| !c.is_finite());
-                    let first = first.unwrap_or_else(|| panic!("{set}, {quadrature:?}: finite"));
-                    assert!(
-                        matches!(
-                            r,
-                            Err(Error::NonFiniteForce {
-                                part: StatePart::Force,
-                                node,
-                                component,
-                                ..
-                            }) if node * 3 + component == first
-                        ),
-                        "{set}, {quadrature:?}, {threads} threads, patch at {}: {r:?}",
+                    let case = format!(
+                        "{set}, {quadrature:?}, {threads} threads, patch at {}",
                         patch[0]
                     );
+                    assert_names_first_non_finite(&r, &f, &case);
                 }
             }
         }
