@@ -57,7 +57,7 @@ pub enum Error {
     /// underflows to zero or overflows (a grid of 1e-320 or 1e300 cells; second differences
     /// over 1e-170 in f64, 1e-20 in f32).
     #[error(
-        "grid spacing {spacing:e} along axis {axis} makes the {what} {value:e} in {scalar},          which must be finite and non-zero: rescale Q"
+        "grid spacing {spacing:e} along axis {axis} makes the {what} {value:e} in {scalar}, which must be finite and non-zero: rescale Q"
     )]
     SpacingOutOfRange {
         axis: usize,

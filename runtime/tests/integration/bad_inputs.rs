@@ -467,6 +467,7 @@ fn a_spacing_the_scalar_cannot_difference_is_refused_naming_it() {
         message.contains("second-difference scale") && message.contains("f32"),
         "{message}"
     );
+    assert!(!message.contains("  "), "{message}");
 }
 
 #[test]
