@@ -51,7 +51,8 @@ pub(super) trait Executors<T: Real, const M: usize, const N: usize>: Sync {
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        write: (ForceWrite, bool),
+        write: ForceWrite,
+        check: bool,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
         sum: EnergySum,
@@ -151,12 +152,13 @@ impl<T: Real, const M: usize, const N: usize> Executors<T, M, N> for Compiled<T,
         x: &[[T; N]],
         t: T,
         force: &mut [[T; N]],
-        write: (ForceWrite, bool),
+        write: ForceWrite,
+        check: bool,
         ws: &mut Parts<'_, T, M, N>,
         k: usize,
         sum: EnergySum,
     ) -> (Option<T>, bool) {
-        assembly.force_of(x, t, force, write, ws, k, sum)
+        assembly.force_of(x, t, force, write, check, ws, k, sum)
     }
 
     fn boundary(

@@ -115,8 +115,8 @@ impl<T: Real, const M: usize, const N: usize> PotentialSet<T, M, N> {
             } else {
                 ForceWrite::Add
             };
-            let pass = (write, check && k == last);
-            let (ek, fk) = executors().force(a, x, t, force, pass, parts, k, sum);
+            let check = check && k == last;
+            let (ek, fk) = executors().force(a, x, t, force, write, check, parts, k, sum);
             if let Some(ek) = ek {
                 e += ek;
             }
