@@ -498,7 +498,7 @@ impl<T: Real, const N: usize> Newton<T, N> {
                     _ if shifting && mu > 1e-8 => mu *= 0.1,
                     // Not even the residual falls along the whole step: the solve is at its
                     // floor, or stalled above it.
-                    _ => return self.at_rounding(model, inc, x, report, options),
+                    _ => return self.at_rounding(model, inc, x, report),
                 }
                 continue;
             }
@@ -569,7 +569,8 @@ impl<T: Real, const N: usize> Newton<T, N> {
     }
 
     /// Ends a solve whose whole Newton step lowers neither `Φ` beyond its rounding nor the
-    /// residual at `x` (whose force and gradient are held):
+    /// residual at `x` (whose force and gradient are held, and whose residual the loop has
+    /// already found above the tolerance):
     /// at the rounding where the residual is within [`FLOOR_MARGIN`] of the floor the
     /// rounding of the positions sets, [`Error::NewtonStalled`] where it is above (a system
     /// too ill-conditioned for the scalar: its Newton steps no longer lower the residual).
@@ -579,14 +580,10 @@ impl<T: Real, const N: usize> Newton<T, N> {
         inc: &Increment<'_, T, N>,
         x: &[[T; N]],
         mut report: NewtonReport,
-        options: &NewtonOptions,
     ) -> Result<NewtonReport> {
         report.at_rounding = true;
         let residual = self.residual(model);
         report.residual = residual;
-        if residual <= options.absolute + options.relative * report.scale {
-            return Ok(report);
-        }
         let floor = self.rounding_floor(model, inc, x)?;
         if residual <= FLOOR_MARGIN * floor {
             return Ok(report);
@@ -635,17 +632,13 @@ impl<T: Real, const N: usize> Newton<T, N> {
             &self.trial,
             Some((&mut self.trial_force, &mut self.trial_gradient)),
         )?;
-        Ok(model
-            .grid()
-            .nodes()
-            .flat_map(|i| (0..N).map(move |d| (i, d)))
-            .fold(0.0f64, |m, (i, d)| {
-                m.max(
-                    (self.trial_gradient[i][d] - self.gradient[i][d])
-                        .to_f64()
-                        .abs(),
-                )
-            }))
+        // The change of `∇Φ`, measured as the residual is (over the nodes of Q).
+        for (moved, held) in self.trial_gradient.iter_mut().zip(&self.gradient) {
+            for d in 0..N {
+                moved[d] -= held[d];
+            }
+        }
+        Ok(residual_of(model, &self.trial_gradient))
     }
 
     fn residual<const M: usize>(&self, model: &Model<T, M, N>) -> f64 {
